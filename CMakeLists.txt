@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.16)
+project(regrasp VERSION 0.1.0 LANGUAGES CXX)
+
+set(REGRASP_TOP_LEVEL OFF)
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(REGRASP_TOP_LEVEL ON)
+endif()
+option(REGRASP_BUILD_TESTS "Build the tests" ${REGRASP_TOP_LEVEL})
+option(REGRASP_BUILD_BENCH "Build the benchmarks" ${REGRASP_TOP_LEVEL})
+option(REGRASP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(REGRASP_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+if(REGRASP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+find_package(ompl REQUIRED)
+find_package(Boost REQUIRED COMPONENTS serialization filesystem system)
+find_package(Qhull REQUIRED)
+find_package(fcl REQUIRED)
+find_package(CLI11 QUIET)
+find_package(Threads REQUIRED)
+
+add_subdirectory(core)
+add_subdirectory(planner)
+add_subdirectory(tools)
+
+if(REGRASP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+include(CMakePackageConfigHelpers)
+install(EXPORT regraspTargets NAMESPACE regrasp:: DESTINATION lib/cmake/regrasp)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/regraspConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/regraspConfig.cmake
+  "include(CMakeFindDependencyMacro)\nfind_dependency(Eigen3)\nfind_dependency(nlohmann_json)\nfind_dependency(Qhull)\nfind_dependency(fcl)\ninclude(\${CMAKE_CURRENT_LIST_DIR}/regraspTargets.cmake)\n")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/regraspConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/regraspConfigVersion.cmake DESTINATION lib/cmake/regrasp)

@@ -1,0 +1,15 @@
+# regrasp::core: the paper's model (sections II-III), contact feasibility and file I/O.
+# Sources are listed by glob (CONFIGURE_DEPENDS) so that adding a module needs no edit here.
+file(GLOB REGRASP_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cpp)
+add_library(regrasp_core ${REGRASP_CORE_SOURCES})
+add_library(regrasp::core ALIAS regrasp_core)
+target_compile_features(regrasp_core PUBLIC cxx_std_17)
+target_include_directories(regrasp_core PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/regrasp>)
+target_link_libraries(regrasp_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE Qhull::qhull_r fcl)
+target_compile_options(regrasp_core PRIVATE -Wall -Wextra)
+set_target_properties(regrasp_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+install(TARGETS regrasp_core EXPORT regraspTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION include/regrasp/core FILES_MATCHING PATTERN "*.hpp")

@@ -1,0 +1,17 @@
+# The `regrasp` command line: one small file per subcommand (cmd_*.cpp).
+file(GLOB REGRASP_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(regrasp ${REGRASP_CLI_SOURCES})
+target_link_libraries(regrasp PRIVATE regrasp::core regrasp::planner)
+if(TARGET CLI11::CLI11)
+  target_link_libraries(regrasp PRIVATE CLI11::CLI11)
+endif()
+target_compile_options(regrasp PRIVATE -Wall -Wextra)
+install(TARGETS regrasp RUNTIME DESTINATION bin)
+
+if(REGRASP_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  file(GLOB REGRASP_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+  add_executable(regrasp_bench ${REGRASP_BENCH_SOURCES})
+  target_link_libraries(regrasp_bench PRIVATE regrasp::core regrasp::planner benchmark::benchmark)
+  target_compile_definitions(regrasp_bench PRIVATE REGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
