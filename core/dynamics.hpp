@@ -81,10 +81,18 @@ struct Workspace {
   MatNJ Lambda_O;   // first n rows of M_sys^-1
   MatJN G;          // d g_sys / d x_O (nj x n)
   VecJ f_O;         // W# g_O: the manipulating force holding the object at rest
+  MatJN dtheta_dx;  // J^-1 W_O^T: joint motion per object motion (contacts fixed)
+  MatJJ M_sys_inv;
+
+  // Scratch.
+  MatJJ Q;
+  MatNN Rinv_T, WWt;
+  VecN y, v;
+  VecJ u;
 
   Eigen::ColPivHouseholderQR<MatJN> qr_W;  // QR of W^T: rank check, W#, E
   Eigen::FullPivLU<MatJJ> lu_sys;
-  Eigen::FullPivLU<Eigen::Matrix3d> lu_finger;
+  Eigen::FullPivLU<BoundedMat<kMaxFingerDofs, kMaxFingerDofs>> lu_finger;
 
   Workspace();
 };

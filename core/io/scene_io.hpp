@@ -1,0 +1,46 @@
+// Readers for the grasp and task files (FORMATS.md). Every reader validates the whole input
+// before anything is computed and throws io::InputError naming the JSON path and the cause.
+#pragma once
+
+#include "core/io/json_reader.hpp"
+#include "core/model.hpp"
+
+#include <string>
+
+namespace regrasp::io {
+
+// Top-level keys of the shared blocks (dimension, gravity, hand, object, weights, output_point).
+inline constexpr const char* kSceneKeys[] = {"dimension", "gravity", "hand", "object", "weights",
+                                             "output_point", "description"};
+
+// Reads the shared blocks of `root` (an object; the caller checks for unknown top-level keys).
+// `weights_required`: grasp files need `weights`; task files carry them per phase.
+Scene read_scene(const Node& root, bool weights_required);
+
+// Object pose: planar [x, y, phi]; spatial {position, quaternion [w, x, y, z]} or {position, rpy}.
+Pose read_pose(const Node& node, int dimension);
+
+// Weights: the diagonal of T, one per component of x_O, all > 0.
+Eigen::VectorXd read_weights(const Node& node, int dimension);
+
+// One contact {finger, point}; the point must lie on the object's boundary within
+// kContactOnBoundaryTolerance. `used` tracks fingers already in contact (duplicates rejected).
+inline constexpr double kContactOnBoundaryTolerance = 1e-6;
+Contact read_contact(const Node& node, const Scene& scene, std::vector<bool>& used);
+// Body-fixed point of the object (planar [x, y], spatial [x, y, z]).
+Vec3 read_point(const Node& node, int dimension);
+
+struct GraspFile {
+  Scene scene;
+  Grasp grasp;
+};
+
+// Grasp file: shared blocks plus `pose` and `contacts`.
+GraspFile parse_grasp(const Json& doc);
+GraspFile read_grasp_file(const std::string& filename);
+
+// Task file: shared blocks plus `motion`, `phases`, `grasp_size`, `initial_fingers`, `planner`.
+Task parse_task(const Json& doc);
+Task read_task_file(const std::string& filename);
+
+}  // namespace regrasp::io

@@ -1,0 +1,29 @@
+// Turning loader exceptions and evaluation statuses into the one-line CLI errors.
+#pragma once
+
+#include "core/dynamics.hpp"
+#include "core/io/json_reader.hpp"
+#include "tools/cli.hpp"
+
+#include <string>
+
+namespace regrasp::cli {
+
+// Runs a loader; an io::InputError becomes a Failure with its "path: cause" message.
+template <typename F>
+auto load_or_fail(F&& load) -> decltype(load()) {
+  try {
+    return load();
+  } catch (const io::InputError& e) {
+    throw Failure(e.what());
+  }
+}
+
+// "<contacts_path>[i]: <cause>" for a per-contact status, "<contacts_path>: <cause>" otherwise.
+inline std::string eval_error_message(const EvalStatus& st, const std::string& contacts_path) {
+  if (st.contact >= 0)
+    return contacts_path + "[" + std::to_string(st.contact) + "]: " + st.message();
+  return contacts_path + ": " + st.message();
+}
+
+}  // namespace regrasp::cli
