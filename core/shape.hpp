@@ -1,0 +1,170 @@
+// Boundary maps of the object's shape, in the object frame O (MODEL.md: O at the mass centre).
+//
+// Planar shapes (dimension 2) are closed convex curves parameterised by arc length s in
+// [0, perimeter), counter-clockwise:
+//   p_O(s)            boundary point
+//   n_O(s)            inward unit normal (MODEL.md: the contact normal points into the object)
+//   dp/ds, dn/ds      exact derivatives (dp/ds is the unit CCW tangent; dn/ds = -kappa dp/ds)
+// Where s = 0 lies:
+//   box [w, h]  at the bottom-right corner (w/2, -h/2); faces in order "right", "top", "left",
+//               "bottom" (the box is the polygon of its four corners, CCW from that corner)
+//   polygon     at vertices[0]; face "edge<i>" runs from vertices[i] to vertices[i+1]
+//   circle      at (r, 0); one face "arc"
+// s outside [0, perimeter) is wrapped. On a polygon vertex the edge that starts there is used
+// (one-sided derivative); face intervals exclude a corner margin so that the optimiser never
+// sees a vertex.
+//
+// Spatial shapes (dimension 3) are unions of smooth faces, each with a 2-parameter map (u, v):
+//   box [a, b, c] (full side lengths)  faces "+x", "-x", "+y", "-y", "+z", "-z". On the face with
+//       outward normal +-e_i, (u, v) are Cartesian coordinates along two axes t_u, t_v with
+//       t_u x t_v = outward normal: +x (y, z), -x (z, y), +y (z, x), -y (x, z), +z (x, y), -z (y, x).
+//   cylinder (axis O's z, `radius` r, `height` h)  "side": u = azimuth (rad, periodic), v = z;
+//       "top" (z = h/2) and "bottom" (z = -h/2): (u, v) = (x, y) for top, (y, x) for bottom.
+//   sphere (radius r)  "surface": u = longitude (rad, periodic), v = latitude in (-pi/2, pi/2),
+//       p = r [cos v cos u, cos v sin u, sin v].
+// Every face reports p_O, inward n_O and the partial derivatives d/du, d/dv of both.
+//
+// Margins: a face's usable domain excludes a band of width `margin` (metres, along the surface)
+// next to its edges (and, on the sphere, the poles). Default: kDefaultMarginFraction times the
+// shape's bounding radius; set_margin() changes it and throws when the margin would empty a face.
+#pragma once
+
+#include "core/model.hpp"
+
+#include <string>
+#include <vector>
+
+namespace regrasp {
+
+inline constexpr double kDefaultMarginFraction = 0.02;
+
+// One point of a planar boundary (all in O).
+struct BoundaryPoint {
+  Vec2 p = Vec2::Zero();
+  Vec2 n = Vec2::Zero();     // inward unit normal
+  Vec2 dp_ds = Vec2::Zero();
+  Vec2 dn_ds = Vec2::Zero();
+};
+
+// A named face and its arc-length interval; [s_lo, s_hi] already excludes the corner margin
+// (s_hi may exceed the perimeter for a face that wraps past s = 0; only the circle's does).
+struct PlanarFace {
+  std::string name;
+  double s_begin = 0.0;  // face start (no margin)
+  double s_end = 0.0;    // face end (no margin)
+  double s_lo = 0.0;     // usable interval: [s_begin + margin, s_end - margin] (circle: whole)
+  double s_hi = 0.0;
+};
+
+class PlanarShape {
+ public:
+  // Throws std::invalid_argument for non-positive sizes, fewer than 3 polygon vertices, a
+  // polygon that is not strictly convex and counter-clockwise, or a spatial shape type.
+  explicit PlanarShape(const ShapeSpec& spec);
+
+  ShapeType type() const { return type_; }
+  double perimeter() const { return perimeter_; }
+  double bounding_radius() const { return bounding_radius_; }  // max |p_O| on the boundary
+  double margin() const { return margin_; }
+  void set_margin(double margin);
+
+  BoundaryPoint eval(double s) const;
+  const std::vector<PlanarFace>& faces() const { return faces_; }
+  const PlanarFace& face(const std::string& name) const;  // throws std::out_of_range
+  int face_index_at(double s) const;                      // face containing s (wrapped)
+  // True when s lies in the usable (margin-free) part of some face.
+  bool usable(double s) const;
+
+  // Signed distance from p_O to the boundary: negative inside, zero on, positive outside.
+  double signed_distance(const Eigen::Ref<const Vec2>& p_O) const;
+  double boundary_distance(const Eigen::Ref<const Vec2>& p_O) const;  // |signed_distance|
+  bool inside(const Eigen::Ref<const Vec2>& p_O) const { return signed_distance(p_O) < 0.0; }
+  // Arc length of the boundary point nearest to p_O (for p_O = O on a circle: s = 0).
+  double project(const Eigen::Ref<const Vec2>& p_O) const;
+
+  // Polygon vertices (box: its corners, CCW from s = 0); empty for the circle.
+  const std::vector<Vec2>& vertices() const { return vertices_; }
+  double radius() const { return radius_; }
+
+ private:
+  double wrap(double s) const;
+  void build_faces();
+
+  ShapeType type_;
+  double radius_ = 0.0;
+  std::vector<Vec2> vertices_;
+  std::vector<double> s_vertex_;  // arc length at each vertex, plus perimeter at the end
+  std::vector<std::string> names_;
+  std::vector<PlanarFace> faces_;
+  double perimeter_ = 0.0;
+  double bounding_radius_ = 0.0;
+  double margin_ = 0.0;
+};
+
+// One point of a spatial face (all in O).
+struct SurfacePoint {
+  Vec3 p = Vec3::Zero();
+  Vec3 n = Vec3::Zero();  // inward unit normal
+  Vec3 dp_du = Vec3::Zero();
+  Vec3 dp_dv = Vec3::Zero();
+  Vec3 dn_du = Vec3::Zero();
+  Vec3 dn_dv = Vec3::Zero();
+};
+
+// Face parameter domain. Rectangular faces: [u_lo, u_hi] x [v_lo, v_hi] (u periodic for the
+// cylinder side and the sphere). Disk faces (cylinder caps): u^2 + v^2 <= disk_radius^2.
+// The *_lo/_hi and disk_radius are the usable domain, already shrunk by the margin.
+struct SpatialFace {
+  std::string name;
+  bool disk = false;
+  bool u_periodic = false;
+  double u_lo = 0.0, u_hi = 0.0, v_lo = 0.0, v_hi = 0.0;
+  double disk_radius = 0.0;
+};
+
+struct SurfaceCoord {
+  int face = -1;
+  double u = 0.0;
+  double v = 0.0;
+};
+
+class SpatialShape {
+ public:
+  // Throws std::invalid_argument for non-positive sizes or a planar shape type.
+  explicit SpatialShape(const ShapeSpec& spec);
+
+  ShapeType type() const { return type_; }
+  double bounding_radius() const { return bounding_radius_; }
+  double margin() const { return margin_; }
+  void set_margin(double margin);
+
+  const std::vector<SpatialFace>& faces() const { return faces_; }
+  int face_index(const std::string& name) const;  // throws std::out_of_range
+
+  // Throws std::out_of_range for a bad face index. (u, v) need not be in the usable domain.
+  SurfacePoint eval(int face, double u, double v) const;
+  bool usable(const SurfaceCoord& c) const;
+
+  double signed_distance(const Eigen::Ref<const Vec3>& p_O) const;
+  double boundary_distance(const Eigen::Ref<const Vec3>& p_O) const;
+  bool inside(const Eigen::Ref<const Vec3>& p_O) const { return signed_distance(p_O) < 0.0; }
+  // Face and parameters of the surface point nearest to p_O (ties broken by face order).
+  SurfaceCoord project(const Eigen::Ref<const Vec3>& p_O) const;
+
+  const Vec3& half_size() const { return half_; }  // box
+  double radius() const { return radius_; }
+  double height() const { return height_; }
+
+ private:
+  void build_faces();
+
+  ShapeType type_;
+  Vec3 half_ = Vec3::Zero();
+  double radius_ = 0.0;
+  double height_ = 0.0;
+  double bounding_radius_ = 0.0;
+  double margin_ = 0.0;
+  std::vector<SpatialFace> faces_;
+};
+
+}  // namespace regrasp
