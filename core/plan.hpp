@@ -1,0 +1,168 @@
+// The time-indexed plan: what `regrasp plan` produces and `regrasp replay` / `regrasp export`
+// consume. It mirrors the plan file of ../shared/spec/FORMATS.md ("Plan file", format
+// "regrasp-plan/1") field for field; core/io/plan_io.hpp reads and writes it.
+//
+// File layout (required fields unless marked optional; SI units, radians, `_deg` in degrees):
+//
+//   format       "regrasp-plan/1"
+//   task         the task file it was planned from, embedded as a JSON object (FORMATS.md,
+//                "Task file"); kept verbatim. Its `dimension` (default 2) fixes the pose layout.
+//   joint_names  ["<finger>/q1", "<finger>/q2", ...] for every finger of the hand, in hand order
+//                (planar fingers have 2 joints, spatial 3). Every per-joint array below is in this
+//                order and has this length.
+//   events       [{t, phi_deg, release, regrasp, contact, mu_T_before, mu_T_after}]: at time t
+//                (object angle phi_deg from the start orientation) finger `release` lets go and
+//                finger `regrasp` takes hold at body-fixed point `contact` ([x, y] planar,
+//                [x, y, z] spatial). mu_T_before is the measure of the grasp that ends there
+//                (under the weights of the phase that ends), mu_T_after that of the grasp that
+//                starts (under the weights of the phase that starts): the left and right limits
+//                of samples[].mu_T at t. Increasing t.
+//   phases       [{t_start, t_end, fingers, contacts, weights}]: during [t_start, t_end) the
+//                fingers `fingers` (names) hold the object at the body-fixed `contacts` (one per
+//                finger), with task weights `weights` (diagonal of T, one per component of x_O).
+//                t_start < t_end; phases do not overlap and come in time order. The last phase
+//                is closed: [t_start, t_end].
+//   samples      [{t, pose, q, qd, qdd, tau, contact_forces, mu_T, transit?}] at a fixed rate,
+//                strictly increasing t >= 0:
+//                  pose            planar [x, y, phi]; spatial {position [x, y, z],
+//                                  quaternion [w, x, y, z]} (as in the grasp file)
+//                  q, qd, qdd      joint positions, velocities, accelerations (joint_names order)
+//                  tau             joint torques (joint_names order): inverse dynamics of eq. (2),
+//                                  tau = M_H q'' + h_H + g_H + J^T f_C
+//                  contact_forces  [{finger, force, normal?}] one per finger in contact: force of
+//                                  the finger on the object in U ([fx, fy] or [fx, fy, fz]);
+//                                  optional `normal`, the inward unit surface normal in U (the
+//                                  viewer draws the friction cone about it)
+//                  mu_T            the task-oriented measure of the current grasp, eq. (19),
+//                                  in [0, 1]. A sample at an event's t belongs to the grasp
+//                                  that starts there.
+//                  transit         optional: names of the fingers out of contact that are moving
+//                                  (approaching a regrasp or retreating after a release). A finger
+//                                  neither in contact_forces nor in transit is idle.
+//   summary      {min_mu_T, mean_mu_T, planning_seconds, and optionally regrasps (count),
+//                duration (s), sample_rate (Hz), status (string), planner (object: free-form
+//                statistics of the planner, kept verbatim)}
+//
+// No NaN or infinity anywhere: the reader rejects one and the writer refuses to write one.
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace regrasp {
+
+inline constexpr const char* kPlanFormat = "regrasp-plan/1";
+
+// Object pose of one sample. Planar: position (x, y, 0) and phi. Spatial: position and the unit
+// quaternion [w, x, y, z] exactly as read (not renormalised, so that a file round-trips).
+struct PlanPose {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double phi = 0.0;
+  Eigen::Vector4d quaternion = Eigen::Vector4d(1.0, 0.0, 0.0, 0.0);  // [w, x, y, z]
+
+  bool operator==(const PlanPose& o) const {
+    return position == o.position && phi == o.phi && quaternion == o.quaternion;
+  }
+};
+
+struct PlanContactForce {
+  std::string finger;
+  Eigen::VectorXd force;                  // size dimension, in U
+  std::optional<Eigen::VectorXd> normal;  // inward unit normal in U
+
+  bool operator==(const PlanContactForce& o) const {
+    return finger == o.finger && force == o.force && normal == o.normal;
+  }
+};
+
+struct PlanSample {
+  double t = 0.0;
+  PlanPose pose;
+  Eigen::VectorXd q, qd, qdd, tau;  // size joint_names
+  std::vector<PlanContactForce> contact_forces;
+  double mu_T = 0.0;
+  std::optional<std::vector<std::string>> transit;
+
+  bool operator==(const PlanSample& o) const {
+    return t == o.t && pose == o.pose && q == o.q && qd == o.qd && qdd == o.qdd && tau == o.tau &&
+           contact_forces == o.contact_forces && mu_T == o.mu_T && transit == o.transit;
+  }
+};
+
+struct PlanEvent {
+  double t = 0.0;
+  double phi_deg = 0.0;
+  std::string release;
+  std::string regrasp;
+  Eigen::VectorXd contact;  // body-fixed, size dimension
+  double mu_T_before = 0.0;
+  double mu_T_after = 0.0;
+
+  bool operator==(const PlanEvent& o) const {
+    return t == o.t && phi_deg == o.phi_deg && release == o.release && regrasp == o.regrasp &&
+           contact == o.contact && mu_T_before == o.mu_T_before && mu_T_after == o.mu_T_after;
+  }
+};
+
+struct PlanPhase {
+  double t_start = 0.0;
+  double t_end = 0.0;
+  std::vector<std::string> fingers;
+  std::vector<Eigen::VectorXd> contacts;  // body-fixed, one per finger
+  Eigen::VectorXd weights;                // size pose_dim
+
+  bool operator==(const PlanPhase& o) const {
+    return t_start == o.t_start && t_end == o.t_end && fingers == o.fingers &&
+           contacts == o.contacts && weights == o.weights;
+  }
+};
+
+struct PlanSummary {
+  double min_mu_T = 0.0;
+  double mean_mu_T = 0.0;
+  double planning_seconds = 0.0;
+  std::optional<int> regrasps;
+  std::optional<double> duration;
+  std::optional<double> sample_rate;
+  std::optional<std::string> status;
+  std::optional<nlohmann::json> planner;  // free-form object
+
+  bool operator==(const PlanSummary& o) const {
+    return min_mu_T == o.min_mu_T && mean_mu_T == o.mean_mu_T &&
+           planning_seconds == o.planning_seconds && regrasps == o.regrasps &&
+           duration == o.duration && sample_rate == o.sample_rate && status == o.status &&
+           planner == o.planner;
+  }
+};
+
+struct Plan {
+  std::string format = kPlanFormat;
+  nlohmann::json task = nlohmann::json::object();  // embedded task file, verbatim
+  int dimension = 2;                               // from task.dimension (default 2)
+  std::vector<std::string> joint_names;
+  std::vector<PlanEvent> events;
+  std::vector<PlanPhase> phases;
+  std::vector<PlanSample> samples;
+  PlanSummary summary;
+
+  int pose_dim() const { return dimension == 2 ? 3 : 6; }
+  // Finger names in hand order, from joint_names ("<finger>/q<i>" prefixes, first appearance).
+  std::vector<std::string> finger_names() const;
+
+  bool operator==(const Plan& o) const {
+    return format == o.format && task == o.task && dimension == o.dimension &&
+           joint_names == o.joint_names && events == o.events && phases == o.phases &&
+           samples == o.samples && summary == o.summary;
+  }
+};
+
+// The joint names FORMATS.md's plan file uses for a hand: "<finger>/q1", "<finger>/q2", ...
+// for every finger in hand order. `dofs[i]` is finger i's joint count.
+std::vector<std::string> plan_joint_names(const std::vector<std::string>& fingers,
+                                          const std::vector<int>& dofs);
+
+}  // namespace regrasp
