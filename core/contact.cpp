@@ -1,0 +1,451 @@
+#include "core/contact.hpp"
+
+#include "core/shape.hpp"
+
+#include <Eigen/Dense>
+
+extern "C" {
+#include <libqhull_r/qhull_ra.h>
+}
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace regrasp {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kUnitNormalTolerance = 1e-9;
+
+void check_params(const ConeParams& p) {
+  if (!(p.mu >= 0.0) || !std::isfinite(p.mu))
+    throw std::invalid_argument("friction cone: expected mu >= 0, found " + std::to_string(p.mu));
+  if (!(p.f_min >= 0.0) || !std::isfinite(p.f_min))
+    throw std::invalid_argument("friction cone: expected f_min >= 0, found " + std::to_string(p.f_min));
+  if (p.model == ConeModel::Pyramid && p.pyramid_sides < 3)
+    throw std::invalid_argument("friction pyramid: expected at least 3 sides, found " +
+                                std::to_string(p.pyramid_sides));
+}
+
+void check_normal(const Eigen::Ref<const Eigen::VectorXd>& n) {
+  if (n.size() != 2 && n.size() != 3)
+    throw std::invalid_argument("contact normal: expected 2 or 3 components, found " +
+                                std::to_string(n.size()));
+  if (!n.allFinite() || std::abs(n.norm() - 1.0) > kUnitNormalTolerance)
+    throw std::invalid_argument("contact normal: expected a unit vector");
+}
+
+// One linear margin term w.f - o of a contact.
+struct Row {
+  Eigen::Vector3d w = Eigen::Vector3d::Zero();
+  double o = 0.0;
+};
+
+// Linear terms of the exact planar cone, of the inscribed pyramid, or (spatial second-order) the
+// normal term plus the facets for the tangent directions `dirs`.
+void linear_rows(const Eigen::VectorXd& n, const ConeParams& p, const std::vector<Vec3>& dirs,
+                 std::vector<Row>& rows) {
+  const int c = static_cast<int>(n.size());
+  Row normal;
+  normal.w.head(c) = n;
+  normal.o = p.f_min;
+  rows.push_back(normal);
+  if (c == 2) {
+    const Vec2 tau(-n.y(), n.x());
+    const double s = std::sqrt(1.0 + p.mu * p.mu);
+    for (double sign : {-1.0, 1.0}) {
+      Row r;
+      r.w.head(2) = (p.mu * n + sign * tau) / s;
+      rows.push_back(r);
+    }
+    return;
+  }
+  const Vec3 n3 = n;
+  if (p.model == ConeModel::Pyramid) {
+    Vec3 t1, t2;
+    tangent_basis(n3, t1, t2);
+    const int m = p.pyramid_sides;
+    const double mc = p.mu * std::cos(kPi / m);
+    const double s = std::sqrt(1.0 + mc * mc);
+    for (int j = 0; j < m; ++j) {
+      const double a = (2 * j + 1) * kPi / m;
+      const Vec3 d = std::cos(a) * t1 + std::sin(a) * t2;
+      Row r;
+      r.w = (mc * n3 - d) / s;
+      rows.push_back(r);
+    }
+    return;
+  }
+  const double s = std::sqrt(1.0 + p.mu * p.mu);
+  for (const Vec3& u : dirs) {
+    Row r;
+    r.w = (p.mu * n3 - u) / s;
+    rows.push_back(r);
+  }
+}
+
+}  // namespace
+
+void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2) {
+  int axis = 0;
+  n.cwiseAbs().minCoeff(&axis);
+  t1 = Vec3::Unit(axis).cross(n).normalized();
+  t2 = n.cross(t1);
+}
+
+double cone_margin(const Eigen::Ref<const Eigen::VectorXd>& f, const Eigen::Ref<const Eigen::VectorXd>& n,
+                   const ConeParams& params, Eigen::Ref<Eigen::VectorXd> grad) {
+  check_params(params);
+  check_normal(n);
+  if (f.size() != n.size() || grad.size() != n.size())
+    throw std::invalid_argument("cone_margin: force, normal and gradient sizes differ");
+  if (!f.allFinite()) throw std::invalid_argument("cone_margin: force is not finite");
+  const double fn = f.dot(n);
+  // Normal term f.n - f_min.
+  double best = fn - params.f_min;
+  grad = n;
+  if (n.size() == 3 && params.model == ConeModel::Pyramid) {
+    std::vector<Row> rows;
+    linear_rows(n, params, {}, rows);
+    for (std::size_t i = 1; i < rows.size(); ++i) {
+      const double v = rows[i].w.dot(f) - rows[i].o;
+      if (v < best) {
+        best = v;
+        grad = rows[i].w;
+      }
+    }
+    return best;
+  }
+  // Lateral term (mu f_n - |f_t|) / sqrt(1 + mu^2) (planar: |f_t| = |f.tau|, the smaller of the
+  // two linear inequalities).
+  const Eigen::VectorXd ft = f - fn * n;
+  const double ftn = ft.norm();
+  const double s = std::sqrt(1.0 + params.mu * params.mu);
+  const double lateral = (params.mu * fn - ftn) / s;
+  if (lateral < best) {
+    best = lateral;
+    if (ftn > 0.0) {
+      grad = (params.mu * n - ft / ftn) / s;
+    } else {
+      grad = params.mu * n / s;
+    }
+  }
+  return best;
+}
+
+double cone_margin(const Eigen::Ref<const Eigen::VectorXd>& f, const Eigen::Ref<const Eigen::VectorXd>& n,
+                   const ConeParams& params) {
+  Eigen::VectorXd g(n.size());
+  return cone_margin(f, n, params, g);
+}
+
+GraspMargin grasp_margin(const Eigen::Ref<const Eigen::VectorXd>& f_C,
+                         const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& params) {
+  const int c = static_cast<int>(normals.rows()), K = static_cast<int>(normals.cols());
+  if (f_C.size() != c * K)
+    throw std::invalid_argument("grasp_margin: expected " + std::to_string(c * K) +
+                                " force components, found " + std::to_string(f_C.size()));
+  GraspMargin out;
+  out.margin = std::numeric_limits<double>::infinity();
+  out.gradient = Eigen::VectorXd::Zero(c * K);
+  Eigen::VectorXd g(c);
+  for (int k = 0; k < K; ++k) {
+    const double m = cone_margin(f_C.segment(k * c, c), normals.col(k), params, g);
+    if (m < out.margin) {
+      out.margin = m;
+      out.contact = k;
+      out.gradient.setZero();
+      out.gradient.segment(k * c, c) = g;
+    }
+  }
+  if (K == 0) out.margin = 0.0;
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Dense simplex (Bland's rule).
+
+bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
+                     const Eigen::Ref<const Eigen::VectorXd>& c, Eigen::VectorXd& x, double& value) {
+  const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols());
+  if (b.size() != m || c.size() != n) throw std::invalid_argument("solve_lp_nonneg: size mismatch");
+  if (!A.allFinite() || !b.allFinite() || !c.allFinite())
+    throw std::invalid_argument("solve_lp_nonneg: non-finite data");
+  if ((b.array() < 0.0).any()) throw std::invalid_argument("solve_lp_nonneg: expected b >= 0");
+  // Tableau [A I b; -c 0 0]; reduced costs in the last row.
+  Eigen::MatrixXd T = Eigen::MatrixXd::Zero(m + 1, n + m + 1);
+  T.topLeftCorner(m, n) = A;
+  T.block(0, n, m, m).setIdentity();
+  T.topRightCorner(m, 1) = b;
+  T.bottomLeftCorner(1, n) = -c.transpose();
+  std::vector<int> basis(m);
+  for (int i = 0; i < m; ++i) basis[i] = n + i;
+  // Pivot tolerance: data here are O(1) after the caller's scaling; 1e-11 is far above round-off
+  // of a few hundred pivots and far below any coefficient of interest.
+  const double eps = 1e-11 * std::max(1.0, A.cwiseAbs().maxCoeff());
+  const int max_pivots = 100000;  // Bland's rule terminates; this only guards invariants
+  for (int it = 0; it < max_pivots; ++it) {
+    int enter = -1;
+    for (int j = 0; j < n + m; ++j)
+      if (T(m, j) < -eps) {
+        enter = j;
+        break;
+      }
+    if (enter < 0) {
+      x = Eigen::VectorXd::Zero(n);
+      for (int i = 0; i < m; ++i)
+        if (basis[i] < n) x[basis[i]] = T(i, n + m);
+      value = T(m, n + m);
+      return true;
+    }
+    int leave = -1;
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < m; ++i) {
+      if (T(i, enter) <= eps) continue;
+      const double ratio = T(i, n + m) / T(i, enter);
+      if (leave < 0) {
+        best = ratio;
+        leave = i;
+        continue;
+      }
+      const double tie = 1e-14 * std::max(1.0, std::abs(best));
+      if (ratio < best - tie || (ratio <= best + tie && basis[i] < basis[leave])) {
+        best = std::min(best, ratio);
+        leave = i;
+      }
+    }
+    if (leave < 0) return false;  // unbounded
+    T.row(leave) /= T(leave, enter);
+    for (int i = 0; i <= m; ++i)
+      if (i != leave && T(i, enter) != 0.0) T.row(i) -= T(i, enter) * T.row(leave);
+    basis[leave] = enter;
+  }
+  throw std::runtime_error("solve_lp_nonneg: pivot limit reached (internal error)");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Holding.
+
+HoldingResult solve_holding(const Eigen::Ref<const Eigen::VectorXd>& f_m, const Eigen::Ref<const Eigen::MatrixXd>& E,
+                            const Eigen::Ref<const Eigen::MatrixXd>& normals, const HoldingOptions& options) {
+  const ConeParams& p = options.cone;
+  check_params(p);
+  const int c = static_cast<int>(normals.rows()), K = static_cast<int>(normals.cols());
+  if (c != 2 && c != 3) throw std::invalid_argument("solve_holding: normals must have 2 or 3 rows");
+  if (f_m.size() != c * K || E.rows() != c * K)
+    throw std::invalid_argument("solve_holding: expected f_m and E with " + std::to_string(c * K) +
+                                " rows, found " + std::to_string(f_m.size()) + " and " +
+                                std::to_string(E.rows()));
+  if (!f_m.allFinite() || !E.allFinite()) throw std::invalid_argument("solve_holding: non-finite input");
+  for (int k = 0; k < K; ++k) check_normal(normals.col(k));
+  const int r = static_cast<int>(E.cols());
+
+  HoldingResult res;
+  const double scale = std::max({f_m.norm(), p.f_min, 1.0});
+  res.lambda_bound = options.lambda_bound > 0.0 ? options.lambda_bound : kLambdaBoundFactor * scale;
+  const double L = res.lambda_bound;
+  res.tolerance = options.tolerance > 0.0 ? options.tolerance
+                                          : kHoldingRelTolerance * std::max(scale, L);
+  const double tol = res.tolerance;
+
+  auto finish = [&](const Eigen::VectorXd& lambda, double upper) {
+    res.lambda = lambda;
+    res.f_C = f_m + E * lambda;
+    const GraspMargin gm = grasp_margin(res.f_C, normals, p);
+    res.margin = gm.margin;
+    res.limiting_contact = gm.contact;
+    res.upper_bound = std::max(upper, res.margin);
+    res.holding = res.margin >= -tol;
+    res.at_bound = r > 0 && lambda.cwiseAbs().maxCoeff() >= L * (1.0 - 1e-9);
+  };
+  if (r == 0) {
+    finish(Eigen::VectorXd::Zero(0), -std::numeric_limits<double>::infinity());
+    return res;
+  }
+
+  const bool second_order = c == 3 && p.model == ConeModel::SecondOrder;
+  std::vector<std::vector<Vec3>> dirs(K);
+  if (second_order) {
+    for (int k = 0; k < K; ++k) {
+      Vec3 t1, t2;
+      tangent_basis(normals.col(k), t1, t2);
+      dirs[k] = {t1, -t1, t2, -t2};
+    }
+  }
+  const double s_mu = std::sqrt(1.0 + p.mu * p.mu);
+  Eigen::VectorXd best_lambda = Eigen::VectorXd::Zero(r);
+  double best_margin = -std::numeric_limits<double>::infinity();
+  double upper = std::numeric_limits<double>::infinity();
+  res.converged = false;
+  for (int round = 0; round < std::max(1, options.max_rounds); ++round) {
+    // Linear terms g_i(lambda) = a_i.lambda + c_i,  a_i = E_k^T w_i,  c_i = w_i.f_m,k - o_i.
+    std::vector<Eigen::VectorXd> a;
+    std::vector<double> cc;
+    for (int k = 0; k < K; ++k) {
+      std::vector<Row> rows;
+      linear_rows(normals.col(k), p, dirs[k], rows);
+      for (const Row& row : rows) {
+        a.push_back(E.middleRows(k * c, c).transpose() * row.w.head(c));
+        cc.push_back(row.w.head(c).dot(f_m.segment(k * c, c)) - row.o);
+      }
+    }
+    // Shift lambda = mu - L 1 (mu in [0, 2L]) and t = tau - B with B chosen so that mu = 0,
+    // tau = 0 is feasible (b >= 1): rows  tau - a_i.mu <= c_i - L a_i.1 + B,  mu_j <= 2L.
+    const int mr = static_cast<int>(a.size());
+    double B = 1.0;
+    for (int i = 0; i < mr; ++i) B = std::max(B, L * a[i].lpNorm<1>() - cc[i] + 1.0);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(mr + r, r + 1);
+    Eigen::VectorXd b(mr + r), obj = Eigen::VectorXd::Zero(r + 1);
+    for (int i = 0; i < mr; ++i) {
+      A.row(i).head(r) = -a[i].transpose();
+      A(i, r) = 1.0;
+      b[i] = cc[i] - L * a[i].sum() + B;
+    }
+    for (int j = 0; j < r; ++j) {
+      A(mr + j, j) = 1.0;
+      b[mr + j] = 2.0 * L;
+    }
+    obj[r] = 1.0;
+    Eigen::VectorXd x;
+    double value = 0.0;
+    if (!solve_lp_nonneg(A, b, obj, x, value))
+      throw std::runtime_error("solve_holding: bounded LP reported unbounded (internal error)");
+    ++res.rounds;
+    const Eigen::VectorXd lambda = x.head(r).array() - L;
+    const double t_lp = x[r] - B;
+    upper = std::min(upper, t_lp);
+    const Eigen::VectorXd f = f_m + E * lambda;
+    const double m = grasp_margin(f, normals, p).margin;
+    if (m > best_margin) {
+      best_margin = m;
+      best_lambda = lambda;
+    }
+    if (!second_order || upper - best_margin <= tol) {
+      res.converged = true;
+      break;
+    }
+    // Cutting planes at u = f_t / |f_t| for the contacts whose lateral margin is short of t_lp.
+    bool added = false;
+    for (int k = 0; k < K; ++k) {
+      const Vec3 fk = f.segment(k * c, c);
+      const Vec3 nk = normals.col(k);
+      const Vec3 ft = fk - fk.dot(nk) * nk;
+      const double lateral = (p.mu * fk.dot(nk) - ft.norm()) / s_mu;
+      if (lateral < t_lp - 0.5 * tol && ft.norm() > 0.0) {
+        dirs[k].push_back(ft.normalized());
+        added = true;
+      }
+    }
+    if (!added) {
+      res.converged = true;  // no cone is short of the LP value: the gap is round-off
+      break;
+    }
+  }
+  finish(best_lambda, upper);
+  return res;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Force closure.
+
+Eigen::MatrixXd cone_edge_wrenches(const Eigen::Ref<const Eigen::MatrixXd>& points,
+                                   const Eigen::Ref<const Eigen::MatrixXd>& normals,
+                                   const ForceClosureOptions& o) {
+  const int c = static_cast<int>(normals.rows()), K = static_cast<int>(normals.cols());
+  if ((c != 2 && c != 3) || points.rows() != c || points.cols() != K)
+    throw std::invalid_argument("cone_edge_wrenches: expected points and normals of equal size c x K, c = 2 or 3");
+  if (!(o.mu >= 0.0) || !std::isfinite(o.mu)) throw std::invalid_argument("force closure: expected mu >= 0");
+  if (!(o.characteristic_length > 0.0) || !std::isfinite(o.characteristic_length))
+    throw std::invalid_argument("force closure: expected a characteristic length > 0");
+  if (c == 3 && o.cone_edges < 3) throw std::invalid_argument("force closure: expected cone_edges >= 3");
+  if (!points.allFinite()) throw std::invalid_argument("force closure: contact points are not finite");
+  for (int k = 0; k < K; ++k) check_normal(normals.col(k));
+  const double rho = o.characteristic_length;
+  if (c == 2) {
+    Eigen::MatrixXd w(3, 2 * K);
+    for (int k = 0; k < K; ++k) {
+      const Vec2 n = normals.col(k), a = points.col(k);
+      const Vec2 tau(-n.y(), n.x());
+      for (int e = 0; e < 2; ++e) {
+        const Vec2 f = n + (e == 0 ? 1.0 : -1.0) * o.mu * tau;
+        w.col(2 * k + e) << f, (a.x() * f.y() - a.y() * f.x()) / rho;
+      }
+    }
+    return w;
+  }
+  const int m = o.cone_edges;
+  Eigen::MatrixXd w(6, m * K);
+  for (int k = 0; k < K; ++k) {
+    const Vec3 n = normals.col(k), a = points.col(k);
+    Vec3 t1, t2;
+    tangent_basis(n, t1, t2);
+    for (int j = 0; j < m; ++j) {
+      const double ang = 2.0 * kPi * j / m;
+      const Vec3 f = n + o.mu * (std::cos(ang) * t1 + std::sin(ang) * t2);
+      w.col(m * k + j) << f, a.cross(f) / rho;
+    }
+  }
+  return w;
+}
+
+ForceClosureResult hull_epsilon(const Eigen::Ref<const Eigen::MatrixXd>& points) {
+  ForceClosureResult res;
+  const int dim = static_cast<int>(points.rows()), count = static_cast<int>(points.cols());
+  res.wrenches = count;
+  if (!points.allFinite()) throw std::invalid_argument("hull_epsilon: points are not finite");
+  if (dim < 2 || count < dim + 1) return res;  // Degenerate
+  std::vector<coordT> coords(static_cast<std::size_t>(dim) * count);
+  for (int j = 0; j < count; ++j)
+    for (int i = 0; i < dim; ++i) coords[static_cast<std::size_t>(j) * dim + i] = points(i, j);
+  // Qhull writes diagnostics to errfile (stderr when null): send them to a sink.
+  FILE* sink = std::fopen("/dev/null", "w");
+  if (!sink) sink = std::tmpfile();
+  qhT qh_storage;
+  qhT* qh = &qh_storage;
+  qh_zero(qh, sink);
+  char flags[] = "qhull Qt";
+  const int exitcode = qh_new_qhull(qh, dim, count, coords.data(), False, flags, nullptr, sink);
+  if (exitcode == 0) {
+    double eps = std::numeric_limits<double>::infinity();
+    int facets = 0;
+    facetT* facet;
+    FORALLfacets {
+      // Outward unit normal: normal.x + offset <= 0 inside, so -offset is the origin's distance.
+      eps = std::min(eps, -static_cast<double>(facet->offset));
+      ++facets;
+    }
+    res.facets = facets;
+    if (facets > 0 && std::isfinite(eps)) {
+      res.epsilon = eps;
+      // Strictly inside: a positive distance above round-off of the hull (Qhull's own
+      // distance-round-off estimate, qh->DISTround).
+      res.code = eps > std::max(static_cast<double>(qh->DISTround), 1e-12) ? ClosureCode::Closure
+                                                                          : ClosureCode::NotClosure;
+    }
+  }
+  qh_freeqhull(qh, !qh_ALL);
+  int curlong = 0, totlong = 0;
+  qh_memfreeshort(qh, &curlong, &totlong);
+  if (sink) std::fclose(sink);
+  return res;
+}
+
+ForceClosureResult force_closure(const Eigen::Ref<const Eigen::MatrixXd>& points,
+                                 const Eigen::Ref<const Eigen::MatrixXd>& normals,
+                                 const ForceClosureOptions& options) {
+  return hull_epsilon(cone_edge_wrenches(points, normals, options));
+}
+
+double characteristic_length(const ShapeSpec& shape, int dimension) {
+  if (dimension == 2) return PlanarShape(shape).bounding_radius();
+  if (dimension == 3) return SpatialShape(shape).bounding_radius();
+  throw std::invalid_argument("characteristic_length: expected dimension 2 or 3");
+}
+
+}  // namespace regrasp
