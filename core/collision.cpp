@@ -1,0 +1,231 @@
+#include "core/collision.hpp"
+
+#include <boost/geometry.hpp>
+#include <boost/geometry/geometries/point_xy.hpp>
+#include <boost/geometry/geometries/polygon.hpp>
+#include <boost/geometry/geometries/segment.hpp>
+
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/distance.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+namespace regrasp {
+
+namespace bg = boost::geometry;
+
+namespace {
+
+using BPoint = bg::model::d2::point_xy<double>;
+using BSegment = bg::model::segment<BPoint>;
+using BPolygon = bg::model::polygon<BPoint, false /* counter-clockwise */>;
+
+BPoint bp(const Vec2& p) { return BPoint(p.x(), p.y()); }
+
+// Separating-axis penetration depth of segment [a, b] into a convex CCW polygon (> 0 when they
+// overlap): the smallest overlap of their projections over the polygon's edge normals and the
+// segment's normal.
+double sat_depth(const Vec2& a, const Vec2& b, const std::vector<Vec2>& poly) {
+  std::vector<Vec2> axes;
+  for (std::size_t i = 0; i < poly.size(); ++i) {
+    const Vec2 e = poly[(i + 1) % poly.size()] - poly[i];
+    axes.emplace_back(Vec2(e.y(), -e.x()).normalized());
+  }
+  if ((b - a).norm() > 0.0) axes.emplace_back(Vec2(-(b - a).y(), (b - a).x()).normalized());
+  double depth = std::numeric_limits<double>::infinity();
+  for (const Vec2& u : axes) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const Vec2& v : poly) {
+      lo = std::min(lo, u.dot(v));
+      hi = std::max(hi, u.dot(v));
+    }
+    const double s0 = std::min(u.dot(a), u.dot(b)), s1 = std::max(u.dot(a), u.dot(b));
+    depth = std::min(depth, std::min(hi - s0, s1 - lo));
+  }
+  return depth;
+}
+
+// Planar signed distance of segment [a, b] (object frame) to the shape, before link radii.
+double planar_segment_object(const Vec2& a, const Vec2& b, const PlanarShape& shape) {
+  const BSegment seg(bp(a), bp(b));
+  if (shape.type() == ShapeType::Circle)
+    return bg::distance(BPoint(0.0, 0.0), seg) - shape.radius();
+  BPolygon poly;
+  for (const Vec2& v : shape.vertices()) bg::append(poly.outer(), bp(v));
+  bg::append(poly.outer(), bp(shape.vertices().front()));
+  if (bg::intersects(seg, poly)) return -std::max(0.0, sat_depth(a, b, shape.vertices()));
+  return bg::distance(seg, poly);
+}
+
+double planar_segment_segment(const Vec2& a0, const Vec2& a1, const Vec2& b0, const Vec2& b1) {
+  const BSegment sa(bp(a0), bp(a1)), sb(bp(b0), bp(b1));
+  if (!bg::intersects(sa, sb)) return bg::distance(sa, sb);
+  const double d = std::min({bg::distance(bp(a0), sb), bg::distance(bp(a1), sb),
+                             bg::distance(bp(b0), sa), bg::distance(bp(b1), sa)});
+  return -d;
+}
+
+// FCL capsule (axis z, centred) placed along [a, b].
+fcl::Transform3d capsule_pose(const Vec3& a, const Vec3& b) {
+  fcl::Transform3d X = fcl::Transform3d::Identity();
+  X.translation() = 0.5 * (a + b);
+  const Vec3 d = b - a;
+  if (d.norm() > 0.0)
+    X.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), d.normalized()).toRotationMatrix();
+  return X;
+}
+
+double fcl_signed_distance(const fcl::CollisionObjectd& o1, const fcl::CollisionObjectd& o2) {
+  fcl::DistanceRequestd req;
+  req.enable_signed_distance = true;
+  req.gjk_solver_type = fcl::GST_LIBCCD;
+  fcl::DistanceResultd res;
+  fcl::distance(&o1, &o2, req, res);
+  double d = res.min_distance;
+  if (d > 0.0) return d;
+  fcl::CollisionRequestd creq(8, true);
+  fcl::CollisionResultd cres;
+  fcl::collide(&o1, &o2, creq, cres);
+  if (!cres.isCollision()) return std::max(d, 0.0);
+  double depth = 0.0;
+  for (std::size_t i = 0; i < cres.numContacts(); ++i)
+    depth = std::max(depth, cres.getContact(i).penetration_depth);
+  return std::min(d, -depth);
+}
+
+std::shared_ptr<fcl::CollisionGeometryd> fcl_object_geometry(const SpatialShape& s) {
+  switch (s.type()) {
+    case ShapeType::Box:
+      return std::make_shared<fcl::Boxd>(2.0 * s.half_size());
+    case ShapeType::Cylinder:
+      return std::make_shared<fcl::Cylinderd>(s.radius(), s.height());
+    default:
+      return std::make_shared<fcl::Sphered>(s.radius());
+  }
+}
+
+}  // namespace
+
+std::vector<LinkCapsule> finger_links(const Finger& finger, const Eigen::Ref<const FingerVec>& q) {
+  if (!q.allFinite()) throw std::invalid_argument("finger_links: joint angles are not finite");
+  FingerKinematics fk;
+  forward_kinematics(finger, q, fk);
+  const int d = finger.dofs();
+  std::vector<LinkCapsule> links(static_cast<std::size_t>(d));
+  for (int i = 0; i < d; ++i) {
+    links[i].a = fk.joint_origin[i];
+    links[i].b = i + 1 < d ? fk.joint_origin[i + 1] : fk.tip;
+    links[i].radius = finger.link_radius;
+  }
+  return links;
+}
+
+ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vector<FingerState>& fingers,
+                          const CollisionOptions& options) {
+  const int nf = static_cast<int>(scene.fingers.size());
+  std::vector<std::vector<LinkCapsule>> links;
+  for (const FingerState& s : fingers) {
+    if (s.finger < 0 || s.finger >= nf)
+      throw std::invalid_argument("clearance: finger index " + std::to_string(s.finger) + " out of range");
+    links.push_back(finger_links(scene.fingers[s.finger], s.q));
+  }
+  ClearanceResult out;
+  auto consider = [&](double c, int sa, int la, int sb, int lb) {
+    if (c < out.clearance) out = ClearanceResult{c, sa, la, sb, lb};
+  };
+  // The part of link l of state i checked against the object (tip exclusion on the distal link).
+  auto object_part = [&](int i, int l, Vec3& a, Vec3& b) {
+    const LinkCapsule& L = links[i][l];
+    a = L.a;
+    b = L.b;
+    if (!fingers[i].in_contact || l + 1 != static_cast<int>(links[i].size())) return true;
+    const double len = (L.b - L.a).norm();
+    const double ex = options.tip_exclusion >= 0.0 ? options.tip_exclusion : kDefaultTipExclusionFraction * len;
+    if (ex >= len) return false;
+    b = L.b - ex * (L.b - L.a) / len;
+    return true;
+  };
+
+  if (scene.dimension == 2) {
+    const PlanarShape shape(scene.object.shape);
+    const Eigen::Rotation2Dd R_UO(pose.phi);
+    const Vec2 p_UO = pose.position.head<2>();
+    auto to_O = [&](const Vec3& p_U) -> Vec2 { return R_UO.inverse() * (p_U.head<2>() - p_UO); };
+    for (std::size_t i = 0; i < links.size(); ++i)
+      for (std::size_t l = 0; l < links[i].size(); ++l) {
+        Vec3 a, b;
+        if (!object_part(static_cast<int>(i), static_cast<int>(l), a, b)) continue;
+        consider(planar_segment_object(to_O(a), to_O(b), shape) - links[i][l].radius,
+                 static_cast<int>(i), static_cast<int>(l), -1, -1);
+      }
+    if (options.finger_finger)
+      for (std::size_t i = 0; i < links.size(); ++i)
+        for (std::size_t j = i + 1; j < links.size(); ++j)
+          for (std::size_t l = 0; l < links[i].size(); ++l)
+            for (std::size_t m = 0; m < links[j].size(); ++m) {
+              const LinkCapsule &A = links[i][l], &B = links[j][m];
+              const double c = planar_segment_segment(A.a.head<2>(), A.b.head<2>(), B.a.head<2>(),
+                                                      B.b.head<2>()) - A.radius - B.radius;
+              consider(c, static_cast<int>(i), static_cast<int>(l), static_cast<int>(j), static_cast<int>(m));
+            }
+    return out;
+  }
+  if (scene.dimension != 3) throw std::invalid_argument("clearance: expected dimension 2 or 3");
+  const SpatialShape shape(scene.object.shape);
+  fcl::Transform3d X_UO = fcl::Transform3d::Identity();
+  X_UO.linear() = pose.R;
+  X_UO.translation() = pose.position;
+  const fcl::CollisionObjectd object(fcl_object_geometry(shape), X_UO);
+  auto capsule = [](const Vec3& a, const Vec3& b, double radius) {
+    const double r = std::max(radius, kMinFclRadius);
+    return fcl::CollisionObjectd(std::make_shared<fcl::Capsuled>(r, (b - a).norm()), capsule_pose(a, b));
+  };
+  for (std::size_t i = 0; i < links.size(); ++i)
+    for (std::size_t l = 0; l < links[i].size(); ++l) {
+      Vec3 a, b;
+      if (!object_part(static_cast<int>(i), static_cast<int>(l), a, b)) continue;
+      const double r = links[i][l].radius;
+      const double added = std::max(r, kMinFclRadius) - r;
+      consider(fcl_signed_distance(capsule(a, b, r), object) + added, static_cast<int>(i),
+               static_cast<int>(l), -1, -1);
+    }
+  if (options.finger_finger)
+    for (std::size_t i = 0; i < links.size(); ++i)
+      for (std::size_t j = i + 1; j < links.size(); ++j)
+        for (std::size_t l = 0; l < links[i].size(); ++l)
+          for (std::size_t m = 0; m < links[j].size(); ++m) {
+            const LinkCapsule &A = links[i][l], &B = links[j][m];
+            const double added = std::max(A.radius, kMinFclRadius) - A.radius +
+                                 std::max(B.radius, kMinFclRadius) - B.radius;
+            consider(fcl_signed_distance(capsule(A.a, A.b, A.radius), capsule(B.a, B.b, B.radius)) + added,
+                     static_cast<int>(i), static_cast<int>(l), static_cast<int>(j), static_cast<int>(m));
+          }
+  return out;
+}
+
+double joint_limit_margin(const Finger& finger, const Eigen::Ref<const FingerVec>& q) {
+  if (finger.joint_limits.empty()) return std::numeric_limits<double>::infinity();
+  if (static_cast<int>(finger.joint_limits.size()) != finger.dofs())
+    throw std::invalid_argument("finger " + finger.name + ": expected " + std::to_string(finger.dofs()) +
+                                " joint limits, found " + std::to_string(finger.joint_limits.size()));
+  double m = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < finger.dofs(); ++i)
+    m = std::min({m, q[i] - finger.joint_limits[i].lo, finger.joint_limits[i].hi - q[i]});
+  return m;
+}
+
+double torque_limit_margin(const Finger& finger, const Eigen::Ref<const FingerVec>& tau) {
+  if (finger.torque_limits.empty()) return std::numeric_limits<double>::infinity();
+  if (static_cast<int>(finger.torque_limits.size()) != finger.dofs())
+    throw std::invalid_argument("finger " + finger.name + ": expected " + std::to_string(finger.dofs()) +
+                                " torque limits, found " + std::to_string(finger.torque_limits.size()));
+  double m = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < finger.dofs(); ++i) m = std::min(m, finger.torque_limits[i] - std::abs(tau[i]));
+  return m;
+}
+
+}  // namespace regrasp

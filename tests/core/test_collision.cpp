@@ -1,0 +1,205 @@
+// Link clearances (Boost.Geometry planar, FCL spatial), tip exclusion and reach limits
+// (core/collision.hpp). Expected distances are worked out by hand from the link geometry.
+#include "core/collision.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace regrasp {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+Finger planar_finger(const Vec2& base, int elbow, double radius = 0.0) {
+  Finger f;
+  f.base = base;
+  f.elbow = elbow;
+  f.planar_links = {PlanarLink{}, PlanarLink{}};  // unit length, mass, inertia
+  f.link_radius = radius;
+  make_planar_chain(f);
+  return f;
+}
+
+// MODEL.md's peg-in-hole hand: bases (-0.5, 0), (0.5, 0), elbows -1 / +1; a 1 x 1.2 box.
+Scene peg_scene(double radius = 0.0) {
+  Scene s;
+  s.dimension = 2;
+  s.fingers = {planar_finger(Vec2(-0.5, 0), -1, radius), planar_finger(Vec2(0.5, 0), 1, radius)};
+  s.object.shape.type = ShapeType::Box;
+  s.object.shape.size = Vec3(1.0, 1.2, 0.0);
+  return s;
+}
+
+FingerState reach(const Scene& s, int finger, const Vec2& tip_U, bool in_contact = true) {
+  FingerState st;
+  st.finger = finger;
+  st.in_contact = in_contact;
+  const IkStatus ik = inverse_kinematics(s.fingers[finger], 2, Vec3(tip_U.x(), tip_U.y(), 0.0), st.q);
+  EXPECT_EQ(ik, IkStatus::Ok);
+  return st;
+}
+
+TEST(CollisionPlanar, PegGraspIsClearWithTipExclusion) {
+  // Object centre (0, 1), tips at (+-0.5, 1.5) on the side faces (MODEL.md reference, y_c 0.5).
+  const Scene s = peg_scene();
+  const Pose pose = Pose::planar(0.0, 1.0, 0.0);
+  const std::vector<FingerState> st = {reach(s, 0, Vec2(-0.5, 1.5)), reach(s, 1, Vec2(0.5, 1.5))};
+  const ClearanceResult r = clearance(s, pose, st);
+  EXPECT_TRUE(r.collision_free());
+  // The nearest part is the end of the truncated distal link: 0.05 m (5% of the unit link) back
+  // from the tip along the link, i.e. 0.05 * (link direction . outward face normal) from the face.
+  const std::vector<LinkCapsule> links = finger_links(s.fingers[0], st[0].q);
+  const Vec3 dir = (links[1].b - links[1].a).normalized();
+  EXPECT_NEAR(r.clearance, 0.05 * dir.x(), 1e-12);
+  EXPECT_EQ(r.state_b, -1);
+  // Without the exclusion the touching tip is a contact: clearance 0.
+  CollisionOptions none;
+  none.tip_exclusion = 0.0;
+  EXPECT_NEAR(clearance(s, pose, st, none).clearance, 0.0, 1e-12);
+  // The same result with the object rotated by 90 deg and the box swapped accordingly.
+  Scene s90 = s;
+  s90.object.shape.size = Vec3(1.2, 1.0, 0.0);
+  EXPECT_NEAR(clearance(s90, Pose::planar(0.0, 1.0, 90 * kDeg), st).clearance, r.clearance, 1e-12);
+}
+
+TEST(CollisionPlanar, DistalLinkThroughObjectIsCaught) {
+  // The left finger reaching the right face passes through the object.
+  const Scene s = peg_scene();
+  const std::vector<FingerState> st = {reach(s, 0, Vec2(0.5, 1.5))};
+  const ClearanceResult r = clearance(s, Pose::planar(0.0, 1.0, 0.0), st);
+  EXPECT_FALSE(r.collision_free());
+  EXPECT_LT(r.clearance, -0.05);
+}
+
+TEST(CollisionPlanar, PenetrationDepthAndCapsuleRadius) {
+  // A straight finger from (-2, 0) along +x ends at the centre of a unit box: its distal link
+  // covers x in [-1, 0]; the smallest translation that frees it is 0.5 (up, down or left).
+  Scene s = peg_scene();
+  s.object.shape.size = Vec3(1.0, 1.0, 0.0);
+  s.fingers = {planar_finger(Vec2(-2.0, 0.0), 1)};
+  FingerState st;
+  st.finger = 0;
+  st.in_contact = false;
+  EXPECT_NEAR(clearance(s, Pose::planar(0, 0, 0), {st}).clearance, -0.5, 1e-12);
+  // Moved 0.2 m left of the box: clearance 0.2; a 0.05 capsule radius takes 0.05 off.
+  EXPECT_NEAR(clearance(s, Pose::planar(0.7, 0, 0), {st}).clearance, 0.2, 1e-12);
+  s.fingers[0].link_radius = 0.05;
+  EXPECT_NEAR(clearance(s, Pose::planar(0.7, 0, 0), {st}).clearance, 0.15, 1e-12);
+}
+
+TEST(CollisionPlanar, CircleObject) {
+  Scene s = peg_scene();
+  s.object.shape = ShapeSpec{};
+  s.object.shape.type = ShapeType::Circle;
+  s.object.shape.radius = 1.0;
+  // A vertical straight finger at x = 2 from y = -1 to 1: distance 2 - 1 from the circle.
+  s.fingers = {planar_finger(Vec2(2.0, -1.0), 1)};
+  FingerState st;
+  st.finger = 0;
+  st.in_contact = false;
+  st.q << 90 * kDeg, 0, 0;
+  EXPECT_NEAR(clearance(s, Pose::planar(0, 0, 0), {st}).clearance, 1.0, 1e-12);
+  EXPECT_NEAR(clearance(s, Pose::planar(1.5, 0, 0), {st}).clearance, -0.5, 1e-12);
+}
+
+TEST(CollisionPlanar, FingerVersusFinger) {
+  const Scene s = peg_scene(0.1);
+  const Pose far = Pose::planar(0.0, 10.0, 0.0);  // object out of the way
+  FingerState a, b;
+  a.finger = 0;
+  b.finger = 1;
+  a.in_contact = b.in_contact = false;
+  // Straight fingers diverging upwards: the nearest points are the bases, 1 m apart,
+  // less the two 0.1 m radii.
+  a.q << 100 * kDeg, 0, 0;
+  b.q << 80 * kDeg, 0, 0;
+  ClearanceResult r = clearance(s, far, {a, b});
+  EXPECT_NEAR(r.clearance, 0.8, 1e-12);
+  EXPECT_EQ(r.state_a, 0);
+  EXPECT_EQ(r.state_b, 1);
+  // Straight fingers crossing at (0, 0.182): overlapping.
+  a.q << 20 * kDeg, 0, 0;
+  b.q << 160 * kDeg, 0, 0;
+  r = clearance(s, far, {a, b});
+  EXPECT_LT(r.clearance, -0.2);
+  EXPECT_EQ(r.link_a, 0);
+  EXPECT_EQ(r.link_b, 0);
+  CollisionOptions no_pairs;
+  no_pairs.finger_finger = false;
+  EXPECT_TRUE(clearance(s, far, {a, b}, no_pairs).collision_free());
+  FingerState bad;
+  bad.finger = 5;
+  EXPECT_THROW((void)clearance(s, far, {bad}), std::invalid_argument);
+}
+
+// Spatial finger: yaw about z at the base, then two pitch joints about y; unit links along x.
+Finger spatial_finger(const Vec3& base) {
+  Finger f;
+  f.base_position = base;
+  f.joints = {SpatialJoint{Vec3::Zero(), Vec3::UnitZ()}, SpatialJoint{Vec3::Zero(), Vec3::UnitY()},
+              SpatialJoint{Vec3(1, 0, 0), Vec3::UnitY()}};
+  f.links = {SpatialLink{}, SpatialLink{}, SpatialLink{}};
+  f.tip = Vec3(1, 0, 0);
+  return f;
+}
+
+Scene spatial_scene(ShapeType type) {
+  Scene s;
+  s.dimension = 3;
+  s.gravity = Vec3(0, 0, -9.81);
+  s.fingers = {spatial_finger(Vec3::Zero())};
+  s.object.shape.type = type;
+  s.object.shape.size = Vec3(1.0, 1.0, 1.0);
+  s.object.shape.radius = 0.5;
+  s.object.shape.height = 1.0;
+  return s;
+}
+
+TEST(CollisionSpatial, CapsulesAgainstPrimitives) {
+  FingerState st;
+  st.finger = 0;
+  st.in_contact = false;  // q = 0: links along x from 0 to 2
+  for (ShapeType t : {ShapeType::Sphere, ShapeType::Box, ShapeType::Cylinder}) {
+    const Scene s = spatial_scene(t);
+    const Pose apart = Pose::spatial(Vec3(3.0, 0, 0), Quat::Identity());
+    // All three have their surface 0.5 from the centre along x: 3 - 0.5 - 2.
+    EXPECT_NEAR(clearance(s, apart, {st}).clearance, 0.5, 1e-6) << static_cast<int>(t);
+    const Pose through = Pose::spatial(Vec3(1.5, 0, 0.3), Quat::Identity());
+    EXPECT_LT(clearance(s, through, {st}).clearance, -1e-3) << static_cast<int>(t);
+  }
+  // Sphere centred 0.3 above the distal link's midpoint, radius 0.5: overlap 0.2.
+  const Scene s = spatial_scene(ShapeType::Sphere);
+  EXPECT_NEAR(clearance(s, Pose::spatial(Vec3(1.5, 0, 0.3), Quat::Identity()), {st}).clearance, -0.2, 1e-3);
+}
+
+TEST(CollisionSpatial, TipExclusionOnSphere) {
+  const Scene s = spatial_scene(ShapeType::Sphere);
+  FingerState st;
+  st.finger = 0;
+  st.in_contact = true;
+  // Tip at (2, 0, 0) on a sphere of radius 0.5 centred at (2.5, 0, 0), link along the normal:
+  // the truncated distal link ends 0.05 from the surface.
+  const Pose pose = Pose::spatial(Vec3(2.5, 0, 0), Quat::Identity());
+  EXPECT_NEAR(clearance(s, pose, {st}).clearance, 0.05, 1e-6);
+  st.in_contact = false;
+  EXPECT_NEAR(clearance(s, pose, {st}).clearance, 0.0, 1e-6);
+}
+
+TEST(CollisionLimits, JointAndTorqueMargins) {
+  Finger f = planar_finger(Vec2::Zero(), 1);
+  const FingerVec q(0.2, -0.5, 0.0);
+  EXPECT_TRUE(std::isinf(joint_limit_margin(f, q)));
+  f.joint_limits = {JointLimit{-1.0, 0.5}, JointLimit{-0.6, 1.0}};
+  EXPECT_NEAR(joint_limit_margin(f, q), 0.1, 1e-15);
+  EXPECT_TRUE(within_joint_limits(f, q));
+  EXPECT_FALSE(within_joint_limits(f, FingerVec(0.6, 0.0, 0.0)));
+  f.torque_limits = {2.0, 1.0};
+  EXPECT_NEAR(torque_limit_margin(f, FingerVec(-1.5, 0.9, 0.0)), 0.1, 1e-15);
+  EXPECT_FALSE(within_torque_limits(f, FingerVec(0.0, -1.2, 0.0)));
+  f.torque_limits = {2.0};
+  EXPECT_THROW(torque_limit_margin(f, q), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace regrasp
