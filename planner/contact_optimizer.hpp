@@ -4,7 +4,44 @@
 //   given the object's pose (optionally with free components) and T;  find the contact points.
 // Implemented as an Ipopt TNLP over the boundary parameters of the fingers being placed (and the
 // free pose components), with several starts from a coarse sampling because mu_T is only
-// piecewise smooth (see contact_optimizer.cpp for the choice). Ipopt solves are serialised.
+// piecewise smooth. Ipopt solves are serialised (one global mutex: Debian's Ipopt 3.11 uses
+// MUMPS, which is not thread-safe).
+//
+// Variables z: per free planar contact its arc length s on one face, s in [s_lo, s_hi] of that
+// face (core/shape.hpp, corners excluded by the shape's margin); per free spatial contact (u, v)
+// on one face (disk faces: the square [-r, r]^2 plus the constraint u^2 + v^2 <= r^2); then the
+// free pose components within their bounds. The face of each free contact is fixed during one
+// Ipopt solve; the multistart chooses among faces.
+//
+// Why mu_T is hard: mu_T = sigma_n / sigma_1 of N_T, and the sorted singular values are only
+// piecewise smooth: where two of them cross (the ridges of the peg-in-hole map) sigma_n and
+// sigma_1 have kinks, and the maximum typically lies on such a ridge, where plain gradient ascent
+// zig-zags and stalls. The choice made here is both remedies of the issue:
+// (1) Smooth epigraph form. With an extra variable t in [0, 1]:
+//       maximise t  subject to  (sigma_i(z) - t sigma_j(z)) / sigma_ref >= 0  for all i != j
+//     plus the feasibility constraints below. The feasible set is {t <= mu_T(z)}. Each sorted
+//     sigma_i is kinked at a crossing, but the *set* of pair constraints is symmetric in the
+//     singular values, so the set of their linearisations, and the sum of their log-barriers
+//     (a symmetric function of the eigenvalues of N_T N_T^T, hence a smooth spectral function),
+//     do not jump when two singular values swap places. The ridge of mu_T becomes two smooth
+//     active constraints meeting at the optimum, which Ipopt handles like any corner of a smooth
+//     NLP. sigma_ref is sigma_1 at the start (a constant, so the scaling adds no kink).
+// (2) Multistart from a coarse sampling. Every face combination is sampled on a grid (cell
+//     centres, about kSampleBudget points over all combinations, 3..9 per variable); the best
+//     feasible samples that are not grid neighbours of one another start Ipopt (`starts`,
+//     default kDefaultStarts). The result is the best feasible point over all starts and all
+//     samples, re-verified with check_grasp.
+// Feasibility constraints (all written as c(z) >= 0, at `pose` and at every also_feasible_at
+// pose): holding margin (best cone margin of solve_holding minus the required margin, over the
+// object's weight), Ferrari-Canny epsilon minus min_epsilon (if check_force_closure), clearance
+// minus min_clearance (if check_collisions), joint limits (q - lo, hi - q), torque limits
+// ((limit -+ tau) / limit, tau at the internal force of largest margin), and for planar
+// fingers reachability (|tip - base| between |l1 - l2| and l1 + l2, with kReachMargin).
+// Derivatives: the objective's are exact; the constraint Jacobian is by central differences
+// with step kFdStep (error measured in tests/planner/test_contact_optimizer.cpp: relative
+// error about 1e-8 away from kinks, since the truncation error is O(h^2) and the round-off
+// about 1e-14 / h). An evaluation that is not possible (IK fails, J / W / M_sys singular) makes
+// eval_g / eval_jac_g return false, so Ipopt backs off; no NaN is ever handed to Ipopt.
 #pragma once
 
 #include "planner/grasp_check.hpp"
@@ -42,7 +79,14 @@ struct OptimizeRequest {
   int starts = 0;                          // 0: default multistart count
   int max_iterations = 200;                // per Ipopt start
   bool derivative_test = false;            // run Ipopt's derivative checker (tests only)
+  int samples_per_variable = 0;            // 0: automatic (see the header comment)
+  bool polish = true;                      // false: sampling only, no Ipopt (for comparisons)
 };
+
+inline constexpr int kDefaultStarts = 3;
+inline constexpr int kSampleBudget = 128;
+inline constexpr double kFdStep = 1e-5;        // central differences (m or rad)
+inline constexpr double kReachMargin = 1e-4;   // m, planar reach constraint
 
 enum class OptimizeStatus {
   Solved,            // a feasible optimum
@@ -61,9 +105,16 @@ struct OptimizeResult {
   GraspCheck check;                  // feasibility of the result at `pose` (lambda, epsilon, ...)
   int evaluations = 0;               // mu_T evaluations used, over all starts
   int starts_used = 0;
+  int samples = 0;                   // of the evaluations, those spent on the coarse sampling
+  std::vector<std::string> faces;    // face of each placed contact
+  // derivative_test: Ipopt's derivative checker output and the number of entries it flagged.
+  std::string derivative_test_output;
+  int derivative_test_errors = -1;
   bool ok() const { return status == OptimizeStatus::Solved; }
 };
 
 [[nodiscard]] OptimizeResult optimize_contacts(const OptimizeRequest& request);
+
+const char* status_name(OptimizeStatus status);
 
 }  // namespace regrasp::planner

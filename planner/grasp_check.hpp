@@ -5,10 +5,12 @@
 // each phase).
 #pragma once
 
+#include "core/measure.hpp"
 #include "core/model.hpp"
 
 #include <Eigen/Core>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -47,8 +49,57 @@ struct GraspCheck {
   double epsilon = 0.0;          // Ferrari-Canny epsilon (torque over the characteristic length)
   double clearance = 0.0;        // smallest clearance (m)
   Eigen::MatrixXd q;             // contacts x dofs joint angles
+  Eigen::VectorXd tau;           // joint torques holding the grasp: M_sys [xdd; lambda] + g_sys
+                                 // (eq. 6), stacked per contact; empty when not evaluable
+  bool evaluable = false;        // IK, J, W and M_sys fine: mu_T and q are meaningful
   bool ok() const { return failure == GraspFailure::None; }
   std::string message() const;   // one line naming the cause
+};
+
+const char* failure_name(GraspFailure failure);
+
+// Holding and force closure depend on the pose only through its rotation (W#, E and the normals
+// are functions of a_k = R p_OC_k and R n_k; M_O and g_O do not depend on the position), so a
+// sweep over positions at one orientation can compute them once and pass them back in.
+struct ContactConditions {
+  bool valid = false;
+  GraspFailure failure = GraspFailure::None;  // None, NotHolding or NotForceClosure
+  int contact = -1;
+  double holding_margin = 0.0;
+  Eigen::VectorXd lambda;
+  Eigen::VectorXd contact_forces;
+  double epsilon = 0.0;
+};
+
+// check_grasp with a reusable workspace and the object's boundary maps built once: use one per
+// thread in loops. check() always fills every value it can (margins, epsilon, clearance, q, tau)
+// even after a failure, so that an optimiser can use them as constraint values; `failure` is the
+// first failing condition in the order of GraspFailure.
+class GraspChecker {
+ public:
+  explicit GraspChecker(const Scene& scene);
+  ~GraspChecker();
+  GraspChecker(const GraspChecker&) = delete;
+  GraspChecker& operator=(const GraspChecker&) = delete;
+
+  // `cache`: if valid, holding and force closure are taken from it (same rotation and contacts
+  // required: the caller's promise); otherwise they are computed and, when cache is given,
+  // stored in it.
+  [[nodiscard]] GraspCheck check(const Pose& pose, const std::vector<Contact>& contacts,
+                                 const Eigen::VectorXd& weights, const FeasibilityOptions& options,
+                                 ContactConditions* cache = nullptr);
+
+  // The measure workspace of the last check (sigma, U of N_T when weights were given).
+  const MeasureWorkspace& measure() const { return *ws_; }
+  const Scene& scene() const { return scene_; }
+  // Inward unit normal in O at a body point on the boundary (projected onto it).
+  Vec3 normal_at(const Vec3& p_OC) const;
+
+ private:
+  struct Shapes;
+  const Scene& scene_;
+  std::unique_ptr<MeasureWorkspace> ws_;
+  std::unique_ptr<Shapes> shapes_;
 };
 
 // Checks every condition at `pose` for the given contacts. `weights` may be empty (no mu_T).
