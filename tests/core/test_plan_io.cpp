@@ -1,0 +1,287 @@
+// Plan file reader and writer (FORMATS.md "Plan file"; core/io/plan_io.hpp) and the atomic writer
+// (core/io/atomic_write.hpp).
+#include "core/io/atomic_write.hpp"
+#include "core/io/plan_io.hpp"
+
+#include <gtest/gtest.h>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <sstream>
+
+namespace fs = std::filesystem;
+using regrasp::Plan;
+using regrasp::io::Json;
+
+namespace {
+
+const std::string kFixture = std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json";
+
+// A fresh directory per test, removed afterwards.
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path = fs::temp_directory_path() /
+           ("regrasp_plan_io_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+  std::size_t entries() const {
+    return static_cast<std::size_t>(std::distance(fs::directory_iterator(path), fs::directory_iterator()));
+  }
+};
+
+std::string slurp(const std::string& f) {
+  std::ifstream in(f);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Json fixture_doc() { return regrasp::io::read_file_strict(kFixture); }
+
+// A minimal spatial plan: two 3-joint fingers, three samples.
+Plan spatial_plan() {
+  Plan p;
+  p.dimension = 3;
+  p.task = Json{{"dimension", 3}};
+  p.joint_names = regrasp::plan_joint_names({"a", "b"}, {3, 3});
+  for (int k = 0; k < 3; ++k) {
+    regrasp::PlanSample s;
+    s.t = 0.1 * k;
+    s.pose.position = Eigen::Vector3d(0.1, -0.2, 0.3 + 0.01 * k);
+    const double c = std::cos(0.05 * k), sn = std::sin(0.05 * k);
+    s.pose.quaternion = Eigen::Vector4d(c, 0.0, 0.0, sn);
+    s.q = Eigen::VectorXd::LinSpaced(6, 0.1, 0.6 + k);
+    s.qd = Eigen::VectorXd::Constant(6, 0.25);
+    s.qdd = Eigen::VectorXd::Constant(6, -1.0 / 3.0);
+    s.tau = Eigen::VectorXd::LinSpaced(6, -2.0, 2.0);
+    regrasp::PlanContactForce f;
+    f.finger = "a";
+    f.force = Eigen::Vector3d(1.0, 2.0, 3.0);
+    f.normal = Eigen::Vector3d(0.0, 0.0, 1.0);
+    s.contact_forces.push_back(f);
+    s.mu_T = 0.125;
+    if (k == 1) s.transit = std::vector<std::string>{"b"};
+    p.samples.push_back(s);
+  }
+  regrasp::PlanPhase ph;
+  ph.t_start = 0.0;
+  ph.t_end = 0.2;
+  ph.fingers = {"a"};
+  ph.contacts = {Eigen::Vector3d(0.0, 0.0, -0.05)};
+  ph.weights = Eigen::VectorXd::Ones(6);
+  p.phases.push_back(ph);
+  p.summary.min_mu_T = 0.125;
+  p.summary.mean_mu_T = 0.125;
+  p.summary.planning_seconds = 1.5;
+  p.summary.status = "exact";
+  p.summary.planner = Json{{"iterations", 3}};
+  return p;
+}
+
+}  // namespace
+
+TEST(PlanIo, FixtureRoundTripsExactly) {
+  TempDir dir;
+  const Plan a = regrasp::io::read_plan_file(kFixture);
+  ASSERT_EQ(a.joint_names.size(), 6u);
+  ASSERT_EQ(a.samples.size(), 101u);
+  ASSERT_EQ(a.events.size(), 1u);
+  regrasp::io::write_plan_file(a, dir.file("out.plan.json"));
+  const Plan b = regrasp::io::read_plan_file(dir.file("out.plan.json"));
+  EXPECT_TRUE(a == b);
+  EXPECT_EQ(regrasp::io::plan_to_json(a), regrasp::io::plan_to_json(b));
+  // The written document is the fixture's, field for field (17 significant digits round-trip).
+  EXPECT_EQ(regrasp::io::plan_to_json(a), fixture_doc());
+}
+
+TEST(PlanIo, SpatialPlanRoundTripsExactly) {
+  TempDir dir;
+  const Plan a = spatial_plan();
+  regrasp::io::write_plan_file(a, dir.file("s.json"));
+  const Plan b = regrasp::io::read_plan_file(dir.file("s.json"));
+  EXPECT_TRUE(a == b);
+  ASSERT_TRUE(b.samples[1].transit.has_value());
+  EXPECT_EQ((*b.samples[1].transit)[0], "b");
+  EXPECT_EQ(b.samples[2].pose.quaternion, a.samples[2].pose.quaternion);
+}
+
+TEST(PlanIo, JointNamesFollowTheHand) {
+  EXPECT_EQ(regrasp::plan_joint_names({"f1", "f2"}, {2, 2}),
+            (std::vector<std::string>{"f1/q1", "f1/q2", "f2/q1", "f2/q2"}));
+  const Plan p = regrasp::io::read_plan_file(kFixture);
+  EXPECT_EQ(p.finger_names(), (std::vector<std::string>{"f1", "f2", "f3"}));
+}
+
+// FORMATS.md: "No NaN or infinity anywhere; the writer refuses to write one."
+TEST(PlanIo, WriterRefusesNonFiniteAndLeavesNoFile) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    std::function<void(Plan&)> poison;
+    std::string path;
+  };
+  const std::vector<Case> cases = {
+      {[&](Plan& p) { p.samples[5].tau[2] = nan; }, "samples[5].tau[2]"},
+      {[&](Plan& p) { p.samples[0].pose.phi = inf; }, "samples[0].pose[2]"},
+      {[&](Plan& p) { p.samples[7].contact_forces[1].force[0] = -inf; }, "samples[7].contact_forces[1].force[0]"},
+      {[&](Plan& p) { p.events[0].mu_T_after = nan; }, "events[0].mu_T_after"},
+      {[&](Plan& p) { p.summary.planning_seconds = inf; }, "summary.planning_seconds"},
+      {[&](Plan& p) { p.phases[1].contacts[0][1] = nan; }, "phases[1].contacts[0][1]"},
+  };
+  for (const auto& c : cases) {
+    TempDir dir;
+    Plan p = regrasp::io::read_plan_file(kFixture);
+    c.poison(p);
+    const std::string out = dir.file("out.json");
+    try {
+      regrasp::io::write_plan_file(p, out);
+      ADD_FAILURE() << "wrote a plan with a non-finite " << c.path;
+    } catch (const regrasp::io::OutputError& e) {
+      EXPECT_EQ(e.path, c.path);
+      EXPECT_NE(std::string(e.what()).find(c.path + ": refusing to write a non-finite number"), std::string::npos)
+          << e.what();
+    }
+    EXPECT_EQ(dir.entries(), 0u) << "a file (or temporary file) was left behind for " << c.path;
+  }
+}
+
+TEST(PlanIo, FailedWriteKeepsThePreviousFile) {
+  TempDir dir;
+  const std::string out = dir.file("out.json");
+  { std::ofstream(out) << "previous"; }
+  Plan p = regrasp::io::read_plan_file(kFixture);
+  p.samples[3].q[0] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(regrasp::io::write_plan_file(p, out), regrasp::io::OutputError);
+  EXPECT_EQ(slurp(out), "previous");
+  EXPECT_EQ(dir.entries(), 1u);
+}
+
+// Each kind of malformed plan is rejected with the JSON path of the offending value.
+TEST(PlanIo, ReaderRejectsMalformedPlansWithThePath) {
+  struct Case {
+    const char* name;
+    std::function<void(Json&)> mutate;
+    std::string path;
+    std::string cause;  // part of the message
+  };
+  const std::vector<Case> cases = {
+      {"unknown top-level field", [](Json& d) { d["extra"] = 1; }, "extra", "unknown field"},
+      {"unknown sample field", [](Json& d) { d["samples"][3]["qddd"] = Json::array(); }, "samples[3].qddd", "unknown field"},
+      {"unknown summary field", [](Json& d) { d["summary"]["min_mu"] = 0.1; }, "summary.min_mu", "unknown field"},
+      {"wrong format", [](Json& d) { d["format"] = "regrasp-plan/2"; }, "format", "expected \"regrasp-plan/1\""},
+      {"missing summary", [](Json& d) { d.erase("summary"); }, "summary", "missing required field"},
+      {"wrong type", [](Json& d) { d["samples"][2]["q"] = "abc"; }, "samples[2].q", "expected an array"},
+      {"string for a number", [](Json& d) { d["samples"][2]["q"][1] = "1.0"; }, "samples[2].q[1]", "expected a number"},
+      {"task not an object", [](Json& d) { d["task"] = Json::array(); }, "task", "expected an object"},
+      {"bad dimension", [](Json& d) { d["task"]["dimension"] = 4; }, "task.dimension", "expected 2 or 3"},
+      {"tau too short", [](Json& d) { d["samples"][3]["tau"].erase(5); }, "samples[3].tau", "expected an array of 6 elements, found 5"},
+      {"qd too long", [](Json& d) { d["samples"][0]["qd"].push_back(0.0); }, "samples[0].qd", "expected an array of 6 elements, found 7"},
+      {"planar pose length", [](Json& d) { d["samples"][1]["pose"].push_back(0.0); }, "samples[1].pose", "expected an array of 3 elements"},
+      {"force length", [](Json& d) { d["samples"][1]["contact_forces"][0]["force"].push_back(0.0); }, "samples[1].contact_forces[0].force", "expected an array of 2 elements"},
+      {"time not increasing", [](Json& d) { d["samples"][10]["t"] = d["samples"][9]["t"]; }, "samples[10].t", "expected a time > the previous sample's"},
+      {"time going back", [](Json& d) { d["samples"][10]["t"] = 0.1; }, "samples[10].t", "expected a time > the previous sample's"},
+      {"not a fixed rate", [](Json& d) { d["samples"][10]["t"] = d["samples"][10]["t"].get<double>() + 0.001; }, "samples[10].t", "fixed sample rate"},
+      {"negative time", [](Json& d) { d["samples"][0]["t"] = -0.02; }, "samples[0].t", "expected a number >= 0"},
+      {"no samples", [](Json& d) { d["samples"] = Json::array(); }, "samples", "at least one sample"},
+      {"joint order", [](Json& d) { std::swap(d["joint_names"][0], d["joint_names"][1]); }, "joint_names", "expected the hand's joints in hand order"},
+      {"joint listed twice", [](Json& d) { d["joint_names"][1] = "f1/q1"; }, "joint_names[1]", "listed twice"},
+      {"unknown finger", [](Json& d) { d["samples"][0]["contact_forces"][0]["finger"] = "f9"; }, "samples[0].contact_forces[0].finger", "expected a finger of joint_names"},
+      {"finger in contact twice", [](Json& d) { d["samples"][0]["contact_forces"][1]["finger"] = "f1"; }, "samples[0].contact_forces[1].finger", "listed twice"},
+      {"normal not unit", [](Json& d) { d["samples"][4]["contact_forces"][0]["normal"] = {2.0, 0.0}; }, "samples[4].contact_forces[0].normal", "unit vector"},
+      {"mu_T above 1", [](Json& d) { d["samples"][0]["mu_T"] = 1.5; }, "samples[0].mu_T", "expected a number in [0, 1]"},
+      {"transit while in contact", [](Json& d) { d["samples"][20]["transit"] = {"f1"}; }, "samples[20].transit[0]", "cannot be in transit"},
+      {"phase contacts count", [](Json& d) { d["phases"][1]["contacts"].erase(1); }, "phases[1].contacts", "expected an array of 2 elements"},
+      {"phase ends before it starts", [](Json& d) { d["phases"][0]["t_end"] = 0.0; }, "phases[0].t_end", "expected a time > t_start"},
+      {"phases overlap", [](Json& d) { d["phases"][1]["t_start"] = 0.5; }, "phases[1].t_start", "previous phase's t_end"},
+      {"weight not positive", [](Json& d) { d["phases"][0]["weights"][1] = 0.0; }, "phases[0].weights[1]", "expected a number > 0"},
+      {"weights length", [](Json& d) { d["phases"][0]["weights"].erase(2); }, "phases[0].weights", "expected an array of 3 elements"},
+      {"release equals regrasp", [](Json& d) { d["events"][0]["regrasp"] = "f1"; }, "events[0].regrasp", "other than the released"},
+      {"event contact length", [](Json& d) { d["events"][0]["contact"] = {0.1}; }, "events[0].contact", "expected an array of 2 elements"},
+      {"events not increasing", [](Json& d) { d["events"].push_back(d["events"][0]); }, "events[1].t", "previous event's"},
+      {"summary type", [](Json& d) { d["summary"]["regrasps"] = 1.5; }, "summary.regrasps", "expected an integer"},
+      {"spatial pose of a planar plan", [](Json& d) { d["samples"][0]["pose"] = {{"position", {0, 0, 0}}, {"quaternion", {1, 0, 0, 0}}}; }, "samples[0].pose", "expected an array"},
+  };
+  const Json good = fixture_doc();
+  ASSERT_NO_THROW(regrasp::io::plan_from_json(good));
+  for (const auto& c : cases) {
+    Json doc = good;
+    c.mutate(doc);
+    try {
+      regrasp::io::plan_from_json(doc);
+      ADD_FAILURE() << c.name << ": accepted";
+    } catch (const regrasp::io::InputError& e) {
+      EXPECT_EQ(e.path, c.path) << c.name << ": " << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.cause), std::string::npos) << c.name << ": " << e.what();
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << c.name;
+    }
+  }
+}
+
+TEST(PlanIo, ReaderRejectsSpatialQuaternionThatIsNotUnit) {
+  Json doc = regrasp::io::plan_to_json(spatial_plan());
+  doc["samples"][1]["pose"]["quaternion"] = {1.0, 0.1, 0.0, 0.0};
+  try {
+    regrasp::io::plan_from_json(doc);
+    FAIL() << "accepted";
+  } catch (const regrasp::io::InputError& e) {
+    EXPECT_EQ(e.path, "samples[1].pose.quaternion");
+  }
+}
+
+TEST(PlanIo, ReaderRejectsNonFiniteText) {
+  TempDir dir;
+  std::string text = slurp(kFixture);
+  const auto at = text.find("\"mu_T\": ");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 8, "\"mu_T\": NaN, \"x\": ");
+  { std::ofstream(dir.file("nan.json")) << text; }
+  EXPECT_THROW(regrasp::io::read_plan_file(dir.file("nan.json")), regrasp::io::InputError);
+  { std::ofstream(dir.file("big.json")) << "{\"format\": 1e999}"; }
+  EXPECT_THROW(regrasp::io::read_plan_file(dir.file("big.json")), regrasp::io::InputError);
+}
+
+TEST(AtomicWrite, ReplacesAtomicallyAndCleansUp) {
+  TempDir dir;
+  const std::string out = dir.file("a.txt");
+  regrasp::io::write_file_atomic(out, "one");
+  regrasp::io::write_file_atomic(out, "two");
+  EXPECT_EQ(slurp(out), "two");
+  EXPECT_EQ(dir.entries(), 1u);
+  struct stat st {};
+  ASSERT_EQ(::stat(out.c_str(), &st), 0);
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  EXPECT_EQ(st.st_mode & 0777, 0666 & ~mask) << "permissions of a plain new file, not mkstemp's 0600";
+}
+
+TEST(AtomicWrite, OneBadDestinationWritesNothing) {
+  TempDir dir;
+  const std::string good = dir.file("good.txt");
+  const std::string bad = dir.file("missing/dir/bad.txt");
+  EXPECT_THROW(regrasp::io::write_files_atomic({{good, "g"}, {bad, "b"}}), regrasp::io::OutputError);
+  EXPECT_FALSE(fs::exists(good));
+  EXPECT_EQ(dir.entries(), 0u);
+  EXPECT_THROW(regrasp::io::write_file_atomic(dir.file(""), "x"), regrasp::io::OutputError);
+}
+
+TEST(AtomicWrite, CheckFiniteNamesThePath) {
+  Json j = {{"a", {1.0, 2.0, {{"b", std::numeric_limits<double>::infinity()}}}}};
+  try {
+    regrasp::io::check_finite(j);
+    FAIL() << "accepted infinity";
+  } catch (const regrasp::io::OutputError& e) {
+    EXPECT_EQ(e.path, "a[2].b");
+  }
+  EXPECT_NO_THROW(regrasp::io::check_finite(Json{{"a", {1, 2.5, "x", nullptr}}}));
+}
