@@ -1,0 +1,184 @@
+// `regrasp replay PLAN --html OUT` (tools/viewer_html.cpp, tools/viewer/viewer.html): the page is
+// self-contained and embeds the plan exactly; headless Chromium plays it to the end without a
+// console error, and a screenshot is saved for inspection.
+//
+// The browser is Debian's `chromium` (installed by tools/setup); REGRASP_CHROMIUM overrides the
+// command. Screenshot: <build>/tests/viewer/peg_regrasp.png.
+#include "core/io/plan_io.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+namespace fs = std::filesystem;
+using regrasp::io::Json;
+
+namespace {
+
+const std::string kRegrasp = std::string(REGRASP_BINARY_DIR) + "/bin/regrasp";
+const std::string kFixture = std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json";
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path = fs::temp_directory_path() / ("regrasp_viewer_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
+
+std::string slurp(const std::string& f) {
+  std::ifstream in(f, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+int sh(const std::string& cmd) {
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string quote(const std::string& s) { return "'" + s + "'"; }
+
+std::string chromium() {
+  if (const char* c = std::getenv("REGRASP_CHROMIUM")) return c;
+  return "chromium";
+}
+
+// Headless Chromium on a local file; `action` is --dump-dom or --screenshot=FILE.
+// Output (the DOM for --dump-dom) goes to `out`; Chromium's own log (D-Bus noise) is dropped.
+int run_chromium(const std::string& url, const std::string& action, const std::string& out, const TempDir& dir) {
+  const std::string profile = dir.file("profile");
+  fs::create_directories(profile);
+  const std::string cmd = "timeout 120 " + chromium() +
+                          " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run"
+                          " --disable-background-networking --disable-component-update --disable-sync"
+                          " --disable-extensions --user-data-dir=" + quote(profile) +
+                          " --window-size=1200,800 --virtual-time-budget=20000 " + action + " " +
+                          quote(url) + " > " + quote(out) + " 2> " + quote(dir.file("chromium.log"));
+  return sh(cmd);
+}
+
+std::string render(const std::string& plan, const TempDir& dir, const std::string& name = "view.html") {
+  const std::string out = dir.file(name);
+  EXPECT_EQ(sh(kRegrasp + " replay " + quote(plan) + " --html " + quote(out)), 0);
+  return out;
+}
+
+// The embedded plan: the text of <script id="plan-data" type="application/json">.
+Json embedded_plan(const std::string& html) {
+  const std::string open = "<script id=\"plan-data\" type=\"application/json\">";
+  const auto a = html.find(open);
+  if (a == std::string::npos) return Json();
+  const auto b = html.find("</script>", a);
+  return Json::parse(html.substr(a + open.size(), b - a - open.size()));
+}
+
+std::string attr(const std::string& dom, const std::string& name) {
+  std::smatch m;
+  const std::regex re("<div id=\"status\"[^>]*\\b" + name + "=\"([^\"]*)\"");
+  return std::regex_search(dom, m, re) ? m[1].str() : std::string("<missing>");
+}
+
+std::string errors_box(const std::string& dom) {
+  std::smatch m;
+  const std::regex re("<pre id=\"errors\"[^>]*>([^<]*)</pre>");
+  return std::regex_search(dom, m, re) ? m[1].str() : std::string("<no errors element>");
+}
+
+}  // namespace
+
+TEST(Viewer, PageIsSelfContainedAndEmbedsThePlan) {
+  TempDir dir;
+  const std::string html = slurp(render(kFixture, dir));
+  for (const char* external : {"http://", "https://", "<script src", "<link", "@import", "url(", "@font-face"})
+    EXPECT_EQ(html.find(external), std::string::npos) << "external reference: " << external;
+  EXPECT_EQ(html.find("@REGRASP_PLAN_JSON@"), std::string::npos);
+  const Json plan = regrasp::io::plan_to_json(regrasp::io::read_plan_file(kFixture));
+  EXPECT_EQ(embedded_plan(html), plan);
+}
+
+TEST(Viewer, PlanTextCannotCloseTheScript) {
+  TempDir dir;
+  Json doc = regrasp::io::read_file_strict(kFixture);
+  doc["summary"]["status"] = "</script><script>document.title='x'</script><!--";
+  { std::ofstream(dir.file("evil.json")) << doc.dump(); }
+  const std::string html = slurp(render(dir.file("evil.json"), dir));
+  EXPECT_EQ(html.find("</script><script>document.title"), std::string::npos);
+  EXPECT_EQ(embedded_plan(html)["summary"]["status"], doc["summary"]["status"]);
+}
+
+TEST(Viewer, BadPlanWritesNoPage) {
+  TempDir dir;
+  Json doc = regrasp::io::read_file_strict(kFixture);
+  doc["samples"][7]["t"] = doc["samples"][6]["t"];
+  { std::ofstream(dir.file("bad.json")) << doc.dump(); }
+  const std::string err = dir.file("err.txt");
+  EXPECT_NE(sh(kRegrasp + " replay " + quote(dir.file("bad.json")) + " --html " + quote(dir.file("v.html")) +
+               " 2> " + quote(err)),
+            0);
+  EXPECT_FALSE(fs::exists(dir.file("v.html")));
+  EXPECT_NE(slurp(err).find("samples[7].t"), std::string::npos) << slurp(err);
+}
+
+TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
+  TempDir dir;
+  const std::string page = render(kFixture, dir);
+  const regrasp::Plan plan = regrasp::io::read_plan_file(kFixture);
+
+  // Real playback (requestAnimationFrame) at 20x: the page marks the end itself.
+  const std::string dom = dir.file("autoplay.html");
+  ASSERT_EQ(run_chromium("file://" + page + "?autoplay&speed=20", "--dump-dom", dom, dir), 0)
+      << slurp(dir.file("chromium.log"));
+  const std::string a = slurp(dom);
+  EXPECT_EQ(attr(a, "data-state"), "ended");
+  EXPECT_EQ(attr(a, "data-index"), std::to_string(plan.samples.size() - 1));
+  EXPECT_NEAR(std::stod(attr(a, "data-t") == "<missing>" ? "-1" : attr(a, "data-t")), plan.samples.back().t, 1e-9);
+  EXPECT_EQ(errors_box(a), "");
+
+  // Every sample drawn in order (the test hook), still without an error.
+  const std::string dom2 = dir.file("step.html");
+  ASSERT_EQ(run_chromium("file://" + page + "?step", "--dump-dom", dom2, dir), 0);
+  const std::string b = slurp(dom2);
+  EXPECT_EQ(attr(b, "data-state"), "ended");
+  EXPECT_GE(std::stoi(attr(b, "data-frames") == "<missing>" ? "0" : attr(b, "data-frames")),
+            static_cast<int>(plan.samples.size()));
+  EXPECT_EQ(errors_box(b), "");
+
+  // Screenshot mid-plan (f3 in transit, f1 and f2 holding), kept in the build tree.
+  const fs::path shots = fs::path(REGRASP_BINARY_DIR) / "tests" / "viewer";
+  fs::create_directories(shots);
+  const std::string png = (shots / "peg_regrasp.png").string();
+  fs::remove(png);
+  ASSERT_EQ(run_chromium("file://" + page + "?t=0.8", "--screenshot=" + quote(png), dir.file("shot.log"), dir), 0);
+  const std::string img = slurp(png);
+  ASSERT_GT(img.size(), 10000u) << "screenshot missing or blank";
+  EXPECT_EQ(img.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+}
+
+// The error capture works: a page with a thrown error and a console.error reports both, so the
+// test above would see a real error.
+TEST(Viewer, HeadlessChromiumReportsPageErrors) {
+  TempDir dir;
+  std::string html = slurp(render(kFixture, dir));
+  const auto end = html.rfind("</body>");
+  ASSERT_NE(end, std::string::npos);
+  html.insert(end, "<script>console.error('probe-console'); throw new Error('probe-throw');</script>");
+  { std::ofstream(dir.file("broken.html")) << html; }
+  const std::string dom = dir.file("dom.html");
+  ASSERT_EQ(run_chromium("file://" + dir.file("broken.html") + "?step", "--dump-dom", dom, dir), 0);
+  const std::string errors = errors_box(slurp(dom));
+  EXPECT_NE(errors.find("probe-console"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("probe-throw"), std::string::npos) << errors;
+}
