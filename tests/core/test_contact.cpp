@@ -306,6 +306,43 @@ TEST(HoldingSpatial, SecondOrderConesCertifiedAndLocallyOptimal) {
   EXPECT_NEAR(p256.margin, r.margin, 1e-3 * std::abs(r.margin) + 1e-3);
 }
 
+TEST(HoldingSpatial, AsymmetricGraspNeedsCuttingPlanes) {
+  // Contacts at uneven azimuths and elevations, load with sideways force and a torque: the
+  // tangential forces at the optimum are not along the initial facet directions, so the
+  // cutting planes must do the work (more than one LP).
+  Eigen::MatrixXd a(3, 3), normals(3, 3);
+  for (int k = 0; k < 3; ++k) {
+    const double az = 2.0 * 3.14159265358979323846 * k / 3.0 + 0.3 * k * k, el = -0.35 + 0.2 * k;
+    a.col(k) = 0.5 * Vec3(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    normals.col(k) = -a.col(k).normalized();
+  }
+  const Eigen::MatrixXd W = grasp_matrix(a);
+  Eigen::VectorXd load = Eigen::VectorXd::Zero(6);
+  load << 3.0, 0.0, 9.81, 0.0, 0.5, 0.0;
+  Load l;
+  l.f_m = W.transpose() * (W * W.transpose()).ldlt().solve(load);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(W, Eigen::ComputeFullV);
+  l.E = svd.matrixV().rightCols(3);
+  HoldingOptions o;
+  o.cone.mu = 0.4;
+  o.cone.f_min = 0.1;
+  for (double bound : {12.0, 40.0}) {  // infeasible, then feasible
+    o.lambda_bound = bound;
+    const HoldingResult r = solve_holding(l.f_m, l.E, normals, o);
+    EXPECT_GT(r.rounds, 1);
+    EXPECT_TRUE(r.converged);
+    EXPECT_LE(r.upper_bound - r.margin, r.tolerance);
+    EXPECT_EQ(r.holding, bound > 20.0);
+    expect_locally_optimal(l, normals, o, r, 0.05, 20);
+    HoldingOptions op = o;
+    op.cone.model = ConeModel::Pyramid;
+    op.cone.pyramid_sides = 256;
+    const HoldingResult p256 = solve_holding(l.f_m, l.E, normals, op);
+    EXPECT_LE(p256.margin, r.margin + 1e-9);
+    EXPECT_NEAR(p256.margin, r.margin, 1e-3);
+  }
+}
+
 TEST(HoldingSpatial, FrictionlessFromBelowIsInfeasibleSideways) {
   // Three frictionless contacts from below (normals with a positive z component) hold the
   // weight, but not a purely horizontal load: W f = load needs sum c_k n_k,z = 0 with c_k >= 0.
