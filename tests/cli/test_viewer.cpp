@@ -10,6 +10,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -181,4 +182,62 @@ TEST(Viewer, HeadlessChromiumReportsPageErrors) {
   const std::string errors = errors_box(slurp(dom));
   EXPECT_NE(errors.find("probe-console"), std::string::npos) << errors;
   EXPECT_NE(errors.find("probe-throw"), std::string::npos) << errors;
+}
+
+// A spatial plan (orthographic projection) goes through the same drawing code without an error.
+// The numbers are arbitrary but valid: this checks the spatial drawing path, not physics.
+TEST(Viewer, SpatialPlanDrawsWithoutErrors) {
+  TempDir dir;
+  Json finger = {{"name", "a"},
+                 {"base", {{"position", {0.3, 0.0, 0.0}}, {"quaternion", {1.0, 0.0, 0.0, 0.0}}}},
+                 {"joints", Json::array({{{"origin", {0, 0, 0.1}}, {"axis", {0, 0, 1}}},
+                                         {{"origin", {0, 0, 0.1}}, {"axis", {0, 1, 0}}},
+                                         {{"origin", {0.5, 0, 0}}, {"axis", {0, 1, 0}}}})},
+                 {"tip", {0.5, 0.0, 0.0}}};
+  Json other = finger;
+  other["name"] = "b";
+  other["base"]["position"] = {-0.3, 0.0, 0.0};
+  Json task = {{"dimension", 3},
+               {"hand", {{"fingers", {finger, other}}}},
+               {"object", {{"mass", 1.0}, {"inertia", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}},
+                           {"shape", {{"type", "box"}, {"size", {0.2, 0.3, 0.4}}}}, {"friction", 0.5}}}};
+  const std::vector<std::string> joints = {"a/q1", "a/q2", "a/q3", "b/q1", "b/q2", "b/q3"};
+  Json samples = Json::array();
+  for (int k = 0; k <= 10; ++k) {
+    const double t = 0.1 * k, half = 0.05 * k;
+    Json s = {{"t", t},
+              {"pose", {{"position", {0.0, 0.0, 0.8}}, {"quaternion", {std::cos(half), 0.0, 0.0, std::sin(half)}}}},
+              {"q", {0.1 * k, -0.5, 1.0, 3.0, -0.5, 1.0}},
+              {"qd", std::vector<double>(6, 0.0)},
+              {"qdd", std::vector<double>(6, 0.0)},
+              {"tau", std::vector<double>(6, 0.5)},
+              {"contact_forces", {{{"finger", "a"}, {"force", {-1.0, 0.2, 2.0}}, {"normal", {-1.0, 0.0, 0.0}}},
+                                  {{"finger", "b"}, {"force", {1.0, 0.0, 2.0}}}}},
+              {"mu_T", 0.1 + 0.01 * k}};
+    samples.push_back(s);
+  }
+  Json plan = {{"format", "regrasp-plan/1"},
+               {"task", task},
+               {"joint_names", joints},
+               {"events", Json::array()},
+               {"phases", {{{"t_start", 0.0}, {"t_end", 1.0}, {"fingers", {"a", "b"}},
+                            {"contacts", {{0.1, 0.0, 0.0}, {-0.1, 0.0, 0.0}}},
+                            {"weights", {1, 1, 1, 1, 1, 1}}}}},
+               {"samples", samples},
+               {"summary", {{"min_mu_T", 0.1}, {"mean_mu_T", 0.15}, {"planning_seconds", 0.0}}}};
+  ASSERT_NO_THROW(regrasp::io::plan_from_json(plan));
+  { std::ofstream(dir.file("spatial.json")) << plan.dump(); }
+  const std::string page = render(dir.file("spatial.json"), dir, "spatial.html");
+  for (const char* view : {"xz", "xy", "yz"}) {
+    const std::string dom = dir.file(std::string("dom_") + view + ".html");
+    ASSERT_EQ(run_chromium("file://" + page + "?step&view=" + view, "--dump-dom", dom, dir), 0);
+    const std::string d = slurp(dom);
+    EXPECT_EQ(attr(d, "data-state"), "ended") << view;
+    EXPECT_EQ(errors_box(d), "") << view;
+  }
+  const fs::path shots = fs::path(REGRASP_BINARY_DIR) / "tests" / "viewer";
+  fs::create_directories(shots);
+  const std::string png = (shots / "spatial_xz.png").string();
+  ASSERT_EQ(run_chromium("file://" + page + "?t=0.5", "--screenshot=" + quote(png), dir.file("shot.log"), dir), 0);
+  EXPECT_GT(slurp(png).size(), 10000u);
 }
