@@ -1,0 +1,138 @@
+// The time-indexed plan (FORMATS.md "Plan file"): the object's motion phi(t), and at every sample
+// the joint positions, velocities, accelerations and torques of every finger, the contact forces
+// and mu_T.
+//
+// Object motion (planar): rotation about the mass centre, position fixed,
+//   phi(t) = phi_0 + Delta s(t / D),   s(u) = 10 u^3 - 15 u^4 + 6 u^5   (quintic rest-to-rest)
+// so phi', phi'' vanish at t = 0 and t = D (Delta = motion.rotate_deg, D = motion.duration).
+//
+// Contacting finger k (body-fixed contact r_k, a_k = R(phi) r_k), from the kinematic closure
+// (1) W_O^T x_O' = J theta' and its time derivative (5):
+//   tip      p_k = p_O + a_k                                   -> q_k by IK on the finger's branch
+//   velocity v_k = p_O' + phi' z x a_k                         -> qd_k  = J_k^-1 v_k
+//   accel.   A_k = p_O'' + phi'' z x a_k - phi'^2 a_k          -> qdd_k = J_k^-1 (A_k - Jdot_k qd_k)
+// Forces (3)-(4): f_C = W# (M_O x_O'' + g_O) + E lambda, with lambda the internal force of largest
+// friction-cone margin (core/contact.hpp solve_holding). Torques from the full inverse dynamics of
+// eq. (2) with Coriolis terms: tau_k = M_H qdd_k + h_H(q_k, qd_k) + g_H(q_k) + J_k^T f_k.
+// A free finger follows its transit trajectory (planner/transit.hpp) with tau = M_H qdd + h_H + g_H.
+//
+// Samples are at t_i = i / rate, i = 0 .. floor(D rate) (plus t = D when D rate is not an
+// integer), so the grid is exact. A sample at a switch time belongs to the grasp that starts there.
+#pragma once
+
+#include "core/model.hpp"
+#include "core/plan.hpp"
+#include "planner/grasp_check.hpp"
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace regrasp::planner {
+
+// phi(t): the quintic rest-to-rest rotation of the task's motion.
+class RotationProfile {
+ public:
+  explicit RotationProfile(const Motion& motion);
+  double duration() const { return duration_; }
+  double rotation() const { return rotate_; }  // signed total (rad)
+  // Angle rotated since the start (signed, rad) and its derivatives.
+  double angle(double t) const;
+  double rate(double t) const;
+  double acceleration(double t) const;
+  // Time at which |angle| reaches `magnitude` (0 <= magnitude <= |rotation|); bisection on the
+  // monotone profile to 1e-15 s.
+  double time_at(double magnitude) const;
+  // Object pose, velocity and acceleration [x, y, phi] at t.
+  Pose pose(double t) const;
+  Eigen::Vector3d velocity(double t) const;
+  Eigen::Vector3d acceleration_vector(double t) const;
+  // Pose after rotating by `magnitude` (unsigned, in the motion's direction) from the start.
+  Pose pose_at_angle(double magnitude) const;
+
+ private:
+  Pose start_;
+  double rotate_ = 0.0;
+  double duration_ = 1.0;
+};
+
+// One grasp of the sequence: the fingers in contact while the object turns through
+// [from, to] (unsigned angles from the start, rad), with the phase's weights.
+struct GraspPhase {
+  double from = 0.0;
+  double to = 0.0;
+  Eigen::VectorXd weights;
+  std::vector<Contact> contacts;
+};
+
+// Joint state of one finger at one instant.
+struct JointState {
+  FingerVec q = FingerVec::Zero();
+  FingerVec qd = FingerVec::Zero();
+  FingerVec qdd = FingerVec::Zero();
+};
+
+// Kinematic closure of one contacting finger at time t (the formulas above). Returns false when
+// the contact is unreachable or J is singular.
+[[nodiscard]] bool contact_joint_state(const Scene& scene, const RotationProfile& profile,
+                                       const Contact& contact, double t, JointState& out);
+
+// Same, for a fingertip that is at body-fixed point r(t) = p_OC + d(t) n_out with an offset
+// d(t), d'(t), d''(t) along the outward normal n_out (O frame): used by transit approach and
+// retreat, where the relative velocity d' n_out vanishes at the contact.
+[[nodiscard]] bool offset_joint_state(const Scene& scene, const RotationProfile& profile,
+                                      int finger, const Vec3& p_OC, const Vec3& n_out_O, double d,
+                                      double dd, double ddd, double t, JointState& out);
+
+// The free finger's motion between a release (or t = 0) and a regrasp (or t = D).
+struct FreeMotion {
+  int finger = -1;
+  double t_start = 0.0;
+  double t_end = 0.0;
+  std::function<JointState(double t)> state;  // valid on [t_start, t_end]
+  std::function<bool(double t)> moving;       // true when in transit (not idle)
+};
+
+// Result of one sample of the inverse dynamics.
+struct SampleDynamics {
+  Eigen::VectorXd q, qd, qdd, tau;        // every joint of the hand (joint_names order)
+  std::vector<Eigen::Vector2d> forces;    // per contact of the grasp (U)
+  std::vector<Eigen::Vector2d> normals;   // inward unit normals (U)
+  Eigen::VectorXd lambda;                 // internal force chosen
+  double holding_margin = 0.0;            // cone margin of f_C (N)
+  double mu_T = 0.0;
+};
+
+// Inverse dynamics of the grasp `phase` at time t; free fingers from `free` (by finger, may be
+// empty for fingers that are not covered: they then hold their `rest` joint state).
+[[nodiscard]] bool sample_dynamics(const Scene& scene, const RotationProfile& profile,
+                                   const GraspPhase& phase, double t,
+                                   const std::vector<const FreeMotion*>& free,
+                                   const std::vector<FingerVec>& rest, SampleDynamics& out,
+                                   std::string& error);
+
+struct ScheduleInput {
+  const Task* task = nullptr;
+  nlohmann::json task_json;             // embedded verbatim in the plan
+  std::vector<GraspPhase> phases;       // in order, covering [0, |rotation|]
+  std::vector<FreeMotion> free_motions; // transit trajectories
+  std::vector<FingerVec> rest;          // joint state of each finger when idle and uncovered
+  FeasibilityOptions feasibility;       // for the re-check at every sample
+  bool recheck = true;                  // check_grasp at every sample (final plan validity)
+};
+
+struct ScheduleResult {
+  bool ok = false;
+  std::string error;  // one line when not ok
+  Plan plan;
+};
+
+// Builds the plan: samples, phases, events (mu_T before / after at each switch), summary
+// (planning_seconds is left for the caller).
+[[nodiscard]] ScheduleResult build_schedule(const ScheduleInput& input);
+
+// The body-fixed inward normal at a body-fixed boundary point of the planar shape.
+Vec2 inward_normal_O(const Scene& scene, const Vec3& p_OC);
+
+}  // namespace regrasp::planner
