@@ -1,0 +1,279 @@
+// The sequence search (RRT* on SequenceStateSpace), the exhaustive reference and fixed sequences.
+#include "planner/sequence_planner.hpp"
+
+#include "planner/sequence_space_ompl.hpp"
+
+#include <ompl/base/PlannerTerminationCondition.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/ScopedState.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/terminationconditions/IterationTerminationCondition.h>
+#include <ompl/datastructures/NearestNeighborsLinear.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/util/Console.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+
+namespace regrasp::planner {
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace {
+
+double binomial(int n, int k) {
+  double r = 1.0;
+  for (int i = 1; i <= k; ++i) r = r * (n - k + i) / i;
+  return r;
+}
+
+// Fills the per-phase figures of a result from its grasps.
+void finish(SequenceModel& model, SequenceResult& r) {
+  r.mu_start.clear();
+  r.mu_min.clear();
+  double cost = 0.0, sum = 0.0, mn = std::numeric_limits<double>::infinity();
+  for (const GraspNode& g : r.grasps) {
+    const auto& ni = model.info(g);
+    r.mu_start.push_back(ni.mu_start);
+    r.mu_min.push_back(ni.mu_min);
+    cost = model.combine(cost, model.edge_cost(g));
+    sum += ni.mu_start;
+    mn = std::min(mn, ni.mu_min);
+  }
+  r.cost = cost;
+  r.score = model.options().objective == SequenceObjectiveKind::Paper ? sum : mn;
+  r.placements = model.placements();
+  r.checks = model.checks();
+}
+
+std::string infeasible_message(const SequenceModel& model) {
+  std::string m = model.deepest_phase() < 0
+                      ? "infeasible: no valid initial grasp"
+                      : "infeasible: no valid grasp for phase " + std::to_string(model.deepest_phase() + 1) +
+                            " (from " + std::to_string(model.task().phases[model.deepest_phase() + 1].from * 180.0 /
+                                                       3.14159265358979323846) + " deg)";
+  if (!model.last_failure().empty()) m += "; last failure: " + model.last_failure();
+  return m;
+}
+
+}  // namespace
+
+bool seed_ompl(unsigned seed) {
+  static bool seeded = false;
+  static unsigned value = 0;
+  if (seeded) return value == seed;
+  silence_ompl();
+  ompl::RNG::setSeed(seed == 0 ? 1u : seed);
+  seeded = true;
+  value = seed;
+  return true;
+}
+
+void silence_ompl() { ompl::msg::setLogLevel(ompl::msg::LOG_NONE); }
+
+double sequence_count(const Task& task) {
+  const int n = static_cast<int>(task.scene.fingers.size());
+  const int g = task.grasp_size;
+  const double initial = task.initial_fingers.empty() ? binomial(n, g) : 1.0;
+  return initial * std::pow(static_cast<double>(g) * (n - g), static_cast<double>(task.phases.size()) - 1.0);
+}
+
+unsigned default_iterations(const Task& task) {
+  // About 40 iterations per grasp of the sequence tree (the baton's tree has 45 grasps), at
+  // least 500 and at most 4000 (large tasks are searched, not covered).
+  const int n = static_cast<int>(task.scene.fingers.size());
+  const int g = task.grasp_size;
+  const double initial = task.initial_fingers.empty() ? binomial(n, g) : 1.0;
+  double nodes = 0.0, level = initial;
+  for (std::size_t p = 0; p < task.phases.size() && nodes < 1e6; ++p) {
+    nodes += level;
+    level *= static_cast<double>(g) * (n - g);
+  }
+  return static_cast<unsigned>(std::clamp(40.0 * nodes, 500.0, 4000.0));
+}
+
+SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const SearchSettings& settings) {
+  const auto t0 = std::chrono::steady_clock::now();
+  silence_ompl();
+  SequenceResult result;
+  auto space = std::make_shared<SequenceStateSpace>(model);
+  auto si = std::make_shared<ob::SpaceInformation>(space);
+  si->setStateValidityChecker(std::make_shared<SequenceValidityChecker>(si, model));
+  si->setMotionValidator(std::make_shared<SequenceMotionValidator>(si, model));
+  si->setup();
+
+  auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+  ob::ScopedState<SequenceStateSpace> root(space);
+  root->node = GraspNode();
+  root->node.phase = -1;
+  pdef->addStartState(root);
+  pdef->setGoal(std::make_shared<SequenceGoal>(si, model));
+  pdef->setOptimizationObjective(std::make_shared<SequenceObjective>(si, model));
+
+  auto planner = std::make_shared<og::RRTstar>(si);
+  planner->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+  // Every extension is one regrasp from the nearest state: a range below any distance between
+  // distinct grasps makes RRT* always steer (interpolate) instead of adding the raw sample.
+  planner->setRange(1e-6);
+  planner->setGoalBias(0.0);
+  planner->setKNearest(true);
+  planner->setProblemDefinition(pdef);
+  planner->setup();
+
+  const unsigned iterations = settings.iterations > 0 ? settings.iterations : default_iterations(model->task());
+  ob::IterationTerminationCondition iter(iterations);
+  bool capped = false;
+  const auto deadline = t0 + std::chrono::duration<double>(settings.time_limit);
+  ob::PlannerTerminationCondition ptc([&iter, &capped, deadline] {
+    if (iter.eval()) return true;
+    if (std::chrono::steady_clock::now() > deadline) {
+      capped = true;
+      return true;
+    }
+    return false;
+  });
+  const ob::PlannerStatus status = planner->solve(ptc);
+  result.iterations = iter.getTimesCalled();
+  result.time_capped = capped;
+  ompl::base::PlannerData data(si);
+  planner->getPlannerData(data);
+  result.tree_states = data.numVertices();
+
+  if (status == ob::PlannerStatus::EXACT_SOLUTION && pdef->hasExactSolution()) {
+    const auto path = pdef->getSolutionPath()->as<og::PathGeometric>();
+    for (std::size_t i = 0; i < path->getStateCount(); ++i) {
+      const GraspNode& n = SequenceStateSpace::node(path->getState(i));
+      if (n.phase >= 0) result.grasps.push_back(n);
+    }
+    if (static_cast<int>(result.grasps.size()) == model->phase_count()) {
+      result.status = SequenceStatus::Solved;
+      finish(*model, result);
+    } else {
+      result.status = SequenceStatus::Infeasible;
+      result.message = "the planner returned an incomplete sequence";
+    }
+  } else {
+    result.status = SequenceStatus::Infeasible;
+    result.message = infeasible_message(*model);
+    if (capped) result.message += " (time limit reached)";
+    result.placements = model->placements();
+    result.checks = model->checks();
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+SequenceResult enumerate_sequences(const std::shared_ptr<SequenceModel>& model, long max_leaves) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SequenceResult best;
+  best.status = SequenceStatus::Infeasible;
+  best.cost = std::numeric_limits<double>::infinity();
+  SequenceModel& m = *model;
+  long leaves = 0;
+  bool exceeded = false;
+  std::vector<GraspNode> path;
+
+  std::function<void(const GraspNode&, double)> visit = [&](const GraspNode& node, double cost) {
+    if (exceeded) return;
+    if (node.phase == m.phase_count() - 1) {
+      if (max_leaves > 0 && ++leaves > max_leaves) {
+        exceeded = true;
+        return;
+      }
+      // Strictly better only: ties keep the first in enumeration order.
+      if (cost < best.cost) {
+        best.cost = cost;
+        best.grasps = path;
+        best.status = SequenceStatus::Solved;
+      }
+      return;
+    }
+    for (int i = 0; i < node.count; ++i)
+      for (int g = 0; g < m.finger_count(); ++g) {
+        bool held = false;
+        for (int j = 0; j < node.count; ++j) held = held || node.finger[j] == g;
+        if (held) continue;
+        GraspNode next;
+        if (!m.successor(node, node.finger[i], g, next)) continue;
+        path.push_back(next);
+        visit(next, m.combine(cost, m.edge_cost(next)));
+        path.pop_back();
+      }
+  };
+
+  std::vector<std::vector<int>> initials;
+  if (!m.task().initial_fingers.empty()) {
+    initials.push_back(m.task().initial_fingers);
+  } else {
+    // Every grasp_size-subset, in lexicographic order.
+    std::vector<int> pick(static_cast<std::size_t>(m.grasp_size()));
+    std::function<void(int, int)> rec = [&](int start, int depth) {
+      if (depth == m.grasp_size()) {
+        initials.push_back(pick);
+        return;
+      }
+      for (int f = start; f < m.finger_count(); ++f) {
+        pick[depth] = f;
+        rec(f + 1, depth + 1);
+      }
+    };
+    rec(0, 0);
+  }
+  for (const auto& fingers : initials) {
+    GraspNode first;
+    if (!m.initial(fingers, first)) continue;
+    path.assign(1, first);
+    visit(first, m.edge_cost(first));
+  }
+  if (exceeded) {
+    best = SequenceResult();
+    best.status = SequenceStatus::InvalidTask;
+    best.message = "enumeration exceeds " + std::to_string(max_leaves) + " sequences";
+  } else if (best.ok()) {
+    finish(m, best);
+  } else {
+    best.message = infeasible_message(m);
+    best.cost = 0.0;
+  }
+  best.placements = m.placements();
+  best.checks = m.checks();
+  best.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return best;
+}
+
+SequenceResult evaluate_sequence(const std::shared_ptr<SequenceModel>& model, const FixedSequence& seq) {
+  SequenceResult r;
+  SequenceModel& m = *model;
+  GraspNode node;
+  if (!m.initial(seq.initial, node)) {
+    r.status = SequenceStatus::Infeasible;
+    r.message = "infeasible initial grasp: " + m.last_failure();
+    return r;
+  }
+  r.grasps.push_back(node);
+  for (std::size_t k = 0; k < seq.swaps.size(); ++k) {
+    GraspNode next;
+    if (!m.successor(node, seq.swaps[k].first, seq.swaps[k].second, next)) {
+      r.status = SequenceStatus::Infeasible;
+      r.message = "infeasible regrasp at switch " + std::to_string(k + 1) + ": " + m.last_failure();
+      return r;
+    }
+    r.grasps.push_back(next);
+    node = next;
+  }
+  if (static_cast<int>(r.grasps.size()) != m.phase_count()) {
+    r.status = SequenceStatus::InvalidTask;
+    r.message = "the sequence has " + std::to_string(seq.swaps.size()) + " switches, the task " +
+                std::to_string(m.phase_count() - 1);
+    return r;
+  }
+  r.status = SequenceStatus::Solved;
+  finish(m, r);
+  return r;
+}
+
+}  // namespace regrasp::planner

@@ -1,0 +1,96 @@
+// The finger-switching search (paper section IV-B, Fig. 7): which finger releases and which
+// regrasps at each switch angle, and the initial grasp, with every contact placed by the contact
+// optimiser (planner/sequence_space.hpp describes the state space and the objective).
+//
+// Planner: ompl::geometric::RRTstar on SequenceStateSpace, with linear nearest neighbours.
+// Why RRT*:
+//   * it grows a tree from the start state, so every solution is a forward sequence of regrasps;
+//     roadmap planners (PRM, PRM*, LazyPRM*) join states with undirected edges, and a regrasp
+//     cannot be undone (a path could go back a phase);
+//   * a motion is produced by steering (StateSpace::interpolate) from the nearest tree state, so
+//     each contact is placed by the optimiser given the contacts that are actually kept — the
+//     contact points cannot be sampled independently because kept contacts must match exactly;
+//   * choose-parent and rewiring use the objective's combineCosts (a sum for "paper", a max for
+//     "min_mu"): when the same grasp is reached through different histories (placements depend
+//     only on the phase, the kept contacts and the regrasping finger), the best history is kept
+//     and its cost propagates to the subtree;
+//   * it is anytime and, run for a fixed iteration count with a fixed seed, repeatable.
+// Sampling is uniform over (phase, assignment, contact points, hint); with the Voronoi bias of
+// "extend the nearest state", every grasp of the finite sequence tree keeps a non-zero chance of
+// being extended by every regrasp, so for enough iterations the search reaches the optimum of
+// exhaustive enumeration (enumerate_sequences below, the reference used by tests and benchmarks).
+//
+// OMPL 1.5 pitfalls handled here: the seed is set once per process before any OMPL RNG exists
+// (seed_ompl()); only PlannerStatus::EXACT_SOLUTION counts as success; termination is an
+// iteration count (ompl::base::IterationTerminationCondition) or'ed with the wall-clock cap
+// (time_limit), and a run stopped by the cap says so; OMPL's console output is silenced.
+#pragma once
+
+#include "planner/sequence_space.hpp"
+
+#include <string>
+#include <vector>
+
+namespace regrasp::planner {
+
+// Sets OMPL's global seed once per process (later calls with another seed cannot change it:
+// OMPL seeds every RNG from the first). Returns false when it was already set to another value.
+bool seed_ompl(unsigned seed);
+// Silences OMPL's console output (warnings and information).
+void silence_ompl();
+
+enum class SequenceStatus { Solved, Infeasible, InvalidTask };
+
+struct SequenceResult {
+  SequenceStatus status = SequenceStatus::InvalidTask;
+  std::string message;            // one line when not Solved
+  std::vector<GraspNode> grasps;  // one per phase, in order
+  std::vector<double> mu_start;   // mu_T at each phase's start (under its T)
+  std::vector<double> mu_min;     // min mu_T over each phase's samples
+  double cost = 0.0;              // the objective's cost (lower is better)
+  double score = 0.0;             // paper: sum of mu_T at the initial grasp and each regrasp;
+                                  // min_mu: the minimum mu_T over the motion
+  // Statistics.
+  unsigned iterations = 0;
+  unsigned tree_states = 0;
+  int placements = 0;             // contact optimiser calls (distinct placements)
+  int checks = 0;                 // check_grasp calls
+  bool time_capped = false;       // stopped by time_limit before the iteration count
+  double seconds = 0.0;
+  bool ok() const { return status == SequenceStatus::Solved; }
+};
+
+struct SearchSettings {
+  unsigned iterations = 0;   // 0: default_iterations(task)
+  double time_limit = 10.0;  // s, wall-clock cap
+};
+
+// Iterations that let RRT* reach the enumeration optimum on small tasks: proportional to the
+// size of the sequence tree up to the baton's (3 fingers, 4 phases: 45 grasps), capped for
+// large tasks.
+unsigned default_iterations(const Task& task);
+
+// The search. `model` carries the task, the options and the placement caches.
+[[nodiscard]] SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model,
+                                           const SearchSettings& settings);
+
+// Exhaustive enumeration of every sequence with the same model (placer and caches): the
+// reference optimum. `max_leaves` bounds the work (0: no bound); exceeding it sets
+// status InvalidTask with a message.
+[[nodiscard]] SequenceResult enumerate_sequences(const std::shared_ptr<SequenceModel>& model,
+                                                 long max_leaves = 0);
+
+// A given sequence: initial fingers, then at each switch (release, regrasp). Contacts are placed
+// by the same model. Infeasible when any placement fails.
+struct FixedSequence {
+  std::vector<int> initial;
+  std::vector<std::pair<int, int>> swaps;  // (release, regrasp) per switch
+};
+[[nodiscard]] SequenceResult evaluate_sequence(const std::shared_ptr<SequenceModel>& model,
+                                               const FixedSequence& sequence);
+
+// The number of sequences (leaves of the sequence tree) of a task, as a double (it overflows
+// integers for large tasks).
+double sequence_count(const Task& task);
+
+}  // namespace regrasp::planner

@@ -1,0 +1,142 @@
+// The finger-switching sequence as an OMPL problem (paper section IV-B, Fig. 7).
+//
+// A state is one grasp of the sequence: the phase p it holds through, the contact assignment
+// (grasp_size fingers, ascending) and their body-fixed contact points r_k. A special root state
+// (phase -1, no contacts) stands for "before the motion", so that the initial grasp is part of
+// the search. A motion a -> b is one regrasp: phase(b) = phase(a) + 1, exactly one finger of a is
+// released and one free finger takes hold, and the kept fingers keep their contact points
+// (contacts are fixed on the object while a grasp lasts, MODEL.md). From the root, a motion is
+// the initial grasp.
+//
+// Contact points are not sampled at random: steering (StateSpace::interpolate) turns a sampled
+// state into a concrete regrasp of the tree state being extended — which finger releases and
+// which regrasps is read from the sample — and places the new contact with the contact
+// optimiser (planner/contact_optimizer.hpp): maximise mu_T at the switch pose under the new
+// phase's T, subject to feasibility at samples across the whole new phase (`also_feasible_at`).
+// A state is valid when its grasp passes check_grasp (reachable, joint limits, holding within
+// the cones with the object's acceleration, force closure, collision-free) at every one of those
+// samples. Because the placement depends only on (phase, kept contacts, regrasping finger), the
+// same grasp is reached from different histories, and the planner's choose-parent/rewire steps
+// keep the best history for it.
+//
+// Objective (ompl::base::OptimizationObjective, costs minimised, every edge cost in [0, 1]):
+//   "paper"   edge cost 1 - mu_T(b) at the start of b's phase under that phase's T (the measure
+//             the paper maximises at each regrasp, and at the initial grasp); costs add, so the
+//             search maximises the sum of mu_T over the initial grasp and every regrasp.
+//   "min_mu"  edge cost 1 - min of mu_T over b's phase samples; costs combine by max, so the
+//             search maximises the minimum of mu_T over the whole motion.
+// Costs are >= 0 and 0 would need mu_T = 1 throughout, so no cost threshold is ever met:
+// termination is by iteration count (repeatable) with a wall-clock cap.
+//
+// The OMPL classes (state space, sampler, validity checker, motion validator, objective, goal)
+// are declared in planner/sequence_space_ompl.hpp, which needs OMPL's include path; this header
+// (the model they share) does not, so that front ends and tests need only regrasp::planner.
+#pragma once
+
+#include "core/model.hpp"
+#include "planner/contact_optimizer.hpp"
+#include "planner/grasp_check.hpp"
+
+#include <array>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace regrasp::planner {
+
+// The contact placer: optimize_contacts by default; tests may pass another one so that search
+// and enumeration can be compared with the same placer.
+using PlaceContacts = std::function<OptimizeResult(const OptimizeRequest&)>;
+
+enum class SequenceObjectiveKind { Paper, MinMu };
+
+struct SequenceOptions {
+  SequenceObjectiveKind objective = SequenceObjectiveKind::Paper;
+  // Spacing of the feasibility samples across a phase (rad): 5 deg resolves the baton's 30 to
+  // 65 deg phases with 7 to 14 samples, each a full check_grasp.
+  double check_step = 5.0 * 3.14159265358979323846 / 180.0;
+  FeasibilityOptions feasibility;
+  bool dynamic_holding = true;  // holding checked with the object's acceleration at each sample
+  // Cone margin (N) the placement asks of the static holding force, so that the contact stays
+  // inside the cones when the object accelerates (the validity check asks for margin >= 0 with
+  // the acceleration): 2 N is 4 % of the baton's weight, above the largest dynamic load of the
+  // baton task (I phi'' <= 1 * 2.0 N m at duration 3 s over lever arms of ~0.5 m).
+  double placement_holding_margin = 2.0;
+  int optimizer_starts = 0;     // OptimizeRequest::starts (0: the optimiser's default)
+};
+
+// One grasp (the content of a state).
+struct GraspNode {
+  int phase = -1;  // -1: root (before the motion); -2: no state (failed steering)
+  int count = 0;
+  std::array<int, kMaxContacts> finger{};  // ascending
+  std::array<Vec3, kMaxContacts> point{};  // body-fixed contact points
+  std::vector<Contact> contacts() const;
+  bool same_as(const GraspNode& o) const;
+};
+
+// Everything known about the task that the OMPL pieces share: phases, sample poses, the placer
+// and the caches of placements and checks (each placement and each grasp is computed once).
+class SequenceModel {
+ public:
+  SequenceModel(const Task& task, SequenceOptions options, PlaceContacts place);
+
+  const Task& task() const { return task_; }
+  const SequenceOptions& options() const { return options_; }
+  int phase_count() const { return static_cast<int>(task_.phases.size()); }
+  int finger_count() const { return static_cast<int>(task_.scene.fingers.size()); }
+  int grasp_size() const { return task_.grasp_size; }
+
+  // Angle interval of phase p (unsigned, from the start) and the feasibility sample poses.
+  double phase_from(int p) const;
+  double phase_to(int p) const;
+  const std::vector<Pose>& phase_poses(int p) const { return poses_[p]; }
+  const std::vector<Eigen::Vector3d>& phase_accelerations(int p) const { return accels_[p]; }
+
+  // The grasp reached from `from` by releasing `release` and regrasping `regrasp` (root: the
+  // initial grasp of `initial`, all placed jointly). False when the placer finds no feasible
+  // contact or the result is not valid across the phase.
+  bool successor(const GraspNode& from, int release, int regrasp, GraspNode& out);
+  bool initial(const std::vector<int>& fingers, GraspNode& out);
+
+  struct NodeInfo {
+    bool valid = false;
+    double mu_start = 0.0;  // mu_T at the phase's first pose under its T
+    double mu_min = 0.0;    // min mu_T over the phase samples
+    std::string why;        // first failure, when not valid
+  };
+  const NodeInfo& info(const GraspNode& node);
+
+  // Structural part of a motion: consecutive phases, one swap, kept contacts identical.
+  bool is_transition(const GraspNode& a, const GraspNode& b) const;
+  // Edge cost of entering b (see the objective above); infinity when b is invalid.
+  double edge_cost(const GraspNode& b);
+  double combine(double a, double b) const;
+
+  // Statistics.
+  int placements() const { return placements_; }
+  int checks() const { return checks_; }
+  const std::string& last_failure() const { return last_failure_; }
+  int deepest_phase() const { return deepest_; }
+
+ private:
+  std::string node_key(const GraspNode& n) const;
+  bool place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& free,
+             GraspNode& out);
+
+  Task task_;
+  SequenceOptions options_;
+  PlaceContacts place_;
+  std::vector<std::vector<Pose>> poses_;
+  std::vector<std::vector<Eigen::Vector3d>> accels_;
+  std::map<std::string, std::pair<bool, GraspNode>> placement_cache_;
+  std::map<std::string, NodeInfo> info_cache_;
+  int placements_ = 0;
+  int checks_ = 0;
+  int deepest_ = -1;
+  std::string last_failure_;
+};
+
+}  // namespace regrasp::planner
