@@ -1,0 +1,450 @@
+// The free finger's transit (see transit.hpp).
+#include "planner/transit.hpp"
+
+#include "core/collision.hpp"
+#include "core/shape.hpp"
+
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/PlannerTerminationCondition.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/ScopedState.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/goals/GoalState.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/base/terminationconditions/IterationTerminationCondition.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+namespace regrasp::planner {
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double quintic(double u) { return u * u * u * (10.0 + u * (-15.0 + 6.0 * u)); }
+double quintic_d(double u) { return 30.0 * u * u * (1.0 - u) * (1.0 - u); }
+double quintic_dd(double u) { return 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u); }
+
+// Quintic Hermite basis on u in [0, 1] (value, d/du, d2/du2): velocity and acceleration at 0
+// (H2, H3) and at 1 (H5, H6); all others vanish with their first two derivatives at both ends.
+void hermite(int which, double u, double& h, double& hd, double& hdd) {
+  const double u2 = u * u, u3 = u2 * u, u4 = u3 * u, u5 = u4 * u;
+  switch (which) {
+    case 2: h = u - 6 * u3 + 8 * u4 - 3 * u5; hd = 1 - 18 * u2 + 32 * u3 - 15 * u4; hdd = -36 * u + 96 * u2 - 60 * u3; break;
+    case 3: h = 0.5 * u2 - 1.5 * u3 + 1.5 * u4 - 0.5 * u5; hd = u - 4.5 * u2 + 6 * u3 - 2.5 * u4; hdd = 1 - 9 * u + 18 * u2 - 10 * u3; break;
+    case 5: h = -4 * u3 + 7 * u4 - 3 * u5; hd = -12 * u2 + 28 * u3 - 15 * u4; hdd = -24 * u + 84 * u2 - 60 * u3; break;
+    default: h = 0.5 * u3 - u4 + 0.5 * u5; hd = 1.5 * u2 - 4 * u3 + 2.5 * u4; hdd = 3 * u - 12 * u2 + 10 * u3; break;
+  }
+}
+
+// Index of the grasp that holds at time t (a sample at a switch belongs to the new grasp).
+int phase_at(const RotationProfile& profile, const std::vector<GraspPhase>& phases, double t) {
+  int p = 0;
+  for (std::size_t i = 1; i < phases.size(); ++i)
+    if (t >= profile.time_at(phases[i].from)) p = static_cast<int>(i);
+  return p;
+}
+
+// The trajectory of one transit.
+struct Trajectory {
+  const Scene* scene = nullptr;
+  const RotationProfile* profile = nullptr;
+  int finger = -1;
+  double t_a = 0.0, t_b = 0.0;
+  double retreat_end = 0.0, approach_start = 0.0;
+  bool from_contact = false, to_contact = false;
+  Vec3 p_release = Vec3::Zero(), n_release = Vec3::Zero();
+  Vec3 p_regrasp = Vec3::Zero(), n_regrasp = Vec3::Zero();
+  // Middle: waypoints and times, boundary velocity / acceleration.
+  std::vector<FingerVec> wq;
+  std::vector<double> wt;
+  FingerVec v0 = FingerVec::Zero(), a0 = FingerVec::Zero(), v1 = FingerVec::Zero(), a1 = FingerVec::Zero();
+  bool has_middle = false;
+
+  // Offset piece: tip at p + d n_out in O, d = d_off * profile.
+  bool offset_state(const Vec3& p, const Vec3& n, double d, double dd, double ddd, double t, JointState& js) const {
+    return offset_joint_state(*scene, *profile, finger, p, n, d, dd, ddd, t, js);
+  }
+
+  bool eval(double t, JointState& js, bool& near_contact) const {
+    t = std::clamp(t, t_a, t_b);
+    near_contact = false;
+    if (from_contact && t <= retreat_end) {
+      const double L = retreat_end - t_a;
+      const double u = (t - t_a) / L;
+      near_contact = true;
+      return offset_state(p_release, n_release, kTransitOffset * quintic(u), kTransitOffset * quintic_d(u) / L,
+                          kTransitOffset * quintic_dd(u) / (L * L), t, js);
+    }
+    if (to_contact && t >= approach_start) {
+      const double L = t_b - approach_start;
+      const double u = (t - approach_start) / L;
+      near_contact = true;
+      return offset_state(p_regrasp, n_regrasp, kTransitOffset * (1.0 - quintic(u)),
+                          -kTransitOffset * quintic_d(u) / L, -kTransitOffset * quintic_dd(u) / (L * L), t, js);
+    }
+    if (!has_middle) {
+      // Following the object at the offset: of the new contact (free at t = 0) or of the
+      // released one (free to the end).
+      if (to_contact) return offset_state(p_regrasp, n_regrasp, kTransitOffset, 0.0, 0.0, t, js);
+      return offset_state(p_release, n_release, kTransitOffset, 0.0, 0.0, t, js);
+    }
+    std::size_t i = 0;
+    while (i + 2 < wt.size() && t >= wt[i + 1]) ++i;
+    const double L = wt[i + 1] - wt[i];
+    const double u = std::clamp((t - wt[i]) / L, 0.0, 1.0);
+    const FingerVec dq = wq[i + 1] - wq[i];
+    js.q = wq[i] + dq * quintic(u);
+    js.qd = dq * quintic_d(u) / L;
+    js.qdd = dq * quintic_dd(u) / (L * L);
+    double h, hd, hdd;
+    if (i == 0) {
+      hermite(2, u, h, hd, hdd);
+      js.q += v0 * L * h; js.qd += v0 * hd; js.qdd += v0 * hdd / L;
+      hermite(3, u, h, hd, hdd);
+      js.q += a0 * L * L * h; js.qd += a0 * L * hd; js.qdd += a0 * hdd;
+    }
+    if (i + 2 == wt.size()) {
+      hermite(5, u, h, hd, hdd);
+      js.q += v1 * L * h; js.qd += v1 * hd; js.qdd += v1 * hdd / L;
+      hermite(6, u, h, hd, hdd);
+      js.q += a1 * L * L * h; js.qd += a1 * L * hd; js.qdd += a1 * hdd;
+    }
+    return true;
+  }
+};
+
+// Collision context: contacting fingers at time t plus the free finger at q.
+struct Environment {
+  const Scene* scene = nullptr;
+  const RotationProfile* profile = nullptr;
+  const std::vector<GraspPhase>* phases = nullptr;
+  int finger = -1;
+  double min_clearance = 0.0;
+
+  double clearance_at(const FingerVec& q, double t, bool near_contact) const {
+    const Finger& f = scene->fingers[finger];
+    for (int j = 0; j < f.dofs(); ++j)
+      if (!f.joint_limits.empty() && (q[j] < f.joint_limits[j].lo || q[j] > f.joint_limits[j].hi))
+        return -1.0;
+    const GraspPhase& ph = (*phases)[phase_at(*profile, *phases, t)];
+    std::vector<FingerState> states;
+    for (const Contact& c : ph.contacts) {
+      if (c.finger == finger) continue;
+      JointState js;
+      if (!contact_joint_state(*scene, *profile, c, t, js)) return -1.0;
+      FingerState s;
+      s.finger = c.finger;
+      s.q = js.q;
+      s.in_contact = true;
+      states.push_back(s);
+    }
+    FingerState me;
+    me.finger = finger;
+    me.q = q;
+    me.in_contact = near_contact;
+    states.push_back(me);
+    // Only pairs that involve the free finger matter here: the grasp's own clearance was
+    // checked by the grasp check. Compute the free finger against the object and each other.
+    double best = std::numeric_limits<double>::infinity();
+    {
+      const ClearanceResult r = clearance(*scene, profile->pose(t), {me}, CollisionOptions{});
+      best = std::min(best, r.clearance);
+    }
+    for (std::size_t i = 0; i + 1 < states.size(); ++i) {
+      FingerState other = states[i];
+      CollisionOptions opt;
+      opt.finger_finger = true;
+      // Pair check: object distances of `other` are not ours; subtract nothing, take the pair.
+      const ClearanceResult r = clearance(*scene, profile->pose(t), {other, me}, opt);
+      if (r.state_b >= 0 || r.state_a == 1) best = std::min(best, r.clearance);
+    }
+    return best;
+  }
+};
+
+class TimedMotionValidator : public ob::MotionValidator {
+ public:
+  TimedMotionValidator(const ob::SpaceInformationPtr& si, const Environment* env, int dofs)
+      : ob::MotionValidator(si), env_(env), dofs_(dofs) {}
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const auto* a = s1->as<ob::RealVectorStateSpace::StateType>();
+    const auto* b = s2->as<ob::RealVectorStateSpace::StateType>();
+    const double dt = b->values[dofs_] - a->values[dofs_];
+    if (!(dt > 0.0)) return false;
+    for (int j = 0; j < dofs_; ++j)
+      if (std::abs(b->values[j] - a->values[j]) > kTransitJointSpeed * dt) return false;
+    const int n = std::max(1, static_cast<int>(std::ceil(dt / kTransitCheckStep)));
+    for (int i = 1; i <= n; ++i) {
+      const double u = static_cast<double>(i) / n;
+      FingerVec q = FingerVec::Zero();
+      for (int j = 0; j < dofs_; ++j) q[j] = a->values[j] + u * (b->values[j] - a->values[j]);
+      const double t = a->values[dofs_] + u * dt;
+      if (env_->clearance_at(q, t, false) <= env_->min_clearance) {
+        ++invalid_;
+        return false;
+      }
+    }
+    ++valid_;
+    return true;
+  }
+  bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last) const override {
+    const bool ok = checkMotion(s1, s2);
+    if (!ok) {
+      if (last.first) si_->copyState(last.first, s1);
+      last.second = 0.0;
+    }
+    return ok;
+  }
+
+ private:
+  const Environment* env_;
+  int dofs_;
+};
+
+// A configuration clear of the object and the contacting fingers over [t0, t1]: the tip at
+// candidate points near the base (folded finger), first one that is clear at every check time.
+bool home_configuration(const Environment& env, double t0, double t1, FingerVec& q) {
+  const Finger& f = env.scene->fingers[env.finger];
+  const Vec3 base = f.base_position;
+  const double reach = f.planar_links[0].length + f.planar_links[1].length;
+  const double r = 0.45 * reach;
+  for (int k = 0; k < 16; ++k) {
+    const double ang = kPi / 2 + (k % 2 ? 1 : -1) * (k / 2) * kPi / 8;
+    const Vec3 tip = base + r * Vec3(std::cos(ang), std::sin(ang), 0.0);
+    FingerVec qq = FingerVec::Zero();
+    if (inverse_kinematics(f, env.scene->dimension, tip, qq) != IkStatus::Ok) continue;
+    bool clear = true;
+    const int n = std::max(2, static_cast<int>(std::ceil((t1 - t0) / 0.01)));
+    for (int i = 0; i <= n && clear; ++i)
+      clear = env.clearance_at(qq, t0 + (t1 - t0) * i / n, false) > env.min_clearance;
+    if (clear) {
+      q = qq;
+      return true;
+    }
+  }
+  return false;
+}
+
+Vec3 outward_normal(const Scene& scene, const Vec3& p) {
+  const Vec2 n = inward_normal_O(scene, p);
+  return Vec3(-n.x(), -n.y(), 0.0);
+}
+
+}  // namespace
+
+TransitResult plan_transit(const TransitRequest& req) {
+  TransitResult res;
+  const Scene& scene = *req.scene;
+  const Finger& f = scene.fingers[req.finger];
+  const int dofs = f.dofs();
+  auto traj = std::make_shared<Trajectory>();
+  traj->scene = req.scene;
+  traj->profile = req.profile;
+  traj->finger = req.finger;
+  traj->t_a = req.t_start;
+  traj->t_b = req.t_end;
+  traj->from_contact = req.from_contact;
+  traj->to_contact = req.to_contact;
+  traj->p_release = req.release_point;
+  traj->p_regrasp = req.regrasp_point;
+  if (req.from_contact) traj->n_release = outward_normal(scene, req.release_point);
+  if (req.to_contact) traj->n_regrasp = outward_normal(scene, req.regrasp_point);
+  const double span = req.t_end - req.t_start;
+  if (!(span > 0.0)) {
+    res.error = "empty transit interval";
+    return res;
+  }
+  const double delta = std::min(0.1, span / 4.0);
+  traj->retreat_end = req.from_contact ? req.t_start + delta : req.t_start;
+  traj->approach_start = req.to_contact ? req.t_end - delta : req.t_end;
+  Environment env{req.scene, req.profile, req.phases, req.finger, req.min_clearance};
+
+  {
+    // The middle piece: RRTConnect in (q, t), from the retreat's end (or the home configuration
+    // at rest) to the approach's start (or home).
+    JointState s0, s1;
+    bool nc = false;
+    traj->has_middle = false;
+    FingerVec home;
+    if ((!req.from_contact || !req.to_contact) && !home_configuration(env, req.t_start, req.t_end, home)) {
+      res.error = "finger \"" + f.name + "\": no collision-free home configuration";
+      return res;
+    }
+    if (req.from_contact) {
+      if (!traj->eval(traj->retreat_end, s0, nc)) {
+        res.error = "retreat unreachable";
+        return res;
+      }
+    } else {
+      s0.q = home;
+    }
+    if (req.to_contact) {
+      if (!traj->eval(traj->approach_start, s1, nc)) {
+        res.error = "approach unreachable";
+        return res;
+      }
+    } else {
+      s1.q = home;
+    }
+    auto space = std::make_shared<ob::RealVectorStateSpace>(dofs + 1);
+    ob::RealVectorBounds bounds(dofs + 1);
+    for (int j = 0; j < dofs; ++j) {
+      const bool lim = !f.joint_limits.empty();
+      bounds.setLow(j, lim ? f.joint_limits[j].lo : -1.5 * kPi);
+      bounds.setHigh(j, lim ? f.joint_limits[j].hi : 1.5 * kPi);
+    }
+    bounds.setLow(dofs, traj->retreat_end);
+    bounds.setHigh(dofs, traj->approach_start);
+    space->setBounds(bounds);
+    auto si = std::make_shared<ob::SpaceInformation>(space);
+    si->setStateValidityChecker([&env, dofs](const ob::State* s) {
+      const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
+      FingerVec q = FingerVec::Zero();
+      for (int j = 0; j < dofs; ++j) q[j] = v->values[j];
+      return env.clearance_at(q, v->values[dofs], false) > env.min_clearance;
+    });
+    si->setMotionValidator(std::make_shared<TimedMotionValidator>(si, &env, dofs));
+    si->setup();
+    ob::ScopedState<ob::RealVectorStateSpace> start(space), goal(space);
+    for (int j = 0; j < dofs; ++j) {
+      start[j] = s0.q[j];
+      goal[j] = s1.q[j];
+    }
+    start[dofs] = traj->retreat_end;
+    goal[dofs] = traj->approach_start;
+    auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+    pdef->setStartAndGoalStates(start, goal);
+    auto rrt = std::make_shared<og::RRTConnect>(si);
+    rrt->setProblemDefinition(pdef);
+    rrt->setup();
+    ob::IterationTerminationCondition iter(req.max_iterations);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(req.time_limit);
+    ob::PlannerTerminationCondition ptc(
+        [&iter, deadline] { return iter.eval() || std::chrono::steady_clock::now() > deadline; });
+    const ob::PlannerStatus st = rrt->solve(ptc);
+    if (st != ob::PlannerStatus::EXACT_SOLUTION) {
+      res.error = "finger \"" + f.name + "\": no collision-free transit found";
+      return res;
+    }
+    auto path = pdef->getSolutionPath()->as<og::PathGeometric>();
+    og::PathSimplifier simplifier(si);
+    simplifier.reduceVertices(*path);
+    simplifier.shortcutPath(*path);
+    for (std::size_t i = 0; i < path->getStateCount(); ++i) {
+      const auto* v = path->getState(i)->as<ob::RealVectorStateSpace::StateType>();
+      FingerVec q = FingerVec::Zero();
+      for (int j = 0; j < dofs; ++j) q[j] = v->values[j];
+      traj->wq.push_back(q);
+      traj->wt.push_back(v->values[dofs]);
+    }
+    traj->v0 = s0.qd;
+    traj->a0 = s0.qdd;
+    traj->v1 = s1.qd;
+    traj->a1 = s1.qdd;
+    traj->has_middle = true;
+    res.waypoints = static_cast<int>(traj->wq.size());
+  }
+
+  // Re-check the whole time-parametrised trajectory.
+  res.min_clearance = std::numeric_limits<double>::infinity();
+  const int n = std::max(2, static_cast<int>(std::ceil(span / kTransitCheckStep)));
+  for (int i = 0; i <= n; ++i) {
+    const double t = req.t_start + span * static_cast<double>(i) / n;
+    JointState js;
+    bool near = false;
+    if (!traj->eval(t, js, near) || !js.q.allFinite() || !js.qd.allFinite() || !js.qdd.allFinite()) {
+      res.error = "finger \"" + f.name + "\": transit unreachable at t = " + std::to_string(t) + " s";
+      return res;
+    }
+    // The retreat and approach ends touch the object by design (tip exclusion applies there).
+    const double c = env.clearance_at(js.q, t, near);
+    res.min_clearance = std::min(res.min_clearance, c);
+    if (c <= req.min_clearance) {
+      res.error = "finger \"" + f.name + "\": transit collides at t = " + std::to_string(t) + " s";
+      return res;
+    }
+  }
+  res.motion.finger = req.finger;
+  res.motion.t_start = req.t_start;
+  res.motion.t_end = req.t_end;
+  res.motion.state = [traj](double t) {
+    JointState js;
+    bool near = false;
+    if (!traj->eval(t, js, near)) js = JointState();
+    return js;
+  };
+  res.motion.moving = [traj](double t) {
+    return (traj->from_contact && t <= traj->retreat_end + 1e-12) || (traj->to_contact && t >= traj->approach_start - 1e-12) ||
+           traj->has_middle;
+  };
+  res.ok = true;
+  return res;
+}
+
+TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phases, double min_clearance) {
+  TransitPlan out;
+  const Scene& scene = task.scene;
+  const RotationProfile profile(task.motion);
+  const int nf = static_cast<int>(scene.fingers.size());
+  out.rest.assign(static_cast<std::size_t>(nf), FingerVec::Zero());
+  std::vector<double> t_start(phases.size());
+  for (std::size_t p = 0; p < phases.size(); ++p) t_start[p] = p == 0 ? 0.0 : profile.time_at(phases[p].from);
+  const double D = profile.duration();
+  auto holds = [&](std::size_t p, int fi, Vec3* point) {
+    for (const Contact& c : phases[p].contacts)
+      if (c.finger == fi) {
+        if (point) *point = c.p_OC;
+        return true;
+      }
+    return false;
+  };
+  for (int fi = 0; fi < nf; ++fi) {
+    std::size_t p = 0;
+    bool used = false;
+    while (p < phases.size()) {
+      if (holds(p, fi, nullptr)) {
+        used = true;
+        ++p;
+        continue;
+      }
+      // A free interval [p, q): released at the start of p (if p > 0), regrasped at q (if any).
+      std::size_t q = p;
+      while (q < phases.size() && !holds(q, fi, nullptr)) ++q;
+      TransitRequest req;
+      req.scene = &scene;
+      req.profile = &profile;
+      req.phases = &phases;
+      req.finger = fi;
+      req.min_clearance = min_clearance;
+      req.from_contact = p > 0;
+      if (req.from_contact) holds(p - 1, fi, &req.release_point);
+      req.t_start = t_start[p];
+      req.to_contact = q < phases.size();
+      if (req.to_contact) holds(q, fi, &req.regrasp_point);
+      req.t_end = req.to_contact ? t_start[q] : D;
+      if (!req.from_contact && !req.to_contact) break;  // never used: stays at rest
+      const TransitResult r = plan_transit(req);
+      if (!r.ok) {
+        out.error = "transit: " + r.error;
+        return out;
+      }
+      out.motions.push_back(r.motion);
+      p = q;
+    }
+    (void)used;
+  }
+  out.ok = true;
+  return out;
+}
+
+}  // namespace regrasp::planner

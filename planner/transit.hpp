@@ -1,0 +1,74 @@
+// The free finger's transit between a release and its next contact (or the start / the end of
+// the motion), collision-free against the moving object and the other fingers.
+//
+// Pieces, with t_a the release (or 0) and t_b the regrasp (or the motion's end D):
+//   retreat  [t_a, t_a + delta]  the tip leaves its contact along the outward normal, in the
+//            object frame: r(t) = p_OC + d(t) n_out, d = d_off s(u) (quintic), so the relative
+//            velocity is zero at the release;
+//   middle   [t_a + delta, t_b - delta]  a joint path planned by OMPL RRTConnect in (q, t) space:
+//            a motion is valid when time increases, every joint speed stays below
+//            kTransitJointSpeed, the joints stay within their limits and the finger clears the
+//            object and the other fingers at their poses at that time (checked every
+//            kTransitCheckStep of time); then shortcut and vertex reduction (PathSimplifier).
+//            Time-parametrised per segment by the quintic rest-to-rest blend, plus quintic
+//            Hermite terms on the first and last segments that match the retreat's and the
+//            approach's velocity and acceleration, so q, qd, qdd are continuous;
+//   approach [t_b - delta, t_b]  the mirror of the retreat: d = d_off (1 - s(u)), so the tip
+//            arrives with zero velocity relative to the contact point.
+// A finger free at t = 0 starts at its approach offset (following the object, at rest at t = 0);
+// a finger released for good retreats and then follows the object at the offset until D.
+// The whole trajectory is re-checked at kTransitCheckStep; any failure is reported.
+#pragma once
+
+#include "core/model.hpp"
+#include "planner/schedule.hpp"
+
+#include <string>
+#include <vector>
+
+namespace regrasp::planner {
+
+inline constexpr double kTransitJointSpeed = 8.0;   // rad/s, joint speed bound of the middle piece
+inline constexpr double kTransitCheckStep = 0.002;  // s, time step of the clearance checks
+inline constexpr double kTransitOffset = 0.05;      // m, d_off of retreat and approach
+
+struct TransitRequest {
+  const Scene* scene = nullptr;
+  const RotationProfile* profile = nullptr;
+  const std::vector<GraspPhase>* phases = nullptr;  // the grasps (times from the profile)
+  int finger = -1;
+  // Release: the contact left at t_start (none when the finger is free at t = 0).
+  bool from_contact = false;
+  Vec3 release_point = Vec3::Zero();
+  double t_start = 0.0;
+  // Regrasp: the contact taken at t_end (none when the finger stays free to the end).
+  bool to_contact = false;
+  Vec3 regrasp_point = Vec3::Zero();
+  double t_end = 0.0;
+  double min_clearance = 0.0;
+  double time_limit = 1.0;           // s per RRTConnect query
+  unsigned max_iterations = 20000;   // RRTConnect iterations (repeatable termination)
+};
+
+struct TransitResult {
+  bool ok = false;
+  std::string error;
+  FreeMotion motion;
+  int waypoints = 0;
+  double min_clearance = 0.0;  // over the re-check
+};
+
+// Plans one transit. Needs seed_ompl() to have run (OMPL's RNG).
+[[nodiscard]] TransitResult plan_transit(const TransitRequest& request);
+
+// Plans every free interval of a sequence of grasps (one GraspPhase per phase).
+struct TransitPlan {
+  bool ok = false;
+  std::string error;
+  std::vector<FreeMotion> motions;
+  std::vector<FingerVec> rest;
+};
+[[nodiscard]] TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phases,
+                                        double min_clearance);
+
+}  // namespace regrasp::planner
