@@ -38,39 +38,27 @@ EvalStatus evaluate_measure(const Scene& scene, const Grasp& grasp,
   const int n = ws.sys.n;
   output_map(scene, grasp.pose, ws.S);
 
-  // P = -Lambda_O G;  sum_k P^k (Lambda_O Lambda_O^T) P^kT,  k = 0 .. n-1  (eq. 13).
+  // N_T = T [S Lambda_O, S P Lambda_O, ..., S P^(n-1) Lambda_O], P = -Lambda_O G  (eq. 13, 16),
+  // stored transposed, block k in rows k nj .. (k+1) nj - 1.
+  const int nj = ws.sys.nj;
   ws.P.noalias() = -ws.sys.Lambda_O * ws.sys.G;
-  ws.L.noalias() = ws.sys.Lambda_O * ws.sys.Lambda_O.transpose();
-  ws.gram = ws.L;
-  for (int k = 1; k < n; ++k) {
-    ws.tmp.noalias() = ws.P * ws.L;
-    ws.L.noalias() = ws.tmp * ws.P.transpose();
-    ws.gram += ws.L;
+  ws.TS.noalias() = weights.asDiagonal() * ws.S;
+  ws.block = ws.sys.Lambda_O;
+  ws.NT_t.resize(n * nj, n);
+  for (int k = 0; k < n; ++k) {
+    ws.NT_t.middleRows(k * nj, nj).noalias() = ws.block.transpose() * ws.TS.transpose();
+    if (k + 1 < n) {
+      ws.next.noalias() = ws.P * ws.block;
+      ws.block.swap(ws.next);
+    }
   }
-  // N_T N_T^T = T S (...) S^T T  (eq. 16).
-  ws.tmp.noalias() = ws.S * ws.gram * ws.S.transpose();
-  ws.gram = weights.asDiagonal() * ws.tmp * weights.asDiagonal();
-
-  ws.eig.compute(ws.gram);  // ascending eigenvalues
-  ws.sigma.resize(n);
-  ws.U.resize(n, n);
-  for (int i = 0; i < n; ++i) {
-    ws.sigma[i] = std::sqrt(std::max(ws.eig.eigenvalues()[n - 1 - i], 0.0));
-    ws.U.col(i) = ws.eig.eigenvectors().col(n - 1 - i);
-  }
+  ws.qr.compute(ws.NT_t);
+  ws.R_t = ws.qr.matrixQR().topRows(n).template triangularView<Eigen::Upper>().transpose();
+  ws.svd.compute(ws.R_t, Eigen::ComputeFullU);
+  ws.sigma = ws.svd.singularValues();
+  ws.U = ws.svd.matrixU();
   if (!(ws.sigma[0] > 0.0) || !std::isfinite(ws.sigma[0])) return {EvalCode::SingularSystem, -1};
   ws.mu_T = ws.sigma[n - 1] / ws.sigma[0];
-
-  if (ws.mu_T < kGramSvdSwitch) {
-    // Accurate path for ill-conditioned N_T: an SVD of the explicit matrix (allocates).
-    const Eigen::MatrixXd NT = weights.asDiagonal() * output_controllability(scene, grasp.pose, ws.sys);
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(NT, Eigen::ComputeThinU);
-    for (int i = 0; i < n; ++i) {
-      ws.sigma[i] = svd.singularValues()[i];
-      ws.U.col(i) = svd.matrixU().col(i);
-    }
-    ws.mu_T = ws.sigma[n - 1] / ws.sigma[0];
-  }
   for (int i = 0; i < n; ++i) canonical_sign(ws.U.col(i));
   if (!std::isfinite(ws.mu_T)) return {EvalCode::SingularSystem, -1};
   return {};

@@ -6,12 +6,12 @@
 //   (16) N_T = T N,  T = diag(w)
 //   (19) mu_T = sigma_min(N_T) / sigma_max(N_T)
 //
-// The singular values are taken from the n x n Gram matrix
-//   N_T N_T^T = T S ( sum_k P^k Lambda_O Lambda_O^T P^kT ) S^T T
-// (a symmetric eigenproblem of size n instead of an SVD of an n x (n nj) matrix). Its eigenvalue
-// error is about eps * sigma_max^2, so the relative error of sigma_min is about
-// eps / (2 mu_T^2): below 1e-9 for mu_T > 1e-3. For mu_T below kGramSvdSwitch the full N_T is
-// formed and decomposed by JacobiSVD instead (slower, exact to eps / mu_T).
+// The singular values come from a Householder QR of N_T^T (n nj x n) followed by a Jacobi SVD of
+// the n x n triangular factor: N_T^T = Q R  =>  N_T = R^T Q^T, so sigma(N_T) = sigma(R) and the
+// left singular vectors of N_T are those of R^T. Both steps are backward stable, so sigma_min is
+// accurate to about eps * sigma_max in absolute terms (relative eps / mu_T), which matters for
+// spatial hands where the powers P^k spread the singular values over many decades. Forming the
+// Gram matrix N_T N_T^T instead would square that error.
 #pragma once
 
 #include "core/dynamics.hpp"
@@ -21,17 +21,17 @@
 
 namespace regrasp {
 
-inline constexpr double kGramSvdSwitch = 1e-3;
-
 struct MeasureWorkspace {
   Workspace sys;
   MatNN S;       // output map (MODEL.md)
   MatNN P;       // -Lambda_O G
-  MatNN L;       // running P^k Lambda_O Lambda_O^T P^kT
-  MatNN gram;    // N_T N_T^T
-  MatNN tmp;
-  MatNJ block;   // S P^k Lambda_O (only for the SVD path)
-  Eigen::SelfAdjointEigenSolver<MatNN> eig;
+  MatNN TS;      // T S
+  MatNJ block;   // P^k Lambda_O
+  MatNJ next;
+  BoundedMat<kMaxPoseDim * kMaxJoints, kMaxPoseDim> NT_t;  // N_T^T
+  Eigen::HouseholderQR<BoundedMat<kMaxPoseDim * kMaxJoints, kMaxPoseDim>> qr;
+  MatNN R_t;     // R^T of the QR of N_T^T
+  Eigen::JacobiSVD<MatNN> svd;
 
   double mu_T = 0.0;
   VecN sigma;    // singular values of N_T, descending
@@ -43,8 +43,7 @@ struct MeasureWorkspace {
 // Output map S for body point r_p at the pose (MODEL.md).
 void output_map(const Scene& scene, const Pose& pose, MatNN& S);
 
-// Full evaluation: dynamics, G, N_T and its singular values. Allocation-free after the first call
-// on a workspace (the SVD fallback for mu_T < kGramSvdSwitch allocates).
+// Full evaluation: dynamics, G, N_T and its singular values. Allocation-free.
 [[nodiscard]] EvalStatus evaluate_measure(const Scene& scene, const Grasp& grasp,
                                           const Eigen::Ref<const Eigen::VectorXd>& weights,
                                           MeasureWorkspace& ws, bool warm = false);

@@ -24,12 +24,12 @@ void setup_measure(CLI::App& sub) {
     const EvalStatus st = evaluate_measure(g.scene, g.grasp, g.scene.weights, ws);
     if (!st.ok()) throw Failure(eval_error_message(st, "contacts"));
     const MeasureResult r = result_of(ws);
-    nlohmann::json out;
+    nlohmann::ordered_json out;
     out["mu_T"] = r.mu_T;
     out["singular_values"] = to_json(r.singular_values);
     out["directions"] = {{"most_accurate", to_json(r.most_accurate)},
                          {"least_accurate", to_json(r.least_accurate)}};
-    nlohmann::json q = nlohmann::json::object();
+    nlohmann::ordered_json q = nlohmann::ordered_json::object();
     for (std::size_t i = 0; i < g.grasp.contacts.size(); ++i)
       q[g.scene.fingers[static_cast<std::size_t>(g.grasp.contacts[i].finger)].name] =
           to_json(r.joint_angles.row(static_cast<Eigen::Index>(i)).transpose());

@@ -1,0 +1,31 @@
+// mu_T evaluation speed (issue 2): the peg-in-hole reference grasp (planar, 2 fingers) and the
+// spatial 3-finger example. Each iteration is one full evaluate_measure: IK, J, W#, E, M_sys,
+// Lambda_O, G, N_T and its SVD. Run: build/bin/regrasp_bench --benchmark_filter=Measure
+#include "core/io/scene_io.hpp"
+#include "core/measure.hpp"
+
+#include <benchmark/benchmark.h>
+
+namespace {
+
+void run_measure(benchmark::State& state, const char* file) {
+  const regrasp::io::GraspFile g = regrasp::io::read_grasp_file(std::string(REGRASP_SOURCE_DIR) + "/" + file);
+  regrasp::MeasureWorkspace ws;
+  regrasp::Grasp grasp = g.grasp;
+  int i = 0;
+  for (auto _ : state) {
+    // Vary the pose slightly so nothing can be hoisted out of the loop.
+    grasp.pose.position.x() = g.grasp.pose.position.x() + 1e-6 * (i++ & 7);
+    const regrasp::EvalStatus st = regrasp::evaluate_measure(g.scene, grasp, g.scene.weights, ws, /*warm=*/true);
+    benchmark::DoNotOptimize(st);
+    benchmark::DoNotOptimize(ws.mu_T);
+  }
+}
+
+void BM_MeasurePlanarPegInHole(benchmark::State& state) { run_measure(state, "tasks/peg_in_hole_grasp.json"); }
+void BM_MeasureSpatialNdaBox(benchmark::State& state) { run_measure(state, "tasks/nda_box_grasp.json"); }
+
+BENCHMARK(BM_MeasurePlanarPegInHole)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_MeasureSpatialNdaBox)->Repetitions(5)->ReportAggregatesOnly(true);
+
+}  // namespace
