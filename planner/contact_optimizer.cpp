@@ -21,6 +21,9 @@ namespace regrasp::planner {
 
 namespace {
 constexpr double kClearanceCap = 1.0;  // m
+constexpr double kTrustCells = 1.5;    // half-width of the local box, in sampling cells
+constexpr int kRecentres = 3;
+constexpr double kHessianStep = 1e-4;  // forward step on the FD gradient (m or rad)
 }
 
 const char* status_name(OptimizeStatus status) {
@@ -151,7 +154,7 @@ void ContactProblem::decode(const Eigen::Ref<const Eigen::VectorXd>& z, std::vec
 }
 
 bool ContactProblem::evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> sigma,
-                              Eigen::Ref<Eigen::VectorXd> cons) {
+                              Eigen::Ref<Eigen::VectorXd> cons, Eigen::MatrixXd* U) {
   ++evaluations_;
   if (!z.allFinite()) return false;
   Pose pose;
@@ -163,7 +166,10 @@ bool ContactProblem::evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen:
     const Pose& P = p == 0 ? pose : req_.also_feasible_at[p - 1];
     const GraspCheck r = checker_->check(P, contacts_, p == 0 ? req_.weights : kNoWeights, fo);
     if (!r.evaluable) return false;
-    if (p == 0) sigma = checker_->measure().sigma.head(ns_);
+    if (p == 0) {
+      sigma = checker_->measure().sigma.head(ns_);
+      if (U) *U = checker_->measure().U.topLeftCorner(ns_, ns_);
+    }
     cons[ci++] = (r.holding_margin - fo.holding_margin) / force_scale_;
     if (fo.check_force_closure) cons[ci++] = r.epsilon - fo.min_epsilon;
     // Clearance far from any contact does not matter; capping keeps the value finite.
@@ -208,33 +214,61 @@ bool ContactProblem::evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen:
   return true;
 }
 
+std::vector<int> branch_permutation(const Eigen::MatrixXd& U0, const Eigen::MatrixXd& V) {
+  const Eigen::Index n = U0.cols();
+  const Eigen::MatrixXd overlap = (U0.transpose() * V).cwiseAbs();
+  std::vector<bool> row_done(static_cast<std::size_t>(n), false), col_done(static_cast<std::size_t>(n), false);
+  std::vector<int> perm(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index step = 0; step < n; ++step) {
+    double best = -1.0;
+    Eigen::Index bi = 0, bj = 0;
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = 0; j < n; ++j)
+        if (!row_done[static_cast<std::size_t>(i)] && !col_done[static_cast<std::size_t>(j)] && overlap(i, j) > best) {
+          best = overlap(i, j);
+          bi = i;
+          bj = j;
+        }
+    row_done[static_cast<std::size_t>(bi)] = col_done[static_cast<std::size_t>(bj)] = true;
+    perm[static_cast<std::size_t>(bi)] = static_cast<int>(bj);
+  }
+  return perm;
+}
+
+namespace {
+void match_branches(const Eigen::MatrixXd& U0, const Eigen::MatrixXd& V, Eigen::VectorXd& s) {
+  const std::vector<int> perm = branch_permutation(U0, V);
+  const Eigen::VectorXd in = s;
+  for (std::size_t i = 0; i < perm.size(); ++i) s[static_cast<Eigen::Index>(i)] = in[perm[i]];
+}
+}  // namespace
+
 bool ContactProblem::jacobian(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::MatrixXd> d_sigma,
-                              Eigen::Ref<Eigen::MatrixXd> d_cons, double step) {
+                              Eigen::Ref<Eigen::MatrixXd> d_cons, double step, Eigen::MatrixXd* U0_out) {
   Eigen::VectorXd zp = z, zm = z;
   Eigen::VectorXd sp(ns_), sm(ns_), cp(nc_), cm(nc_), s0(ns_), c0(nc_);
-  bool have_center = false;
+  Eigen::MatrixXd U0, Up, Um;
+  if (!evaluate(z, s0, c0, &U0)) return false;
+  if (U0_out) *U0_out = U0;
   for (int i = 0; i < nz_; ++i) {
     zp[i] = z[i] + step;
     zm[i] = z[i] - step;
-    const bool okp = evaluate(zp, sp, cp);
-    const bool okm = evaluate(zm, sm, cm);
+    const bool okp = evaluate(zp, sp, cp, &Up);
+    const bool okm = evaluate(zm, sm, cm, &Um);
     zp[i] = zm[i] = z[i];
+    if (okp) match_branches(U0, Up, sp);
+    if (okm) match_branches(U0, Um, sm);
     if (okp && okm) {
       d_sigma.col(i) = (sp - sm) / (2.0 * step);
       d_cons.col(i) = (cp - cm) / (2.0 * step);
-      continue;
-    }
-    if (!okp && !okm) return false;
-    if (!have_center) {
-      if (!evaluate(z, s0, c0)) return false;
-      have_center = true;
-    }
-    if (okp) {
+    } else if (okp) {
       d_sigma.col(i) = (sp - s0) / step;
       d_cons.col(i) = (cp - c0) / step;
-    } else {
+    } else if (okm) {
       d_sigma.col(i) = (s0 - sm) / step;
       d_cons.col(i) = (c0 - cm) / step;
+    } else {
+      return false;
     }
   }
   return d_sigma.allFinite() && d_cons.allFinite();
@@ -262,8 +296,9 @@ using Ipopt::Number;
 
 class EpigraphNlp : public Ipopt::TNLP {
  public:
-  EpigraphNlp(ContactProblem& problem, const Eigen::VectorXd& z0, double t0, double sigma_ref)
-      : p_(problem), z0_(z0), t0_(t0), sigma_ref_(sigma_ref), nz_(problem.num_vars()),
+  EpigraphNlp(ContactProblem& problem, const Eigen::VectorXd& z0, const Eigen::VectorXd& lo,
+              const Eigen::VectorXd& hi, double t0, double sigma_ref)
+      : p_(problem), z0_(z0), lo_(lo), hi_(hi), t0_(t0), sigma_ref_(sigma_ref), nz_(problem.num_vars()),
         ns_(problem.num_sigma()), nc_(problem.num_constraints()) {
     for (int i = 0; i < ns_; ++i)
       for (int j = 0; j < ns_; ++j)
@@ -278,15 +313,15 @@ class EpigraphNlp : public Ipopt::TNLP {
     n = nz_ + 1;
     m = static_cast<Index>(pairs_.size()) + nc_;
     nnz_jac_g = n * m;
-    nnz_h_lag = 0;
+    nnz_h_lag = n * (n + 1) / 2;
     style = C_STYLE;
     return true;
   }
 
   bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l, Number* g_u) override {
     for (int i = 0; i < nz_; ++i) {
-      x_l[i] = p_.lower()[i];
-      x_u[i] = p_.upper()[i];
+      x_l[i] = lo_[i];
+      x_u[i] = hi_[i];
     }
     x_l[n - 1] = 0.0;
     x_u[n - 1] = 1.0;
@@ -340,7 +375,7 @@ class EpigraphNlp : public Ipopt::TNLP {
     if (!values(x, new_x)) return false;
     if (!have_jac_) {
       Eigen::Map<const Eigen::VectorXd> z(x, nz_);
-      if (!p_.jacobian(z, dsig_, dcons_)) return false;
+      if (!p_.jacobian(z, dsig_, dcons_, kFdStep, &U0_)) return false;
       have_jac_ = true;
     }
     const double t = x[n - 1];
@@ -356,9 +391,62 @@ class EpigraphNlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool eval_h(Index, const Number*, bool, Number, Index, const Number*, bool, Index, Index*, Index*,
-              Number*) override {
-    return false;  // limited-memory quasi-Newton
+  // Hessian of the Lagrangian. The objective -t is linear; the pair constraints are bilinear in
+  // (sigma(z), t); so H_zz = Hessian of phi(z) = w_s . sigma(z) + w_c . c(z) with the
+  // multiplier weights w, by forward differences (step kHessianStep) of the branch-matched
+  // central-difference gradient, H_tz = -sum lambda_ij dsigma_j / sigma_ref, H_tt = 0.
+  bool eval_h(Index n, const Number* x, bool new_x, Number, Index m, const Number* lambda, bool,
+              Index nele, Index* iRow, Index* jCol, Number* values_out) override {
+    if (values_out == nullptr) {
+      Index k = 0;
+      for (Index r = 0; r < n; ++r)
+        for (Index c = 0; c <= r; ++c) {
+          iRow[k] = r;
+          jCol[k] = c;
+          ++k;
+        }
+      return k == nele;
+    }
+    if (!values(x, new_x)) return false;
+    Eigen::Map<const Eigen::VectorXd> z(x, nz_);
+    if (!have_jac_ || U0_.size() == 0) {
+      if (!p_.jacobian(z, dsig_, dcons_, kFdStep, &U0_)) return false;
+      have_jac_ = true;
+    }
+    const double t = x[n - 1];
+    Eigen::VectorXd ws = Eigen::VectorXd::Zero(ns_);
+    Eigen::VectorXd wt = Eigen::VectorXd::Zero(ns_);  // d^2 L / dt dsigma
+    Index r = 0;
+    for (const auto& [i, j] : pairs_) {
+      ws[i] += lambda[r] / sigma_ref_;
+      ws[j] -= lambda[r] * t / sigma_ref_;
+      wt[j] -= lambda[r] / sigma_ref_;
+      ++r;
+    }
+    const Eigen::VectorXd wc = Eigen::Map<const Eigen::VectorXd>(lambda + r, nc_);
+    (void)m;
+    const Eigen::VectorXd g0 = dsig_.transpose() * ws + dcons_.transpose() * wc;
+    Eigen::MatrixXd H(nz_, nz_);
+    Eigen::MatrixXd Ds(ns_, nz_), Dc(nc_, nz_), Ui, Dsp(ns_, nz_);
+    for (int i = 0; i < nz_; ++i) {
+      Eigen::VectorXd zi = z;
+      zi[i] += kHessianStep;
+      if (!p_.jacobian(zi, Ds, Dc, kFdStep, &Ui)) return false;
+      const std::vector<int> perm = branch_permutation(U0_, Ui);
+      for (int b = 0; b < ns_; ++b) Dsp.row(b) = Ds.row(perm[static_cast<std::size_t>(b)]);
+      H.col(i) = (Dsp.transpose() * ws + Dc.transpose() * wc - g0) / kHessianStep;
+    }
+    const Eigen::MatrixXd Hs = 0.5 * (H + H.transpose());
+    const Eigen::VectorXd htz = dsig_.transpose() * wt;
+    Index k = 0;
+    for (Index a = 0; a < n; ++a)
+      for (Index c = 0; c <= a; ++c) {
+        if (a < nz_) values_out[k] = Hs(a, c);
+        else if (c < nz_) values_out[k] = htz[c];
+        else values_out[k] = 0.0;
+        ++k;
+      }
+    return Hs.allFinite() && htz.allFinite();
   }
 
   void finalize_solution(Ipopt::SolverReturn, Index, const Number* x, const Number*, const Number*, Index,
@@ -376,6 +464,7 @@ class EpigraphNlp : public Ipopt::TNLP {
     if (new_x || !have_val_ || zc_.size() != nz_ || zc_ != z) {
       zc_ = z;
       have_jac_ = false;
+      U0_.resize(0, 0);
       have_val_ = p_.evaluate(z, sig_, cons_);
       ok_ = have_val_;
     }
@@ -383,12 +472,12 @@ class EpigraphNlp : public Ipopt::TNLP {
   }
 
   ContactProblem& p_;
-  Eigen::VectorXd z0_;
+  Eigen::VectorXd z0_, lo_, hi_;
   double t0_, sigma_ref_;
   int nz_, ns_, nc_;
   std::vector<std::pair<int, int>> pairs_;
   Eigen::VectorXd zc_, sig_, cons_, z_final_;
-  Eigen::MatrixXd dsig_, dcons_;
+  Eigen::MatrixXd dsig_, dcons_, U0_;
   bool have_val_ = false, have_jac_ = false, ok_ = false;
 };
 
@@ -433,10 +522,13 @@ bool ipopt_succeeded(Ipopt::ApplicationReturnStatus s) {
 
 std::vector<std::string> face_names(const Scene& scene) {
   std::vector<std::string> names;
-  if (scene.dimension == 2)
-    for (const PlanarFace& f : PlanarShape(scene.object.shape).faces()) names.push_back(f.name);
-  else
-    for (const SpatialFace& f : SpatialShape(scene.object.shape).faces()) names.push_back(f.name);
+  if (scene.dimension == 2) {
+    const PlanarShape shape(scene.object.shape);  // not a temporary: faces() is a reference into it
+    for (const PlanarFace& f : shape.faces()) names.push_back(f.name);
+  } else {
+    const SpatialShape shape(scene.object.shape);
+    for (const SpatialFace& f : shape.faces()) names.push_back(f.name);
+  }
   return names;
 }
 
@@ -604,12 +696,18 @@ OptimizeResult optimize_contacts(const OptimizeRequest& request) {
   if (request.polish && nz > 0 && !starts.empty()) {
     std::lock_guard<std::mutex> lock(ipopt_mutex());
     Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-    app->Options()->SetIntegerValue("print_level", 0);
+    app->Options()->SetIntegerValue("print_level", std::clamp(request.print_level, 0, 12));
     app->Options()->SetStringValue("sb", "yes");
-    app->Options()->SetStringValue("hessian_approximation", "limited-memory");
+    app->Options()->SetStringValue("hessian_approximation", request.exact_hessian ? "exact" : "limited-memory");
     app->Options()->SetIntegerValue("max_iter", std::max(1, request.max_iterations));
     app->Options()->SetNumericValue("tol", 1e-7);
-    app->Options()->SetNumericValue("acceptable_tol", 1e-5);
+    // Near a (near-)crossing of singular values the quasi-Newton iterates oscillate at the 1e-6
+    // level without meeting tol; the acceptable test stops there once the objective has stopped
+    // changing (the best feasible point seen is returned anyway, so nothing is lost).
+    app->Options()->SetNumericValue("acceptable_tol", 1e-1);
+    app->Options()->SetNumericValue("acceptable_constr_viol_tol", 1e-6);
+    app->Options()->SetNumericValue("acceptable_obj_change_tol", 1e-6);
+    app->Options()->SetIntegerValue("acceptable_iter", 4);
     app->Options()->SetStringValue("mu_strategy", "adaptive");
     std::string log_path;
     if (request.derivative_test) {
@@ -625,11 +723,31 @@ OptimizeResult optimize_contacts(const OptimizeRequest& request) {
     for (std::size_t si = 0; si < starts.size(); ++si) {
       const Sample& s = *starts[si];
       ContactProblem& p = *problems[static_cast<std::size_t>(s.problem)];
-      if (!p.evaluate(s.z, sig, cons)) continue;
-      const double t0 = 0.9 * (sig[ns - 1] / sig[0]);
-      Ipopt::SmartPtr<EpigraphNlp> nlp = new EpigraphNlp(p, s.z, t0, sig[0]);
+      // Local box of kTrustCells grid cells around the start (clipped to the global bounds): it
+      // keeps the quasi-Newton iterates in the start's basin. A result on the local box (not on
+      // a global bound) recentres the box and solves again, up to kRecentres times.
+      const Eigen::VectorXd cell = (p.upper() - p.lower()) / double(k);
+      Eigen::VectorXd centre = s.z;
       const double before = p.best_mu();
-      const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(nlp));
+      Ipopt::ApplicationReturnStatus st = Ipopt::Internal_Error;
+      for (int round = 0; round <= kRecentres; ++round) {
+        if (!p.evaluate(centre, sig, cons)) break;
+        const Eigen::VectorXd lo = (centre - kTrustCells * cell).cwiseMax(p.lower());
+        const Eigen::VectorXd hi = (centre + kTrustCells * cell).cwiseMin(p.upper());
+        const double t0 = 0.9 * (sig[ns - 1] / sig[0]);
+        Ipopt::SmartPtr<EpigraphNlp> nlp = new EpigraphNlp(p, centre, lo, hi, t0, sig[0]);
+        st = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(nlp));
+        if (!ipopt_succeeded(st) || nlp->z_final().size() != nz) break;
+        const Eigen::VectorXd& zf = nlp->z_final();
+        const double tol = 1e-6;
+        bool on_local_box = false;
+        for (int d = 0; d < nz; ++d)
+          if ((zf[d] - lo[d] < tol * cell[d] && lo[d] > p.lower()[d]) ||
+              (hi[d] - zf[d] < tol * cell[d] && hi[d] < p.upper()[d]))
+            on_local_box = true;
+        if (!on_local_box) break;
+        centre = zf;
+      }
       statuses.push_back(ipopt_status_name(st));
       if (!ipopt_succeeded(st)) ++failures;
       if (p.best_mu() > before && p.best_mu() > best_before) {

@@ -81,9 +81,13 @@ struct OptimizeRequest {
   bool derivative_test = false;            // run Ipopt's derivative checker (tests only)
   int samples_per_variable = 0;            // 0: automatic (see the header comment)
   bool polish = true;                      // false: sampling only, no Ipopt (for comparisons)
+  int print_level = 0;                     // Ipopt's print_level (0: silent)
+  // Newton with a finite-difference Hessian of the Lagrangian instead of L-BFGS. Off: on the
+  // peg-in-hole it took more iterations (and ~10x the evaluations) than L-BFGS.
+  bool exact_hessian = false;
 };
 
-inline constexpr int kDefaultStarts = 3;
+inline constexpr int kDefaultStarts = 2;
 inline constexpr int kSampleBudget = 128;
 inline constexpr double kFdStep = 1e-5;        // central differences (m or rad)
 inline constexpr double kReachMargin = 1e-4;   // m, planar reach constraint

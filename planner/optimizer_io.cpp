@@ -14,10 +14,13 @@ using io::Node;
 
 std::vector<std::string> face_names(const Scene& scene) {
   std::vector<std::string> names;
-  if (scene.dimension == 2)
-    for (const PlanarFace& f : PlanarShape(scene.object.shape).faces()) names.push_back(f.name);
-  else
-    for (const SpatialFace& f : SpatialShape(scene.object.shape).faces()) names.push_back(f.name);
+  if (scene.dimension == 2) {
+    const PlanarShape shape(scene.object.shape);  // not a temporary: faces() is a reference into it
+    for (const PlanarFace& f : shape.faces()) names.push_back(f.name);
+  } else {
+    const SpatialShape shape(scene.object.shape);
+    for (const SpatialFace& f : shape.faces()) names.push_back(f.name);
+  }
   return names;
 }
 

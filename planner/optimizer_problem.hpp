@@ -12,6 +12,11 @@
 
 namespace regrasp::planner {
 
+// Permutation that reorders values with singular vectors V to follow the branches of U0:
+// entry i of the result is the index j (into V's columns) overlapping most with U0's column i
+// (greedy on the largest |u_i . v_j|, each j used once).
+std::vector<int> branch_permutation(const Eigen::MatrixXd& U0, const Eigen::MatrixXd& V);
+
 class ContactProblem {
  public:
   // faces[i]: index into the shape's faces for free contact i. Throws std::invalid_argument for
@@ -29,11 +34,17 @@ class ContactProblem {
   void decode(const Eigen::Ref<const Eigen::VectorXd>& z, std::vector<Contact>& contacts,
               Pose& pose) const;
   // sigma (descending) and c(z); false when z cannot be evaluated. Counts one evaluation.
+  // U (optional): the left singular vectors of N_T, columns in the order of sigma.
   bool evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> sigma,
-                Eigen::Ref<Eigen::VectorXd> cons);
+                Eigen::Ref<Eigen::VectorXd> cons, Eigen::MatrixXd* U = nullptr);
   // Central differences with step `step` (one-sided where one side cannot be evaluated).
+  // Singular values are differentiated along their branches, not in sorted order: the values
+  // at z +- step are matched to those at z by their singular vectors (largest |u_i . u_j|), so
+  // that within `step` of a crossing each row is the derivative of one smooth branch instead of
+  // the average of two (which would hide the ridge from the optimiser).
+  // U0 (optional) receives the singular vectors at z that define the branch order.
   bool jacobian(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::MatrixXd> d_sigma,
-                Eigen::Ref<Eigen::MatrixXd> d_cons, double step = kFdStep);
+                Eigen::Ref<Eigen::MatrixXd> d_cons, double step = kFdStep, Eigen::MatrixXd* U0 = nullptr);
 
   int evaluations() const { return evaluations_; }
   // Best feasible point seen by evaluate() (all c >= 0), if any.
