@@ -51,8 +51,10 @@ void finish(SequenceModel& model, SequenceResult& r) {
 }
 
 std::string infeasible_message(const SequenceModel& model) {
-  std::string m = model.deepest_phase() < 0
-                      ? "infeasible: no valid initial grasp"
+  const int next = model.deepest_phase() + 1;
+  std::string m = model.deepest_phase() < 0 ? "infeasible: no valid initial grasp"
+                  : next >= model.phase_count()
+                      ? "infeasible: no complete sequence"
                       : "infeasible: no valid grasp for phase " + std::to_string(model.deepest_phase() + 1) +
                             " (from " + std::to_string(model.task().phases[model.deepest_phase() + 1].from * 180.0 /
                                                        3.14159265358979323846) + " deg)";

@@ -275,7 +275,9 @@ double SequenceStateSpace::distance(const ob::State* sa, const ob::State* sb) co
         ++common;
         d += 0.5 * (a.point[i] - b.point[j]).norm() / radius_;
       }
-  d += 0.5 * (a.count + b.count - 2 * common);
+  // The root has no assignment: samples of phase -1 are then nearest to it, which gives the
+  // initial grasp its share of the extensions.
+  if (a.count > 0 && b.count > 0) d += 0.5 * (a.count + b.count - 2 * common);
   return d;
 }
 
@@ -342,7 +344,7 @@ void SequenceStateSampler::sampleUniform(ob::State* state) {
   auto* s = state->as<SequenceStateSpace::StateType>();
   GraspNode& n = s->node;
   n = GraspNode();
-  n.phase = rng_.uniformInt(0, m.phase_count() - 1);
+  n.phase = rng_.uniformInt(-1, m.phase_count() - 1);
   n.count = m.grasp_size();
   // A uniformly random assignment: partial Fisher-Yates over the fingers.
   std::vector<int> fingers(static_cast<std::size_t>(m.finger_count()));
