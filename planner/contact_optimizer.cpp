@@ -670,7 +670,7 @@ OptimizeResult optimize_contacts(const OptimizeRequest& request) {
 
   // Starts: best feasible samples that are not grid neighbours of a chosen one; else the least
   // infeasible ones.
-  const int want = request.starts > 0 ? request.starts : kDefaultStarts;
+  const int want = request.starts > 0 ? request.starts : nz <= 1 ? 1 : kDefaultStarts;
   std::sort(samples.begin(), samples.end(), [](const Sample& a, const Sample& b) {
     if (a.feasible != b.feasible) return a.feasible;
     return a.feasible ? a.mu > b.mu : a.violation < b.violation;
@@ -701,6 +701,9 @@ OptimizeResult optimize_contacts(const OptimizeRequest& request) {
     app->Options()->SetStringValue("hessian_approximation", request.exact_hessian ? "exact" : "limited-memory");
     app->Options()->SetIntegerValue("max_iter", std::max(1, request.max_iterations));
     app->Options()->SetNumericValue("tol", 1e-7);
+    // MUMPS' default work space (1000 % extra) is allocated and freed at every factorisation;
+    // for these tiny KKT systems that page-faulting dominated the solve time.
+    app->Options()->SetIntegerValue("mumps_mem_percent", 5);
     // Near a (near-)crossing of singular values the quasi-Newton iterates oscillate at the 1e-6
     // level without meeting tol; the acceptable test stops there once the objective has stopped
     // changing (the best feasible point seen is returned anyway, so nothing is lost).

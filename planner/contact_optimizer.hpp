@@ -29,7 +29,10 @@
 // (2) Multistart from a coarse sampling. Every face combination is sampled on a grid (cell
 //     centres, about kSampleBudget points over all combinations, 3..9 per variable); the best
 //     feasible samples that are not grid neighbours of one another start Ipopt (`starts`,
-//     default kDefaultStarts). The result is the best feasible point over all starts and all
+//     default 1 for a single variable, whose sampling already resolves the basins, else
+//     kDefaultStarts). Each start is solved in a local box of kTrustCells sampling cells around
+//     it (recentred up to kRecentres times when the result lies on that box), which keeps the
+//     quasi-Newton iterates in the start's basin. The result is the best feasible point over all starts and all
 //     samples, re-verified with check_grasp.
 // Feasibility constraints (all written as c(z) >= 0, at `pose` and at every also_feasible_at
 // pose): holding margin (best cone margin of solve_holding minus the required margin, over the
@@ -76,7 +79,7 @@ struct OptimizeRequest {
   // Further poses at which the same contacts must also be feasible (e.g. samples across the
   // phase the new contact holds through). mu_T is maximised at `pose` only.
   std::vector<Pose> also_feasible_at;
-  int starts = 0;                          // 0: default multistart count
+  int starts = 0;                          // 0: default multistart count (header comment)
   int max_iterations = 200;                // per Ipopt start
   bool derivative_test = false;            // run Ipopt's derivative checker (tests only)
   int samples_per_variable = 0;            // 0: automatic (see the header comment)

@@ -40,11 +40,15 @@ PinchMap sweep_pinch_map(const Scene& scene, const MapSpec& spec, const Pose& po
   threads = std::clamp(threads, 1, spec.y_c.count);
   m.threads = threads;
 
-  auto work = [&](int first) {
+  // Thread t takes a contiguous block of y_c columns, so that neighbouring cells (which share
+  // cache lines in the result vectors) are written by the same thread.
+  auto work = [&](int t) {
     GraspChecker checker(scene);
     std::vector<Contact> contacts;
     Pose cell;
-    for (int j = first; j < spec.y_c.count; j += threads) {
+    const int j0 = static_cast<int>(static_cast<long>(spec.y_c.count) * t / threads);
+    const int j1 = static_cast<int>(static_cast<long>(spec.y_c.count) * (t + 1) / threads);
+    for (int j = j0; j < j1; ++j) {
       ContactConditions cache;  // per y_c column: holding and closure do not depend on y_t
       for (int i = 0; i < spec.y_t.count; ++i) {
         pinch_grasp(scene, spec, pose, spec.y_t.at(i), spec.y_c.at(j), contacts, cell);

@@ -8,7 +8,7 @@
 //
 // Speed: holding and force closure depend on the pose only through its rotation (see
 // ContactConditions), so they are computed once per y_c column and reused for every y_t; the
-// columns are shared out round-robin over std::threads, each with its own GraspChecker (and so
+// columns are shared out in contiguous blocks over std::threads, each with its own GraspChecker (and so
 // its own MeasureWorkspace). The result does not depend on the thread count.
 #pragma once
 

@@ -26,15 +26,13 @@ void BM_OptimizeOneFreeFinger(benchmark::State& state) {
   f.request.free = {FreeContact{0, {}}};
   const OptimizeRequest req = f.bound();
   int evaluations = 0;
-  double mu = 0.0;
   for (auto _ : state) {
     const OptimizeResult r = optimize_contacts(req);
+    if (!r.ok()) state.SkipWithError(r.message.c_str());
     evaluations = r.evaluations;
-    mu = r.mu_T;
-    benchmark::DoNotOptimize(mu);
+    benchmark::DoNotOptimize(r.mu_T);
   }
   state.counters["evaluations"] = evaluations;
-  state.counters["mu_T"] = mu;
 }
 BENCHMARK(BM_OptimizeOneFreeFinger)->Unit(benchmark::kMillisecond);
 
