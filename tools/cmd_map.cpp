@@ -52,8 +52,10 @@ void run_gnuplot(const std::filesystem::path& dir, const std::string& script) {
   std::filesystem::remove(dir / (script + ".log"));
 }
 
+// `mu`: how the terminal writes mu_T (enhanced text for PNG; plain UTF-8 for SVG, whose
+// enhanced-text tspans some SVG renderers garble).
 std::string map_script(const planner::PinchMap& m, const std::string& terminal, const std::string& output,
-                       double lo_level, double step) {
+                       double lo_level, double step, const std::string& mu, double best_yt, double best_yc) {
   std::ostringstream s;
   s << "# Contour map of mu_T over (y_t, y_c), paper Fig. 5(a). Inputs: map_grid.dat, best.dat.\n"
     << "set datafile missing '?'\n"
@@ -62,9 +64,12 @@ std::string map_script(const planner::PinchMap& m, const std::string& terminal, 
     << "set table 'contours.dat'\nsplot 'map_grid.dat' using 1:2:3 with lines\nunset table\n"
     << "unset contour\nset surface\n"
     << terminal << "\nset output '" << output << "'\n"
-    << "set title 'Task-oriented measure {/Symbol m}_T of the symmetric pinch, T = diag(20, 1, 20)'\n"
+    << "set title 'Task-oriented measure " << mu << " of the symmetric pinch, T = diag(20, 1, 20)'\n"
     << "set xlabel 'fingertip height y_t (m)'\nset ylabel 'contact height y_c on the object (m)'\n"
-    << "set cblabel '{/Symbol m}_T'\n"
+    << "set cblabel '" << mu << "'\n"
+    // The optimum also as a drawn circle: some SVG renderers do not draw gnuplot's point symbols.
+    << "set object 1 circle at " << num(best_yt) << "," << num(best_yc)
+    << " size char 0.9 front fillstyle solid 1.0 border lc rgb 'white' lw 2 fc rgb 'black'\n"
     << "set xrange [" << num(m.y_t.lo) << ":" << num(m.y_t.hi) << "]\n"
     << "set yrange [" << num(m.y_c.lo) << ":" << num(m.y_c.hi) << "]\n"
     << "set palette defined (0 '#30123b', 0.25 '#4686fb', 0.5 '#1ae4b6', 0.75 '#faba39', 1 '#7a0403')\n"
@@ -72,11 +77,14 @@ std::string map_script(const planner::PinchMap& m, const std::string& terminal, 
     << "plot 'map_grid.dat' using 1:2:3 with image notitle, \\\n"
     << "     'contours.dat' using 1:2 with lines lc rgb '#202020' lw 0.8 title sprintf('contours every %g', " << num(step) << "), \\\n"
     << "     'best.dat' using 1:2 with points pt 7 ps 2.2 lc rgb 'white' notitle, \\\n"
-    << "     'best.dat' using 1:2 with points pt 7 ps 1.5 lc rgb 'black' title 'optimum (max {/Symbol m}_T)'\n";
+    << "     'best.dat' using 1:2 with points pt 7 ps 1.5 lc rgb 'black' title 'optimum (max " << mu << ")'\n";
   return s.str();
 }
 
-std::string grasp_script(const std::string& terminal, const std::string& output, const std::string& title) {
+std::string grasp_script(const std::string& terminal, const std::string& output, std::string title,
+                         const std::string& mu) {
+  const std::size_t at = title.find("MU");
+  if (at != std::string::npos) title.replace(at, 2, mu);
   std::ostringstream s;
   s << "# The optimal pinch, paper Fig. 5(b). Input: grasp.dat (index 0 object, 1-2 fingers,\n"
     << "# 3 contacts, 4 mass centre).\n"
@@ -159,8 +167,11 @@ void setup_map(CLI::App& sub) {
         write_file(dir / "map_grid.dat", grid.str());
         write_file(dir / "best.dat", num(y_t) + " " + num(y_c) + "\n");
         const double step = max_mu > 0.1 ? 0.01 : max_mu / 10.0;
-        write_file(dir / "map.gp", map_script(m, "set terminal pngcairo size 1000,760 enhanced font 'Sans,12'", "map.png", step, step) +
-                                       map_script(m, "set terminal svg size 1000,760 dynamic enhanced font 'Sans,12'", "map.svg", step, step));
+        write_file(dir / "map.gp",
+                   map_script(m, "set terminal pngcairo size 1000,760 enhanced font 'Sans,12'", "map.png", step, step,
+                              "{/Symbol m}_T", y_t, y_c) +
+                       map_script(m, "set terminal svg size 1000,760 dynamic noenhanced font 'Sans,12'", "map.svg", step,
+                                  step, "\xce\xbc_T", y_t, y_c));
         // The optimal grasp: object outline, finger chains (base, elbow, tip), contacts, centre.
         std::vector<Contact> contacts;
         Pose pose;
@@ -191,10 +202,13 @@ void setup_map(CLI::App& sub) {
         g << "\n\n" << num(pose.position.x()) << ' ' << num(pose.position.y()) << '\n';
         write_file(dir / "grasp.dat", g.str());
         char title[200];
-        std::snprintf(title, sizeof title, "Optimal pinch: y_t = %.3f m, y_c = %.3f m, {/Symbol m}_T = %.4f", y_t, y_c,
+        std::snprintf(title, sizeof title, "Optimal pinch: y_t = %.3f m, y_c = %.3f m, MU = %.4f", y_t, y_c,
                       m.mu_T[static_cast<std::size_t>(m.best)]);
-        write_file(dir / "grasp.gp", grasp_script("set terminal pngcairo size 800,700 enhanced font 'Sans,12'", "grasp.png", title) +
-                                         grasp_script("set terminal svg size 800,700 dynamic enhanced font 'Sans,12'", "grasp.svg", title));
+        write_file(dir / "grasp.gp",
+                   grasp_script("set terminal pngcairo size 800,700 enhanced font 'Sans,12'", "grasp.png", title,
+                                "{/Symbol m}_T") +
+                       grasp_script("set terminal svg size 800,700 dynamic noenhanced font 'Sans,12'", "grasp.svg", title,
+                                    "\xce\xbc_T"));
         run_gnuplot(dir, "map.gp");
         run_gnuplot(dir, "grasp.gp");
         summary["figures"] = {(dir / "map.png").string(), (dir / "map.svg").string(), (dir / "grasp.png").string(),
