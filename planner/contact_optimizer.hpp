@@ -41,9 +41,11 @@
 // ((limit -+ tau) / limit, tau at the internal force of largest margin), and for planar
 // fingers reachability (|tip - base| between |l1 - l2| and l1 + l2, with kReachMargin).
 // Derivatives: the objective's are exact; the constraint Jacobian is by central differences
-// with step kFdStep (error measured in tests/planner/test_contact_optimizer.cpp: relative
-// error about 1e-8 away from kinks, since the truncation error is O(h^2) and the round-off
-// about 1e-14 / h). An evaluation that is not possible (IK fails, J / W / M_sys singular) makes
+// with step kFdStep, singular values differentiated along their branches (optimizer_problem.hpp).
+// Error measured against 5-point differences in tests/planner/test_contact_optimizer.cpp:
+// 1.7e-9 relative for sigma and 3e-11 for the constraints on the peg-in-hole, away from kinks
+// (truncation O(h^2) ~ 1e-10, round-off ~ 1e-14 / h ~ 1e-9); Ipopt's derivative checker flags
+// nothing. Ipopt uses L-BFGS (exact_hessian: a finite-difference Hessian, off by default). An evaluation that is not possible (IK fails, J / W / M_sys singular) makes
 // eval_g / eval_jac_g return false, so Ipopt backs off; no NaN is ever handed to Ipopt.
 #pragma once
 

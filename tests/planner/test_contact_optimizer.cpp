@@ -113,6 +113,7 @@ TEST(ContactOptimizer, JacobianMatchesFivePointDifferences) {
   ASSERT_TRUE(p.jacobian(z, ds, dc));
   const double h = 1e-3;
   Eigen::VectorXd s(p.num_sigma()), c(p.num_constraints());
+  double worst_sigma = 0.0, worst_cons = 0.0;
   for (int i = 0; i < 3; ++i) {
     Eigen::MatrixXd S(p.num_sigma(), 4), C(p.num_constraints(), 4);
     const double k[4] = {-2, -1, 1, 2};
@@ -126,10 +127,15 @@ TEST(ContactOptimizer, JacobianMatchesFivePointDifferences) {
     const Eigen::VectorXd ds5 = (S.col(0) - 8 * S.col(1) + 8 * S.col(2) - S.col(3)) / (12 * h);
     const Eigen::VectorXd dc5 = (C.col(0) - 8 * C.col(1) + 8 * C.col(2) - C.col(3)) / (12 * h);
     const double sigma_scale = 1.0 + ds5.cwiseAbs().maxCoeff();
+    worst_sigma = std::max(worst_sigma, (ds.col(i) - ds5).cwiseAbs().maxCoeff() / sigma_scale);
+    worst_cons = std::max(worst_cons, ((dc.col(i) - dc5).array().abs() / (1.0 + dc5.array().abs())).maxCoeff());
     EXPECT_LT((ds.col(i) - ds5).cwiseAbs().maxCoeff() / sigma_scale, 1e-6) << "variable " << i;
     for (int r = 0; r < p.num_constraints(); ++r)
       EXPECT_NEAR(dc(r, i), dc5[r], 1e-6 * (1.0 + std::abs(dc5[r]))) << p.constraint_names()[static_cast<std::size_t>(r)];
   }
+  std::printf("FD Jacobian vs 5-point: max relative error %.2e (sigma), %.2e (constraints)\n", worst_sigma, worst_cons);
+  RecordProperty("fd_error_sigma", std::to_string(worst_sigma));
+  RecordProperty("fd_error_constraints", std::to_string(worst_cons));
 }
 
 TEST(ContactOptimizer, BranchMatchingFollowsCrossingSingularValues) {
