@@ -7,10 +7,16 @@ from the repository root (pure Python 3, no third-party modules).
 
 Scene: MODEL.md's peg-in-hole reference (two planar fingers f1, f2 with unit links, bases
 (-0.5, 0) and (0.5, 0), elbows -1 / +1, object mass 1, inertia 1, gravity [0, -9.81]) plus a
-third finger f3 above on the left, so that a two-finger grasp (grasp_size 2) can regrasp. The object
-(a 1 x 2 box, mass centre at (0, 1)) rotates 30 deg CCW about its mass centre in 2 s with two
-rest-to-rest quintic segments (0 -> 15 deg, 15 -> 30 deg). At 15 deg, f1 releases and f3
-regrasps at the body point (-0.5, 0.85), above f1.
+third finger f3 above on the left (elbow +1), so that a two-finger grasp (grasp_size 2) can
+regrasp. The object (mass centre at (0, 1)) is a 1 m wide peg reaching from 0.2 m below its mass
+centre to 1 m above it (a polygon in O; the measure does not depend on the shape, only on the
+contact points). It rotates 30 deg CCW about its mass centre in 2 s with two rest-to-rest quintic
+segments (0 -> 15 deg, 15 -> 30 deg). At 15 deg, f1 releases and f3 regrasps at the body point
+(-0.5, 0.85), above f1.
+
+The plan is collision-free (`regrasp replay` checks it): a symmetric 1 x 2 box would sweep its
+lower right corner through f2's proximal link as it turns (its corner starts on f2's base), and
+f3 with elbow -1 would reach across the peg's top with its distal link.
 
 Every sample is consistent with MODEL.md:
   * q from the fingers' analytic IK (elbow branch), qd = J^-1 v, qdd = J^-1 (a - Jdot qd) with
@@ -34,9 +40,11 @@ LINK = {"length": 1.0, "mass": 1.0, "inertia": 1.0, "com": 0.5}
 FINGERS = [
     {"name": "f1", "base": [-0.5, 0.0], "base_angle": 0.0, "links": [LINK, LINK], "elbow": -1},
     {"name": "f2", "base": [0.5, 0.0], "base_angle": 0.0, "links": [LINK, LINK], "elbow": 1},
-    {"name": "f3", "base": [-1.7, 2.1], "base_angle": 0.0, "links": [LINK, LINK], "elbow": -1},
+    {"name": "f3", "base": [-1.7, 2.1], "base_angle": 0.0, "links": [LINK, LINK], "elbow": 1},
 ]
-OBJECT = {"mass": 1.0, "inertia": 1.0, "shape": {"type": "box", "size": [1.0, 2.0]}, "friction": 0.8}
+OBJECT = {"mass": 1.0, "inertia": 1.0,
+          "shape": {"type": "polygon", "vertices": [[-0.5, -0.2], [0.5, -0.2], [0.5, 1.0], [-0.5, 1.0]]},
+          "friction": 0.8}
 W1 = [20.0, 1.0, 20.0]
 W2 = [1.0, 20.0, 20.0]
 START = [0.0, 1.0, 0.0]
