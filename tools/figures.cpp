@@ -1,0 +1,309 @@
+#include "tools/figures.hpp"
+
+#include "core/io/atomic_write.hpp"
+#include "core/io/scene_io.hpp"
+#include "core/kinematics.hpp"
+#include "core/shape.hpp"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+
+namespace regrasp {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kPi = 3.14159265358979323846;
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string slurp(const fs::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string fmt(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+// A temporary working directory, removed at scope exit.
+struct WorkDir {
+  fs::path path;
+  WorkDir() {
+    std::random_device rd;
+    path = fs::temp_directory_path() / ("regrasp-figures-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+    fs::create_directories(path);
+  }
+  ~WorkDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+// Grey level of instant i of n, light (early) to black (late), as a gnuplot colour.
+std::string shade(int i, int n) {
+  const double g = n <= 1 ? 0.0 : 0.72 * (1.0 - static_cast<double>(i) / (n - 1));
+  const int v = static_cast<int>(std::lround(255.0 * g));
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "#%02x%02x%02x", v, v, v);
+  return buf;
+}
+
+// Outline of the planar object in O (closed polyline).
+std::vector<Vec2> outline_O(const ShapeSpec& spec) {
+  std::vector<Vec2> pts;
+  if (spec.type == ShapeType::Circle) {
+    for (int i = 0; i <= 72; ++i) {
+      const double a = 2.0 * kPi * i / 72.0;
+      pts.emplace_back(spec.radius * std::cos(a), spec.radius * std::sin(a));
+    }
+    pts.emplace_back(0.0, 0.0);  // a radius, so that the rotation shows
+    pts.emplace_back(spec.radius, 0.0);
+    return pts;
+  }
+  const PlanarShape shape(spec);
+  pts = shape.vertices();
+  pts.push_back(pts.front());
+  return pts;
+}
+
+// Samples drawn in the strobe: the start, the sample at (or just after) each event, the end; with
+// no events five instants evenly in time.
+std::vector<int> strobe_samples(const Plan& plan) {
+  std::vector<int> idx;
+  const int ns = static_cast<int>(plan.samples.size());
+  if (ns == 0) return idx;
+  idx.push_back(0);
+  if (plan.events.empty()) {
+    for (int k = 1; k < 4; ++k) idx.push_back(k * (ns - 1) / 4);
+  }
+  for (const PlanEvent& ev : plan.events) {
+    int best = ns - 1;
+    for (int s = 0; s < ns; ++s)
+      if (plan.samples[s].t >= ev.t - 1e-9) {
+        best = s;
+        break;
+      }
+    idx.push_back(best);
+  }
+  idx.push_back(ns - 1);
+  std::sort(idx.begin(), idx.end());
+  idx.erase(std::unique(idx.begin(), idx.end()), idx.end());
+  return idx;
+}
+
+// Rotation of a sample from the start, in the motion's direction (deg).
+double sample_phi_deg(const Plan& plan, const Task& task, int s) {
+  const double sign = task.motion.rotate >= 0.0 ? 1.0 : -1.0;
+  return sign * (plan.samples[s].pose.phi - task.motion.start.phi) * 180.0 / kPi;
+}
+
+std::string terminals(const std::string& base, int w, int h) {
+  std::ostringstream o;
+  o << "set terminal pngcairo size " << w << "," << h << " enhanced font 'DejaVu Sans,12' linewidth 1.2\n"
+    << "set output '" << base << ".png'\nreplot_me\n"
+    << "set terminal svg size " << w << "," << h << " dynamic enhanced font 'DejaVu Sans,12' linewidth 1.2 background '#ffffff'\n"
+    << "set output '" << base << ".svg'\nreplot_me\nset output\n";
+  return o.str();
+}
+
+// Fig. 8(a): the hand and the object at several instants; at each switch the regrasping finger
+// dashed.
+std::string strobe_script(const Plan& plan, const Task& task) {
+  const Scene& scene = task.scene;
+  const std::vector<int> idx = strobe_samples(plan);
+  const int n = static_cast<int>(idx.size());
+  const std::vector<Vec2> outline = outline_O(scene.object.shape);
+  std::map<std::string, int> finger_of;
+  for (std::size_t i = 0; i < scene.fingers.size(); ++i) finger_of[scene.fingers[i].name] = static_cast<int>(i);
+  std::vector<int> offset(scene.fingers.size() + 1, 0);
+  for (std::size_t i = 0; i < scene.fingers.size(); ++i) offset[i + 1] = offset[i] + scene.fingers[i].dofs();
+
+  std::ostringstream d, plot;
+  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
+  const auto grow = [&](const Vec3& p) {
+    xmin = std::min(xmin, p.x());
+    xmax = std::max(xmax, p.x());
+    ymin = std::min(ymin, p.y());
+    ymax = std::max(ymax, p.y());
+  };
+  plot << "plot ";
+  bool first = true;
+  const auto add = [&](const std::string& item) {
+    plot << (first ? "" : ", \\\n     ") << item;
+    first = false;
+  };
+  bool dashed_key = false;
+  for (int j = 0; j < n; ++j) {
+    const PlanSample& s = plan.samples[idx[j]];
+    const Pose pose = Pose::planar(s.pose.position.x(), s.pose.position.y(), s.pose.phi);
+    // Which finger regrasps at this instant (if it is a switch).
+    std::string regrasp;
+    for (const PlanEvent& ev : plan.events)
+      if (std::abs(ev.t - s.t) <= 1.0 / std::max(plan.summary.sample_rate.value_or(100.0), 1.0) + 1e-9 &&
+          s.t >= ev.t - 1e-9)
+        regrasp = ev.regrasp;
+    d << "$obj" << j << " << EOD\n";
+    for (const Vec2& p : outline) {
+      const Vec3 u = pose.position + pose.R * Vec3(p.x(), p.y(), 0.0);
+      grow(u);
+      d << fmt(u.x()) << " " << fmt(u.y()) << "\n";
+    }
+    d << "EOD\n$hand" << j << " << EOD\n";
+    std::ostringstream dash;
+    for (std::size_t fi = 0; fi < scene.fingers.size(); ++fi) {
+      const Finger& f = scene.fingers[fi];
+      FingerVec q = FingerVec::Zero();
+      q.head(f.dofs()) = s.q.segment(offset[fi], f.dofs());
+      FingerKinematics fk;
+      forward_kinematics(f, q, fk);
+      std::ostringstream& out = f.name == regrasp ? dash : d;
+      for (int l = 0; l < f.dofs(); ++l) {
+        grow(fk.joint_origin[l]);
+        out << fmt(fk.joint_origin[l].x()) << " " << fmt(fk.joint_origin[l].y()) << "\n";
+      }
+      grow(fk.tip);
+      out << fmt(fk.tip.x()) << " " << fmt(fk.tip.y()) << "\n\n";
+    }
+    d << "EOD\n";
+    const std::string c = shade(j, n);
+    char label[96];
+    std::snprintf(label, sizeof label, "{/Symbol f} = %.0f deg%s", sample_phi_deg(plan, task, idx[j]),
+                  regrasp.empty() ? "" : (", " + regrasp + " regrasps").c_str());
+    add("$obj" + std::to_string(j) + " with lines lw 2.5 lc rgb '" + c + "' title '" + label + "'");
+    add("$hand" + std::to_string(j) + " with linespoints lw 1.8 pt 7 ps 0.6 lc rgb '" + c + "' notitle");
+    if (!regrasp.empty()) {
+      d << "$dash" << j << " << EOD\n" << dash.str() << "EOD\n";
+      add("$dash" + std::to_string(j) + " with linespoints dt (8,6) lw 2.2 pt 6 ps 0.8 lc rgb '#c0392b' " +
+          (dashed_key ? std::string("notitle") : std::string("title 'regrasping finger at the switch'")));
+      dashed_key = true;
+    }
+  }
+  // Finger bases.
+  d << "$bases << EOD\n";
+  for (const Finger& f : scene.fingers) d << fmt(f.base_position.x()) << " " << fmt(f.base_position.y()) << "\n";
+  d << "EOD\n";
+  add("$bases with points pt 5 ps 1.4 lc rgb '#000000' title 'finger bases'");
+  const double pad = 0.08 * std::max(xmax - xmin, ymax - ymin);
+  std::ostringstream s;
+  s << d.str() << "set size ratio -1\nset grid lc rgb '#dddddd'\nset xlabel 'x (m)'\nset ylabel 'y (m)'\n"
+    << "set xrange [" << fmt(xmin - pad) << ":" << fmt(xmax + pad) << "]\n"
+    << "set yrange [" << fmt(ymin - pad) << ":" << fmt(ymax + pad) << "]\n"
+    << "set key outside right top vertical Left reverse spacing 1.3\n"
+    << "set title 'Twirl: hand and object at the start, each switch and the end'\n";
+  // Canvas height from the data's aspect ratio (equal axes): about 700 px of plot width beside
+  // the key, plus room for the title and the axis labels.
+  const double aspect = (ymax - ymin + 2 * pad) / std::max(xmax - xmin + 2 * pad, 1e-9);
+  const int height = std::clamp(static_cast<int>(std::lround(700.0 * aspect + 160.0)), 420, 1400);
+  std::string t = terminals("strobe", 1150, height);
+  const std::string p = plot.str() + "\n";
+  for (std::size_t pos; (pos = t.find("replot_me")) != std::string::npos;) t.replace(pos, 9, p);
+  return s.str() + t;
+}
+
+// Fig. 8(b): mu_T against phi with the switches marked; the curve is broken at each switch and
+// ends there at mu_T_before / starts at mu_T_after (the left and right limits).
+std::string mu_script(const Plan& plan, const Task& task) {
+  std::ostringstream d, s;
+  d << "$mu << EOD\n";
+  std::size_t e = 0;
+  double ymax = 0.0;
+  for (std::size_t k = 0; k < plan.samples.size(); ++k) {
+    const PlanSample& smp = plan.samples[k];
+    while (e < plan.events.size() && smp.t >= plan.events[e].t - 1e-12) {
+      const PlanEvent& ev = plan.events[e];
+      d << fmt(ev.phi_deg) << " " << fmt(ev.mu_T_before) << "\n\n" << fmt(ev.phi_deg) << " " << fmt(ev.mu_T_after) << "\n";
+      ymax = std::max({ymax, ev.mu_T_before, ev.mu_T_after});
+      ++e;
+    }
+    d << fmt(sample_phi_deg(plan, task, static_cast<int>(k))) << " " << fmt(smp.mu_T) << "\n";
+    ymax = std::max(ymax, smp.mu_T);
+  }
+  d << "EOD\n$limits << EOD\n";
+  for (const PlanEvent& ev : plan.events)
+    d << fmt(ev.phi_deg) << " " << fmt(ev.mu_T_before) << "\n" << fmt(ev.phi_deg) << " " << fmt(ev.mu_T_after) << "\n";
+  if (plan.events.empty()) d << "NaN NaN\n";
+  d << "EOD\n";
+  const double top = ymax > 0.0 ? 1.18 * ymax : 1.0;
+  s << d.str() << "set grid lc rgb '#dddddd'\nset xlabel '{/Symbol f} (deg)'\nset ylabel '{/Symbol m}_T'\n"
+    << "set xrange [0:" << fmt(std::abs(task.motion.rotate) * 180.0 / kPi) << "]\nset yrange [0:" << fmt(top) << "]\n"
+    << "set key top right\nset title 'Task-oriented measure during the twirl'\n";
+  int tag = 1;
+  for (const PlanEvent& ev : plan.events) {
+    s << "set arrow " << tag << " from " << fmt(ev.phi_deg) << ", graph 0 to " << fmt(ev.phi_deg)
+      << ", graph 1 nohead dt (6,4) lw 1.5 lc rgb '#c0392b'\n";
+    s << "set label " << tag << " '" << ev.release << " {/Symbol \\256} " << ev.regrasp << "' at " << fmt(ev.phi_deg)
+      << ", graph 0.96 offset 0.5,0 left tc rgb '#c0392b' font ',11'\n";
+    ++tag;
+  }
+  std::string t = terminals("mu_T", 900, 560);
+  const std::string p =
+      "plot $mu with lines lw 2.2 lc rgb '#1f4e9c' title '{/Symbol m}_T', "
+      "$limits with points pt 7 ps 0.9 lc rgb '#1f4e9c' title 'just before / after a regrasp', "
+      "NaN with lines dt (6,4) lw 1.5 lc rgb '#c0392b' title 'regrasp (switch)'\n";
+  for (std::size_t pos; (pos = t.find("replot_me")) != std::string::npos;) t.replace(pos, 9, p);
+  return s.str() + t;
+}
+
+void run_gnuplot(const WorkDir& w, const std::string& script) {
+  const char* env = std::getenv("REGRASP_GNUPLOT");
+  const std::string gp = env && *env ? env : "gnuplot";
+  const std::string cmd = "cd " + quote(w.path.string()) + " && " + gp + " " + quote(script) + " > " +
+                          quote(script + ".log") + " 2>&1 < /dev/null";
+  const int status = std::system(cmd.c_str());
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (code != 0) {
+    std::string log = slurp(w.path / (script + ".log"));
+    std::replace(log.begin(), log.end(), '\n', ' ');
+    if (log.size() > 300) log = log.substr(0, 300) + "...";
+    throw FigureError(gp + " failed on " + script + " (exit " + std::to_string(code) +
+                      "; install gnuplot-nox, tools/setup does): " + log);
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> write_plan_figures(const Plan& plan, const std::string& dir) {
+  if (plan.dimension != 2) throw FigureError("the strobe and mu_T(phi) figures are drawn for planar plans only");
+  if (plan.samples.empty()) throw FigureError("the plan has no samples");
+  const Task task = io::parse_task(plan.task);
+  WorkDir w;
+  {
+    std::ofstream(w.path / "strobe.gp") << strobe_script(plan, task);
+    std::ofstream(w.path / "mu_T.gp") << mu_script(plan, task);
+  }
+  run_gnuplot(w, "strobe.gp");
+  run_gnuplot(w, "mu_T.gp");
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw io::OutputError(dir + ": cannot create the figure directory: " + ec.message());
+  std::vector<std::pair<std::string, std::string>> files;
+  std::vector<std::string> names;
+  for (const char* f : {"strobe.png", "strobe.svg", "mu_T.png", "mu_T.svg"}) {
+    const std::string contents = slurp(w.path / f);
+    if (contents.empty()) throw FigureError(std::string("gnuplot wrote no ") + f);
+    names.push_back((fs::path(dir) / f).string());
+    files.emplace_back(names.back(), contents);
+  }
+  io::write_files_atomic(files);
+  return names;
+}
+
+}  // namespace regrasp

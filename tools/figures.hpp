@@ -1,0 +1,30 @@
+// Static figures of a plan for papers (paper Fig. 8), drawn with gnuplot:
+//
+//   strobe.png / strobe.svg   Fig. 8(a)-style: hand and object drawn at several instants of the
+//                             twirl (one instant per grasp phase and the switches), later instants
+//                             darker; at each switch the regrasping finger is drawn dashed
+//   mu_T.png / mu_T.svg       Fig. 8(b)-style: mu_T against the object angle phi (deg) with the
+//                             switch angles marked by vertical lines
+//
+// gnuplot is run as `gnuplot` (REGRASP_GNUPLOT overrides the command) on a generated script in a
+// temporary directory; the outputs are then moved into DIR atomically (io::write_files_atomic),
+// so a failure leaves DIR untouched.
+#pragma once
+
+#include "core/plan.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace regrasp {
+
+// gnuplot is missing or failed.
+struct FigureError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Writes the four files into `dir` (created when missing); returns their paths.
+std::vector<std::string> write_plan_figures(const Plan& plan, const std::string& dir);
+
+}  // namespace regrasp
