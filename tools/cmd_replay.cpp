@@ -14,7 +14,9 @@
 // Order and exit code: load, verify, write every requested output, then exit 1 when the
 // verification found a violation ("regrasp: plan violates ..." on stderr). A plan that loads but
 // fails verification still gets its report, viewer and figures (they are how one looks at what
-// is wrong); a plan that does not load gets nothing.
+// is wrong); a plan that does not load gets nothing. A plan whose embedded task is not a valid
+// task file cannot be verified (exit 1, "cannot verify: task...: <cause>"); it still gets its
+// viewer, but no report or figures (both need the task).
 #include "core/io/atomic_write.hpp"
 #include "core/io/plan_io.hpp"
 #include "core/verify.hpp"
@@ -54,14 +56,17 @@ LoadedPlan load_plan(const std::string& filename) {
   }
 }
 
-VerifyReport verify(const LoadedPlan& p, const std::string& filename) {
+// The verification report; `error` is set instead when the plan cannot be verified at all (its
+// embedded task is not a valid task file, or its geometry is rejected by the model).
+VerifyReport verify(const LoadedPlan& p, std::string& error) {
   try {
     return verify_plan(p.plan);
   } catch (const io::InputError& e) {
-    throw Failure(filename + ": " + e.what());
+    error = std::string("cannot verify: ") + e.what();
   } catch (const std::invalid_argument& e) {
-    throw Failure(filename + ": cannot verify: " + e.what());
+    error = std::string("cannot verify: ") + e.what();
   }
+  return {};
 }
 
 void write_report(const VerifyReport& r, const std::string& out) {
@@ -95,13 +100,16 @@ void write_figures(const LoadedPlan& p, const std::string& dir) {
 void run_replay(const ReplayOptions& o) {
   const LoadedPlan p = load_plan(o.plan);
   VerifyReport report;
+  std::string error;
   if (!o.no_verify) {
-    report = verify(p, o.plan);
-    std::cout << format_report(report) << std::flush;
-    if (!o.report.empty()) write_report(report, o.report);
+    report = verify(p, error);
+    if (error.empty()) std::cout << format_report(report) << std::flush;
+    else std::cout << "verify: " << error << "\n" << std::flush;
+    if (!o.report.empty() && error.empty()) write_report(report, o.report);
   }
   if (!o.html.empty()) write_html(p, o.html);
-  if (!o.figures.empty()) write_figures(p, o.figures);
+  if (!o.figures.empty() && error.empty()) write_figures(p, o.figures);
+  if (!error.empty()) throw Failure(o.plan + ": " + error);
   if (!o.no_verify && !report.ok()) {
     std::string which;
     for (const CheckResult& c : report.checks)
