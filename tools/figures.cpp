@@ -208,10 +208,10 @@ std::string strobe_script(const Plan& plan, const Task& task) {
     << "set yrange [" << fmt(ymin - pad) << ":" << fmt(ymax + pad) << "]\n"
     << "set key outside right top vertical Left reverse spacing 1.3\n"
     << "set title 'Twirl: hand and object at the start, each switch and the end'\n";
-  // Canvas height from the data's aspect ratio (equal axes): about 700 px of plot width beside
+  // Canvas height from the data's aspect ratio (equal axes): about 650 px of plot width beside
   // the key, plus room for the title and the axis labels.
   const double aspect = (ymax - ymin + 2 * pad) / std::max(xmax - xmin + 2 * pad, 1e-9);
-  const int height = std::clamp(static_cast<int>(std::lround(700.0 * aspect + 160.0)), 420, 1400);
+  const int height = std::clamp(static_cast<int>(std::lround(650.0 * aspect + 120.0)), 420, 1400);
   std::string t = terminals("strobe", 1150, height);
   const std::string p = plot.str() + "\n";
   for (std::size_t pos; (pos = t.find("replot_me")) != std::string::npos;) t.replace(pos, 9, p);
