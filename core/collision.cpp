@@ -155,7 +155,7 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
     const Eigen::Rotation2Dd R_UO(pose.phi);
     const Vec2 p_UO = pose.position.head<2>();
     auto to_O = [&](const Vec3& p_U) -> Vec2 { return R_UO.inverse() * (p_U.head<2>() - p_UO); };
-    for (std::size_t i = 0; i < links.size(); ++i)
+    for (std::size_t i = 0; i < links.size() && options.with_object; ++i)
       for (std::size_t l = 0; l < links[i].size(); ++l) {
         Vec3 a, b;
         if (!object_part(static_cast<int>(i), static_cast<int>(l), a, b)) continue;
@@ -184,7 +184,7 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
     const double r = std::max(radius, kMinFclRadius);
     return fcl::CollisionObjectd(std::make_shared<fcl::Capsuled>(r, (b - a).norm()), capsule_pose(a, b));
   };
-  for (std::size_t i = 0; i < links.size(); ++i)
+  for (std::size_t i = 0; i < links.size() && options.with_object; ++i)
     for (std::size_t l = 0; l < links[i].size(); ++l) {
       Vec3 a, b;
       if (!object_part(static_cast<int>(i), static_cast<int>(l), a, b)) continue;

@@ -38,6 +38,7 @@ inline constexpr double kMinFclRadius = 1e-6;
 struct CollisionOptions {
   double tip_exclusion = -1.0;       // metres; < 0: kDefaultTipExclusionFraction * distal length
   bool finger_finger = true;         // also check pairs of fingers
+  bool with_object = true;           // check links against the object
 };
 
 struct FingerState {

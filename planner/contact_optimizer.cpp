@@ -40,7 +40,8 @@ const char* status_name(OptimizeStatus status) {
 // ContactProblem
 
 ContactProblem::ContactProblem(const OptimizeRequest& request, const std::vector<int>& faces)
-    : req_(request), scene_(*request.scene), faces_(faces) {
+    : req_(request), later_(request.feasibility), scene_(*request.scene), faces_(faces) {
+  later_.obstacles.clear();
   const Scene& sc = scene_;
   if (faces_.size() != req_.free.size()) throw std::invalid_argument("one face per free contact expected");
   if (sc.dimension == 2)
@@ -56,8 +57,12 @@ ContactProblem::ContactProblem(const OptimizeRequest& request, const std::vector
     if (planar_) {
       const auto& all = planar_->faces();
       if (f < 0 || f >= static_cast<int>(all.size())) throw std::invalid_argument("bad face index");
-      lo.push_back(all[static_cast<std::size_t>(f)].s_lo);
-      hi.push_back(all[static_cast<std::size_t>(f)].s_hi);
+      const PlanarFace& pf = all[static_cast<std::size_t>(f)];
+      const FreeContact& fc = req_.free[i];
+      if (!(fc.window_lo >= 0.0 && fc.window_lo < fc.window_hi && fc.window_hi <= 1.0))
+        throw std::invalid_argument("face window must satisfy 0 <= lo < hi <= 1");
+      lo.push_back(pf.s_lo + fc.window_lo * (pf.s_hi - pf.s_lo));
+      hi.push_back(pf.s_lo + fc.window_hi * (pf.s_hi - pf.s_lo));
       disk_.push_back(false);
     } else {
       const auto& all = spatial_->faces();
@@ -164,7 +169,7 @@ bool ContactProblem::evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen:
   int ci = 0;
   for (std::size_t p = 0; p <= req_.also_feasible_at.size(); ++p) {
     const Pose& P = p == 0 ? pose : req_.also_feasible_at[p - 1];
-    const GraspCheck r = checker_->check(P, contacts_, p == 0 ? req_.weights : kNoWeights, fo);
+    const GraspCheck r = checker_->check(P, contacts_, p == 0 ? req_.weights : kNoWeights, p == 0 ? fo : later_);
     if (!r.evaluable) return false;
     if (p == 0) {
       sigma = checker_->measure().sigma.head(ns_);

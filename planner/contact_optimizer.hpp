@@ -61,6 +61,10 @@ namespace regrasp::planner {
 struct FreeContact {
   int finger = -1;
   std::vector<std::string> faces;  // empty: every face
+  // Planar only: the part of each face's usable arc-length interval to search, as fractions
+  // [lo, hi] of it (default the whole face). Lets a caller ask for distinct local optima.
+  double window_lo = 0.0;
+  double window_hi = 1.0;
 };
 
 // A free component of the object pose (index into x_O) with bounds.

@@ -200,8 +200,22 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
       states[s].in_contact = true;
     }
     const ClearanceResult cr = clearance(scene, pose, states);
-    r.clearance = cr.clearance;
-    if (cr.clearance < options.min_clearance) first(GraspFailure::Collision, cr.state_a);
+    r.clearance = cr.clearance - options.min_clearance;
+    int worst = cr.state_a;
+    // Link-link clearance to each obstacle finger, measured against its own threshold; the
+    // reported clearance is the smallest excess over the threshold that applies.
+    CollisionOptions pair_only;
+    pair_only.with_object = false;
+    for (const FingerState& obstacle : options.obstacles)
+      for (std::size_t s = 0; s < states.size(); ++s) {
+        const double c = clearance(scene, pose, {states[s], obstacle}, pair_only).clearance - options.obstacle_clearance;
+        if (c < r.clearance) {
+          r.clearance = c;
+          worst = static_cast<int>(s);
+        }
+      }
+    r.clearance += options.min_clearance;
+    if (r.clearance < options.min_clearance) first(GraspFailure::Collision, worst);
   }
 
   // Torques: tau = M_sys [xdd; lambda] + g_sys (eq. 6 at rest).

@@ -5,6 +5,7 @@
 // each phase).
 #pragma once
 
+#include "core/collision.hpp"
 #include "core/measure.hpp"
 #include "core/model.hpp"
 
@@ -25,6 +26,13 @@ struct FeasibilityOptions {
   bool check_force_closure = true;
   // Object acceleration the holding check must support (planar [xdd, ydd, phidd], spatial 6).
   Eigen::VectorXd object_acceleration;  // empty: zero (static holding)
+  // Fingers that touch the object at this pose without being part of the grasp (the finger
+  // releasing at a regrasp switch): the grasp's links must clear them too. In the optimiser they
+  // apply at the request's `pose` only, not at `also_feasible_at`.
+  std::vector<FingerState> obstacles;
+  // m: clearance between the grasp's fingers and the obstacles. The releasing finger retreats
+  // 0.05 m along its contact normal (planner/transit.hpp), so twice that leaves it room.
+  double obstacle_clearance = 0.1;
 };
 
 enum class GraspFailure {

@@ -58,6 +58,7 @@ class ContactProblem {
   void add_pose_constraints(const std::string& where);
 
   const OptimizeRequest& req_;
+  FeasibilityOptions later_;  // req_.feasibility without the obstacles, for also_feasible_at
   const Scene& scene_;
   std::vector<int> faces_;
   std::optional<PlanarShape> planar_;

@@ -199,11 +199,13 @@ SequenceResult enumerate_sequences(const std::shared_ptr<SequenceModel>& model, 
         bool held = false;
         for (int j = 0; j < node.count; ++j) held = held || node.finger[j] == g;
         if (held) continue;
-        GraspNode next;
-        if (!m.successor(node, node.finger[i], g, next)) continue;
-        path.push_back(next);
-        visit(next, m.combine(cost, m.edge_cost(next)));
-        path.pop_back();
+        for (int cand = 0; cand < m.candidate_count(); ++cand) {
+          GraspNode next;
+          if (!m.successor(node, node.finger[i], g, next, cand)) continue;
+          path.push_back(next);
+          visit(next, m.combine(cost, m.edge_cost(next)));
+          path.pop_back();
+        }
       }
   };
 
@@ -225,12 +227,13 @@ SequenceResult enumerate_sequences(const std::shared_ptr<SequenceModel>& model, 
     };
     rec(0, 0);
   }
-  for (const auto& fingers : initials) {
-    GraspNode first;
-    if (!m.initial(fingers, first)) continue;
-    path.assign(1, first);
-    visit(first, m.edge_cost(first));
-  }
+  for (const auto& fingers : initials)
+    for (int cand = 0; cand < m.initial_candidate_count(); ++cand) {
+      GraspNode first;
+      if (!m.initial(fingers, first, cand)) continue;
+      path.assign(1, first);
+      visit(first, m.edge_cost(first));
+    }
   if (exceeded) {
     best = SequenceResult();
     best.status = SequenceStatus::InvalidTask;

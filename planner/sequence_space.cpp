@@ -1,6 +1,7 @@
 // The sequence state space, its sampler, validity checker, motion validator, objective and goal.
 #include "planner/sequence_space_ompl.hpp"
 
+#include "core/collision.hpp"
 #include "core/measure.hpp"
 #include "core/shape.hpp"
 #include "planner/schedule.hpp"
@@ -66,6 +67,11 @@ bool GraspNode::same_as(const GraspNode& o) const {
 SequenceModel::SequenceModel(const Task& task, SequenceOptions options, PlaceContacts place)
     : task_(task), options_(std::move(options)), place_(std::move(place)) {
   if (!place_) place_ = [](const OptimizeRequest& r) { return optimize_contacts(r); };
+  if (task_.scene.dimension == 2) {
+    const PlanarShape shape(task_.scene.object.shape);
+    for (const PlanarFace& f : shape.faces()) face_names_.push_back(f.name);
+    face_count_ = std::max<int>(1, static_cast<int>(face_names_.size()));
+  }
   const RotationProfile profile(task_.motion);
   for (int p = 0; p < phase_count(); ++p) {
     const double a = phase_from(p), b = phase_to(p);
@@ -98,7 +104,7 @@ std::string SequenceModel::node_key(const GraspNode& n) const {
 }
 
 bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& free,
-                          GraspNode& out) {
+                          GraspNode& out, const std::vector<Contact>& releasing, int candidate) {
   std::string key;
   append_int(key, phase);
   for (const Contact& c : fixed) {
@@ -107,6 +113,12 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
   }
   append_int(key, -1);
   for (int f : free) append_int(key, f);
+  append_int(key, -2);
+  append_int(key, candidate);
+  for (const Contact& c : releasing) {
+    append_int(key, c.finger);
+    for (int d = 0; d < 3; ++d) append_bits(key, c.p_OC[d]);
+  }
   auto it = placement_cache_.find(key);
   if (it != placement_cache_.end()) {
     out = it->second.second;
@@ -118,13 +130,33 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
   req.pose = poses.front();
   req.weights = task_.phases[phase].weights;
   req.fixed = fixed;
+  int digits = candidate;  // several free fingers: one whole face each, candidate in base F
   for (int f : free) {
     FreeContact fc;
     fc.finger = f;
+    if (free.size() > 1 && candidate >= 0) {
+      fc.faces.push_back(face_names_[static_cast<std::size_t>(digits % face_count_)]);
+      digits /= face_count_;
+    } else if (candidate >= 0 && candidate < candidate_count()) {
+      const int w = options_.face_windows;
+      fc.faces.push_back(face_names_[static_cast<std::size_t>(candidate / w)]);
+      fc.window_lo = static_cast<double>(candidate % w) / w;
+      fc.window_hi = static_cast<double>(candidate % w + 1) / w;
+    }
     req.free.push_back(fc);
   }
   req.feasibility = options_.feasibility;
   req.feasibility.holding_margin = std::max(req.feasibility.holding_margin, options_.placement_holding_margin);
+  // The releasing finger still touches the object at the switch: the new contact must clear it.
+  for (const Contact& c : releasing) {
+    FingerState st;
+    st.finger = c.finger;
+    st.in_contact = true;
+    const Vec3 tip = req.pose.position + contact_offset(task_.scene, req.pose, c.p_OC);
+    if (inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(c.finger)], task_.scene.dimension, tip,
+                           st.q) == IkStatus::Ok)
+      req.feasibility.obstacles.push_back(st);
+  }
   req.also_feasible_at.assign(poses.begin() + 1, poses.end());
   req.starts = options_.optimizer_starts;
   ++placements_;
@@ -150,19 +182,66 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
   return ok;
 }
 
-bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out) {
+bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out, int candidate) {
   std::vector<int> f = fingers;
   std::sort(f.begin(), f.end());
-  return place(0, {}, f, out);
+  return place(0, {}, f, out, {}, candidate);
 }
 
-bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, GraspNode& out) {
+int SequenceModel::initial_candidate_count() const {
+  int n = 1;
+  for (int i = 0; i < grasp_size(); ++i) n *= face_count_;
+  return n;
+}
+
+bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate) {
   if (from.phase < 0 || from.phase + 1 >= phase_count()) return false;
   if (!holds(from, release) || holds(from, regrasp)) return false;
-  std::vector<Contact> fixed;
-  for (const Contact& c : from.contacts())
-    if (c.finger != release) fixed.push_back(c);
-  return place(from.phase + 1, fixed, {regrasp}, out);
+  std::vector<Contact> fixed, releasing;
+  for (const Contact& c : from.contacts()) (c.finger != release ? fixed : releasing).push_back(c);
+  if (!place(from.phase + 1, fixed, {regrasp}, out, releasing, candidate)) return false;
+  if (forbidden(from, out)) {
+    last_failure_ = "phase " + std::to_string(out.phase) + ": no collision-free transit for this regrasp";
+    return false;
+  }
+  if (!switch_clear(from, out)) {
+    last_failure_ = "phase " + std::to_string(out.phase) + ": at the switch the regrasping finger \"" +
+                    task_.scene.fingers[static_cast<std::size_t>(regrasp)].name + "\" collides with the releasing finger \"" +
+                    task_.scene.fingers[static_cast<std::size_t>(release)].name + "\"";
+    return false;
+  }
+  return true;
+}
+
+bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
+  if (a.phase < 0 || !options_.feasibility.check_collisions) return true;  // no switch / not asked
+  const std::string key = node_key(a) + "|" + node_key(b);
+  auto it = switch_cache_.find(key);
+  if (it != switch_cache_.end()) return it->second;
+  const Pose& pose = poses_[b.phase].front();
+  std::vector<Contact> all = a.contacts();
+  for (const Contact& c : b.contacts()) {
+    bool seen = false;
+    for (const Contact& d : all) seen = seen || d.finger == c.finger;
+    if (!seen) all.push_back(c);
+  }
+  std::vector<FingerState> states;
+  bool ok = true;
+  for (const Contact& c : all) {
+    FingerState st;
+    st.finger = c.finger;
+    st.in_contact = true;
+    const Vec3 tip = pose.position + contact_offset(task_.scene, pose, c.p_OC);
+    ok = ok && inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(c.finger)], task_.scene.dimension,
+                                  tip, st.q) == IkStatus::Ok;
+    states.push_back(st);
+  }
+  if (ok) {
+    CollisionOptions opt;
+    opt.finger_finger = true;
+    ok = clearance(task_.scene, pose, states, opt).clearance >= options_.feasibility.min_clearance;
+  }
+  return switch_cache_.emplace(key, ok).first->second;
 }
 
 const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
@@ -301,8 +380,9 @@ void SequenceStateSpace::interpolate(const ob::State* from, const ob::State* to,
     if (fingers.empty())
       for (int i = 0; i < b.count; ++i) fingers.push_back(b.finger[i]);
     if (static_cast<int>(fingers.size()) != m.grasp_size()) return;
-    m.initial(fingers, out->node);
-    if (!m.info(out->node).valid) out->node.phase = -2;
+    const int n = m.initial_candidate_count();
+    const int pick = std::min(n - 1, static_cast<int>(hint * n));
+    if (!m.initial(fingers, out->node, pick) || !m.info(out->node).valid) out->node.phase = -2;
     return;
   }
   if (a.phase < 0 || a.phase + 1 >= m.phase_count()) return;
@@ -321,11 +401,13 @@ void SequenceStateSpace::interpolate(const ob::State* from, const ob::State* to,
   if (release.empty()) release = all_release;
   if (regrasp.empty()) regrasp = all_regrasp;
   if (release.empty() || regrasp.empty()) return;
-  const std::size_t combos = release.size() * regrasp.size();
+  const std::size_t faces = static_cast<std::size_t>(m.candidate_count());
+  const std::size_t combos = release.size() * regrasp.size() * faces;
   const std::size_t pick = std::min(combos - 1, static_cast<std::size_t>(hint * static_cast<double>(combos)));
-  const int r = release[pick / regrasp.size()];
-  const int g = regrasp[pick % regrasp.size()];
-  if (!m.successor(a, r, g, out->node)) out->node.phase = -2;
+  const int r = release[pick / (regrasp.size() * faces)];
+  const int g = regrasp[(pick / faces) % regrasp.size()];
+  const int face = static_cast<int>(pick % faces);
+  if (!m.successor(a, r, g, out->node, face)) out->node.phase = -2;
 }
 
 ob::StateSamplerPtr SequenceStateSpace::allocDefaultStateSampler() const {
@@ -393,7 +475,7 @@ SequenceMotionValidator::SequenceMotionValidator(const ob::SpaceInformationPtr& 
 bool SequenceMotionValidator::checkMotion(const ob::State* s1, const ob::State* s2) const {
   const GraspNode& a = SequenceStateSpace::node(s1);
   const GraspNode& b = SequenceStateSpace::node(s2);
-  if (!model_->is_transition(a, b)) {
+  if (!model_->is_transition(a, b) || model_->forbidden(a, b) || !model_->switch_clear(a, b)) {
     ++invalid_;
     return false;
   }

@@ -40,6 +40,7 @@
 #include <array>
 #include <functional>
 #include <map>
+#include <set>
 #include <memory>
 #include <string>
 #include <vector>
@@ -65,6 +66,10 @@ struct SequenceOptions {
   // baton task (I phi'' <= 1 * 2.0 N m at duration 3 s over lever arms of ~0.5 m).
   double placement_holding_margin = 2.0;
   int optimizer_starts = 0;     // OptimizeRequest::starts (0: the optimiser's default)
+  // Each face is split into this many equal parts, each a separate placement candidate: the
+  // paper's best contact at a switch can leave no feasible contact for the next phase, so the
+  // search must be able to pick a contact that is optimal only within part of a face.
+  int face_windows = 3;
 };
 
 // One grasp (the content of a state).
@@ -98,8 +103,16 @@ class SequenceModel {
   // The grasp reached from `from` by releasing `release` and regrasping `regrasp` (root: the
   // initial grasp of `initial`, all placed jointly). False when the placer finds no feasible
   // contact or the result is not valid across the phase.
-  bool successor(const GraspNode& from, int release, int regrasp, GraspNode& out);
-  bool initial(const std::vector<int>& fingers, GraspNode& out);
+  // `face` >= 0 restricts the new contact to that face of the object's shape (each face gives
+  // its own optimum, so the search can branch over them); -1 lets the optimiser choose.
+  // `candidate` >= 0 restricts the new contact to one part of one face: candidate / windows is
+  // the face of the object's shape, candidate % windows the part of it (each gives its own
+  // optimum, so the search branches over them); -1 lets the optimiser choose anywhere.
+  bool successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate = -1);
+  int candidate_count() const { return face_count_ * options_.face_windows; }
+  // candidate >= 0: one face per finger (see initial_candidate_count), -1: anywhere.
+  bool initial(const std::vector<int>& fingers, GraspNode& out, int candidate = -1);
+  int initial_candidate_count() const;
 
   struct NodeInfo {
     bool valid = false;
@@ -111,6 +124,15 @@ class SequenceModel {
 
   // Structural part of a motion: consecutive phases, one swap, kept contacts identical.
   bool is_transition(const GraspNode& a, const GraspNode& b) const;
+  // At the switch instant the releasing and the regrasping finger both touch the object: every
+  // finger of a and of b, in contact at b's first pose, must clear the object and each other.
+  bool switch_clear(const GraspNode& a, const GraspNode& b);
+  // Removes the regrasp a -> b from the search (lazy validation: a later stage, the transit
+  // planner, found it unusable).
+  void forbid(const GraspNode& a, const GraspNode& b) { forbidden_.insert(node_key(a) + "|" + node_key(b)); }
+  bool forbidden(const GraspNode& a, const GraspNode& b) const {
+    return forbidden_.count(node_key(a) + "|" + node_key(b)) > 0;
+  }
   // Edge cost of entering b (see the objective above); infinity when b is invalid.
   double edge_cost(const GraspNode& b);
   double combine(double a, double b) const;
@@ -124,7 +146,7 @@ class SequenceModel {
  private:
   std::string node_key(const GraspNode& n) const;
   bool place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& free,
-             GraspNode& out);
+             GraspNode& out, const std::vector<Contact>& releasing = {}, int candidate = -1);
 
   Task task_;
   SequenceOptions options_;
@@ -133,6 +155,10 @@ class SequenceModel {
   std::vector<std::vector<Eigen::Vector3d>> accels_;
   std::map<std::string, std::pair<bool, GraspNode>> placement_cache_;
   std::map<std::string, NodeInfo> info_cache_;
+  std::map<std::string, bool> switch_cache_;
+  std::set<std::string> forbidden_;
+  int face_count_ = 1;
+  std::vector<std::string> face_names_;
   int placements_ = 0;
   int checks_ = 0;
   int deepest_ = -1;

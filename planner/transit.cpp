@@ -333,7 +333,13 @@ TransitResult plan_transit(const TransitRequest& req) {
         [&iter, deadline] { return iter.eval() || std::chrono::steady_clock::now() > deadline; });
     const ob::PlannerStatus st = rrt->solve(ptc);
     if (st != ob::PlannerStatus::EXACT_SOLUTION) {
-      res.error = "finger \"" + f.name + "\": no collision-free transit found";
+      const bool start_ok = si->satisfiesBounds(start.get()) && si->isValid(start.get());
+      const bool goal_ok = si->satisfiesBounds(goal.get()) && si->isValid(goal.get());
+      res.start_blocked = !start_ok;
+      res.goal_blocked = !goal_ok;
+      res.error = "finger \"" + f.name + "\": no collision-free transit found" +
+                  (start_ok ? std::string() : std::string(" (its start configuration is in collision or out of bounds)")) +
+                  (goal_ok ? std::string() : std::string(" (its goal configuration is in collision or out of bounds)"));
       return res;
     }
     auto path = pdef->getSolutionPath()->as<og::PathGeometric>();
@@ -436,6 +442,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       const TransitResult r = plan_transit(req);
       if (!r.ok) {
         out.error = "transit: " + r.error;
+        out.blame_phase = (r.start_blocked && p > 0) || q >= phases.size() ? static_cast<int>(p) : static_cast<int>(q);
         return out;
       }
       out.motions.push_back(r.motion);

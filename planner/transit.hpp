@@ -53,6 +53,8 @@ struct TransitRequest {
 struct TransitResult {
   bool ok = false;
   std::string error;
+  bool start_blocked = false;  // the retreat's end (or the rest configuration) is in collision
+  bool goal_blocked = false;   // the approach's start (or the rest configuration) is in collision
   FreeMotion motion;
   int waypoints = 0;
   double min_clearance = 0.0;  // over the re-check
@@ -65,6 +67,9 @@ struct TransitResult {
 struct TransitPlan {
   bool ok = false;
   std::string error;
+  // On failure: the phase whose switch is to blame (its grasp cannot be entered with this
+  // transit): the release switch when the retreat is blocked, else the regrasp switch.
+  int blame_phase = -1;
   std::vector<FreeMotion> motions;
   std::vector<FingerVec> rest;
 };

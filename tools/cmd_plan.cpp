@@ -14,6 +14,9 @@
 namespace regrasp::cli {
 namespace {
 
+// Searches re-run after a failed transit before the task is reported infeasible.
+constexpr int kMaxTransitRepairs = 8;
+
 using namespace regrasp::planner;
 
 std::vector<GraspPhase> grasp_phases(const Task& task, const SequenceModel& model, const SequenceResult& r) {
@@ -97,7 +100,7 @@ void setup_plan(CLI::App& sub) {
     SearchSettings settings;
     settings.iterations = static_cast<unsigned>(task.planner.iterations);
     settings.time_limit = task.planner.time_limit;
-    const SequenceResult seq = plan_sequence(model, settings);
+    SequenceResult seq = plan_sequence(model, settings);
 
     if (o->compare_paper) {
       nlohmann::json cmp;
@@ -114,8 +117,20 @@ void setup_plan(CLI::App& sub) {
     if (!seq.ok()) throw Failure("plan: " + seq.message, 2);
     if (o->out.empty()) return;
 
-    const std::vector<GraspPhase> phases = grasp_phases(task, *model, seq);
-    const TransitPlan transits = plan_transits(task, phases, opt.feasibility.min_clearance);
+    // Lazy validation of the transits (as in LazyPRM): when a free finger cannot make its
+    // transit, that regrasp is removed from the search and the search runs again.
+    std::vector<GraspPhase> phases = grasp_phases(task, *model, seq);
+    TransitPlan transits = plan_transits(task, phases, opt.feasibility.min_clearance);
+    int repairs = 0;
+    for (; !transits.ok && transits.blame_phase > 0 && repairs < kMaxTransitRepairs; ++repairs) {
+      const auto b = static_cast<std::size_t>(transits.blame_phase);
+      model->forbid(seq.grasps[b - 1], seq.grasps[b]);
+      seq = plan_sequence(model, settings);
+      if (!seq.ok()) throw Failure("plan: " + seq.message + " (after removing " + std::to_string(repairs + 1) +
+                                   " regrasps whose transit failed; last: " + transits.error + ")", 2);
+      phases = grasp_phases(task, *model, seq);
+      transits = plan_transits(task, phases, opt.feasibility.min_clearance);
+    }
     if (!transits.ok) throw Failure("plan: " + transits.error, 2);
 
     ScheduleInput in;
@@ -141,7 +156,8 @@ void setup_plan(CLI::App& sub) {
                                           {"tree_states", seq.tree_states},
                                           {"placements", seq.placements},
                                           {"grasp_checks", seq.checks},
-                                          {"time_capped", seq.time_capped}};
+                                          {"time_capped", seq.time_capped},
+                                          {"transit_repairs", repairs}};
     try {
       io::write_plan_file(plan, o->out);
     } catch (const std::exception& e) {
