@@ -71,9 +71,11 @@ int run_chromium(const std::string& url, const std::string& action, const std::s
   return sh(cmd);
 }
 
-std::string render(const std::string& plan, const TempDir& dir, const std::string& name = "view.html") {
+// `extra`: further replay options (e.g. --no-verify for a drawing-only plan).
+std::string render(const std::string& plan, const TempDir& dir, const std::string& name = "view.html",
+                   const std::string& extra = "") {
   const std::string out = dir.file(name);
-  EXPECT_EQ(sh(kRegrasp + " replay " + quote(plan) + " --html " + quote(out)), 0);
+  EXPECT_EQ(sh(kRegrasp + " replay " + quote(plan) + " --html " + quote(out) + extra), 0);
   return out;
 }
 
@@ -227,7 +229,8 @@ TEST(Viewer, SpatialPlanDrawsWithoutErrors) {
                {"summary", {{"min_mu_T", 0.1}, {"mean_mu_T", 0.15}, {"planning_seconds", 0.0}}}};
   ASSERT_NO_THROW(regrasp::io::plan_from_json(plan));
   { std::ofstream(dir.file("spatial.json")) << plan.dump(); }
-  const std::string page = render(dir.file("spatial.json"), dir, "spatial.html");
+  // Its numbers only exercise the drawing code (not a verifiable plan), hence --no-verify.
+  const std::string page = render(dir.file("spatial.json"), dir, "spatial.html", " --no-verify");
   for (const char* view : {"xz", "xy", "yz"}) {
     const std::string dom = dir.file(std::string("dom_") + view + ".html");
     ASSERT_EQ(run_chromium("file://" + page + "?step&view=" + view, "--dump-dom", dom, dir), 0);
