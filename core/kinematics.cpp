@@ -5,28 +5,47 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace regrasp {
 
+namespace {
+// Rotation by angle q about the unit axis a from cos q and sin q (Rodrigues):
+//   R = cos q I + sin q [a]x + (1 - cos q) a a^T.
+Mat3 axis_rotation(const Vec3& a, double q) {
+  const double c = std::cos(q), s = std::sin(q), t = 1.0 - c;
+  Mat3 R;
+  R << c + t * a.x() * a.x(), t * a.x() * a.y() - s * a.z(), t * a.x() * a.z() + s * a.y(),
+       t * a.x() * a.y() + s * a.z(), c + t * a.y() * a.y(), t * a.y() * a.z() - s * a.x(),
+       t * a.x() * a.z() - s * a.y(), t * a.y() * a.z() + s * a.x(), c + t * a.z() * a.z();
+  return R;
+}
+}  // namespace
+
 void forward_kinematics(const Finger& finger, const Eigen::Ref<const FingerVec>& q,
                         FingerKinematics& fk) {
+  // R_UL(i) = R_UL(i-1) Rot(axis_i, q_i): a rotation about the world axis z_i = R axis_i applied
+  // after R equals the same rotation about axis_i applied before it.
   const int d = finger.dofs();
   Mat3 R = finger.base_rotation.toRotationMatrix();
   Vec3 p = finger.base_position;
   for (int i = 0; i < d; ++i) {
-    const SpatialJoint& jt = finger.joints[static_cast<std::size_t>(i)];
-    p += R * jt.origin;
-    const Vec3 z = R * jt.axis;
-    fk.joint_origin[static_cast<std::size_t>(i)] = p;
-    fk.joint_axis[static_cast<std::size_t>(i)] = z;
-    R = Eigen::AngleAxisd(q[i], z).toRotationMatrix() * R;
-    fk.link_rotation[static_cast<std::size_t>(i)] = R;
-    fk.link_com[static_cast<std::size_t>(i)] = p + R * finger.links[static_cast<std::size_t>(i)].com;
+    const auto s = static_cast<std::size_t>(i);
+    const SpatialJoint& jt = finger.joints[s];
+    p.noalias() += R * jt.origin;
+    fk.joint_origin[s] = p;
+    fk.joint_axis[s].noalias() = R * jt.axis;
+    const Mat3 R_prev = R;
+    R.noalias() = R_prev * axis_rotation(jt.axis, q[i]);
+    fk.link_rotation[s] = R;
+    fk.link_com[s].noalias() = p + R * finger.links[s].com;
   }
-  fk.tip = p + R * finger.tip;
+  fk.tip.noalias() = p + R * finger.tip;
   fk.J.setZero();
-  for (int i = 0; i < d; ++i)
-    fk.J.col(i) = fk.joint_axis[static_cast<std::size_t>(i)].cross(fk.tip - fk.joint_origin[static_cast<std::size_t>(i)]);
+  for (int i = 0; i < d; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    fk.J.col(i) = fk.joint_axis[s].cross(fk.tip - fk.joint_origin[s]);
+  }
 }
 
 Vec3 fingertip(const Finger& finger, const Eigen::Ref<const FingerVec>& q) {
@@ -44,29 +63,36 @@ FingerMat point_jacobian(const FingerKinematics& fk, const Vec3& p, int L) {
   return Jv;
 }
 
-// Adds d^2 (w . p) / dq^2 for point p on link L:  H_ij = w . z_a x (z_b x (p - o_b)).
-void add_point_hessian(const FingerKinematics& fk, const Vec3& p, int L, const Vec3& w, FingerMat& H) {
-  for (int i = 0; i <= L; ++i)
+// Adds link L's share of M_H (eq. 2): m Jv^T Jv + Jw^T (R I R^T) Jw = m Jv^T Jv + B^T I B with
+// B = R^T Jw, Jw = [z_0 .. z_L, 0], Jv the point Jacobian of the link's com.
+void add_link_inertia(const Finger& finger, const FingerKinematics& fk, int L, const FingerMat& Jv,
+                      FingerMat& M) {
+  const auto l = static_cast<std::size_t>(L);
+  FingerMat Jw = FingerMat::Zero();
+  for (int i = 0; i <= L; ++i) Jw.col(i) = fk.joint_axis[static_cast<std::size_t>(i)];
+  const FingerMat B = fk.link_rotation[l].transpose() * Jw;
+  M.noalias() += finger.links[l].mass * (Jv.transpose() * Jv);
+  M.noalias() += B.transpose() * (finger.links[l].inertia * B);
+}
+
+// Adds d^2 (w . p) / dq^2 for point p on link L with point Jacobian Jv (columns z_b x (p - o_b)):
+// H_ab = w . z_a x (z_b x (p - o_b)) = w . z_a x Jv_b for a <= b <= L.
+void add_point_hessian(const FingerKinematics& fk, const FingerMat& Jv, int L, const Vec3& w, FingerMat& H) {
+  for (int i = 0; i <= L; ++i) {
+    const Vec3 wz = fk.joint_axis[static_cast<std::size_t>(i)].cross(w);  // w . (z x v) = -(z x w) . v
     for (int j = i; j <= L; ++j) {
-      const auto a = static_cast<std::size_t>(i), b = static_cast<std::size_t>(j);
-      const double h = w.dot(fk.joint_axis[a].cross(fk.joint_axis[b].cross(p - fk.joint_origin[b])));
+      const double h = -wz.dot(Jv.col(j));
       H(i, j) += h;
       if (i != j) H(j, i) += h;
     }
+  }
 }
 }  // namespace
 
 FingerMat finger_inertia(const Finger& finger, const FingerKinematics& fk) {
-  const int d = finger.dofs();
   FingerMat M = FingerMat::Zero();
-  for (int L = 0; L < d; ++L) {
-    const auto l = static_cast<std::size_t>(L);
-    const FingerMat Jv = point_jacobian(fk, fk.link_com[l], L);
-    FingerMat Jw = FingerMat::Zero();
-    for (int i = 0; i <= L; ++i) Jw.col(i) = fk.joint_axis[static_cast<std::size_t>(i)];
-    const Mat3 I_U = fk.link_rotation[l] * finger.links[l].inertia * fk.link_rotation[l].transpose();
-    M.noalias() += finger.links[l].mass * Jv.transpose() * Jv + Jw.transpose() * I_U * Jw;
-  }
+  for (int L = 0; L < finger.dofs(); ++L)
+    add_link_inertia(finger, fk, L, point_jacobian(fk, fk.link_com[static_cast<std::size_t>(L)], L), M);
   return M;
 }
 
@@ -74,7 +100,7 @@ FingerVec finger_gravity(const Finger& finger, const FingerKinematics& fk, const
   FingerVec g = FingerVec::Zero();
   for (int L = 0; L < finger.dofs(); ++L) {
     const auto l = static_cast<std::size_t>(L);
-    g.noalias() -= finger.links[l].mass * point_jacobian(fk, fk.link_com[l], L).transpose() * gravity;
+    g.noalias() -= finger.links[l].mass * (point_jacobian(fk, fk.link_com[l], L).transpose() * gravity);
   }
   return g;
 }
@@ -85,10 +111,26 @@ FingerMat finger_stiffness(const Finger& finger, const FingerKinematics& fk, con
   const int d = finger.dofs();
   for (int L = 0; L < d; ++L) {
     const auto l = static_cast<std::size_t>(L);
-    add_point_hessian(fk, fk.link_com[l], L, -finger.links[l].mass * gravity, H);
+    add_point_hessian(fk, point_jacobian(fk, fk.link_com[l], L), L, -finger.links[l].mass * gravity, H);
   }
-  add_point_hessian(fk, fk.tip, d - 1, f_tip, H);
+  add_point_hessian(fk, fk.J, d - 1, f_tip, H);
   return H;
+}
+
+void finger_dynamics(const Finger& finger, const FingerKinematics& fk, const Vec3& gravity,
+                     const Vec3* f_tip, FingerDynamics& out) {
+  const int d = finger.dofs();
+  out.M_H.setZero();
+  out.g_H.setZero();
+  out.K.setZero();
+  for (int L = 0; L < d; ++L) {
+    const auto l = static_cast<std::size_t>(L);
+    const FingerMat Jv = point_jacobian(fk, fk.link_com[l], L);
+    add_link_inertia(finger, fk, L, Jv, out.M_H);
+    out.g_H.noalias() -= finger.links[l].mass * (Jv.transpose() * gravity);
+    if (f_tip) add_point_hessian(fk, Jv, L, -finger.links[l].mass * gravity, out.K);
+  }
+  if (f_tip) add_point_hessian(fk, fk.J, d - 1, *f_tip, out.K);
 }
 
 FingerVec finger_coriolis(const Finger& finger, const Eigen::Ref<const FingerVec>& q,
@@ -167,25 +209,27 @@ IkStatus planar_ik(const Finger& f, const Vec3& tip_U, FingerVec& q) {
   return IkStatus::Ok;
 }
 
-IkStatus spatial_ik(const Finger& f, const Vec3& tip_U, FingerVec& q, bool warm) {
+IkStatus spatial_ik(const Finger& f, const Vec3& tip_U, FingerVec& q, bool warm, FingerKinematics& fk_out) {
   if (!warm) q = f.q_seed;
-  FingerKinematics fk;
-  // Damped Newton (Levenberg-Marquardt with a fixed small damping near convergence).
+  // Damped Newton (Levenberg-Marquardt with a fixed small damping near convergence). `fk` always
+  // holds the kinematics at q; the trial buffer is swapped in when a step is accepted.
+  FingerKinematics buffer;
+  FingerKinematics* fk = &fk_out;
+  FingerKinematics* trial = &buffer;
   double lambda = 1e-6;
-  forward_kinematics(f, q, fk);
-  Vec3 err = tip_U - fk.tip;
+  forward_kinematics(f, q, *fk);
+  Vec3 err = tip_U - fk->tip;
   double e2 = err.squaredNorm();
   for (int it = 0; it < kIkMaxIterations; ++it) {
-    if (std::sqrt(e2) < kIkResidualTolerance) return IkStatus::Ok;
-    const FingerMat A = fk.J.transpose() * fk.J + lambda * FingerMat::Identity();
-    const FingerVec step = A.fullPivLu().solve(fk.J.transpose() * err);
-    FingerKinematics trial;
+    if (std::sqrt(e2) < kIkResidualTolerance) break;
+    const FingerMat A = fk->J.transpose() * fk->J + lambda * FingerMat::Identity();
+    const FingerVec step = A.fullPivLu().solve(fk->J.transpose() * err);
     const FingerVec q_try = q + step;
-    forward_kinematics(f, q_try, trial);
-    const Vec3 err_try = tip_U - trial.tip;
+    forward_kinematics(f, q_try, *trial);
+    const Vec3 err_try = tip_U - trial->tip;
     if (err_try.squaredNorm() < e2) {
       q = q_try;
-      fk = trial;
+      std::swap(fk, trial);
       err = err_try;
       e2 = err.squaredNorm();
       lambda = std::max(lambda * 0.1, 1e-12);
@@ -194,14 +238,25 @@ IkStatus spatial_ik(const Finger& f, const Vec3& tip_U, FingerVec& q, bool warm)
       if (lambda > 1e6) break;
     }
   }
+  if (fk != &fk_out) fk_out = *fk;
   return std::sqrt(e2) < kIkResidualTolerance ? IkStatus::Ok : IkStatus::Unreachable;
 }
 }  // namespace
 
 IkStatus inverse_kinematics(const Finger& finger, int dimension, const Vec3& tip_U, FingerVec& q,
                             bool warm) {
-  if (dimension == 2) return planar_ik(finger, tip_U, q);
-  return spatial_ik(finger, tip_U, q, warm);
+  FingerKinematics fk;
+  return inverse_kinematics(finger, dimension, tip_U, q, warm, fk);
+}
+
+IkStatus inverse_kinematics(const Finger& finger, int dimension, const Vec3& tip_U, FingerVec& q,
+                            bool warm, FingerKinematics& fk) {
+  if (dimension == 2) {
+    const IkStatus st = planar_ik(finger, tip_U, q);
+    if (st == IkStatus::Ok) forward_kinematics(finger, q, fk);
+    return st;
+  }
+  return spatial_ik(finger, tip_U, q, warm, fk);
 }
 
 }  // namespace regrasp

@@ -51,6 +51,16 @@ FingerVec finger_gravity(const Finger& finger, const FingerKinematics& fk, const
 FingerMat finger_stiffness(const Finger& finger, const FingerKinematics& fk, const Vec3& gravity,
                            const Vec3& f_tip);
 
+// M_H, g_H and (when f_tip is given) K of one finger in one pass over its links, sharing the link
+// point Jacobians: the values of finger_inertia, finger_gravity and finger_stiffness.
+struct FingerDynamics {
+  FingerMat M_H = FingerMat::Zero();
+  FingerVec g_H = FingerVec::Zero();
+  FingerMat K = FingerMat::Zero();  // zero when f_tip is null
+};
+void finger_dynamics(const Finger& finger, const FingerKinematics& fk, const Vec3& gravity,
+                     const Vec3* f_tip, FingerDynamics& out);
+
 // Coriolis and centrifugal torques h_H(q, qd) of one finger (for inverse dynamics of plans).
 FingerVec finger_coriolis(const Finger& finger, const Eigen::Ref<const FingerVec>& q,
                           const Eigen::Ref<const FingerVec>& qd);
@@ -70,5 +80,9 @@ inline constexpr double kIkResidualTolerance = 1e-12;
 inline constexpr int kIkMaxIterations = 100;
 [[nodiscard]] IkStatus inverse_kinematics(const Finger& finger, int dimension, const Vec3& tip_U,
                                           FingerVec& q, bool warm = false);
+// The same, also returning the kinematics at the solution (fk = forward_kinematics(finger, q)
+// when Ok; the spatial Newton iteration has it already).
+[[nodiscard]] IkStatus inverse_kinematics(const Finger& finger, int dimension, const Vec3& tip_U,
+                                          FingerVec& q, bool warm, FingerKinematics& fk);
 
 }  // namespace regrasp

@@ -31,37 +31,87 @@ void canonical_sign(Col&& u) {
 }
 }  // namespace
 
-EvalStatus evaluate_measure(const Scene& scene, const Grasp& grasp,
-                            const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
-                            bool warm) {
-  if (EvalStatus st = evaluate_dynamics(scene, grasp, ws.sys, /*with_G=*/true, warm); !st.ok()) return st;
-  const int n = ws.sys.n;
-  output_map(scene, grasp.pose, ws.S);
+namespace {
+// N_T (eq. 13, 16), its QR and SVD for N = dim x_O and NJ joints known at compile time, or for the
+// workspace's bounded sizes when both are Dynamic (then the workspace's own qr and svd are used).
+template <int N, int NJ>
+struct MeasureSizes {
+  static constexpr bool kFixed = N != Eigen::Dynamic;
+  static constexpr int MaxN = kFixed ? N : kMaxPoseDim;
+  static constexpr int MaxNJ = kFixed ? NJ : kMaxJoints;
+  static constexpr int NNJ = kFixed ? N * NJ : Eigen::Dynamic;
+  using MatNN = Eigen::Matrix<double, N, N, Eigen::ColMajor, MaxN, MaxN>;
+  using MatNJ = Eigen::Matrix<double, N, NJ, Eigen::ColMajor, MaxN, MaxNJ>;
+  using MatJN = Eigen::Matrix<double, NJ, N, Eigen::ColMajor, MaxNJ, MaxN>;
+  using MatNTt = Eigen::Matrix<double, NNJ, N, Eigen::ColMajor, MaxN * MaxNJ, MaxN>;
+  using QR = Eigen::HouseholderQR<MatNTt>;
+  using SVD = Eigen::JacobiSVD<MatNN>;
+};
+
+template <int N, int NJ>
+EvalStatus measure_sized(const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
+                         typename MeasureSizes<N, NJ>::QR& qr, typename MeasureSizes<N, NJ>::SVD& svd) {
+  using Z = MeasureSizes<N, NJ>;
+  const int n = ws.sys.n, nj = ws.sys.nj;
+  const typename Z::MatNJ Lambda_O = ws.sys.Lambda_O;
+  const typename Z::MatJN G = ws.sys.G;
+  const typename Z::MatNN S = ws.S;
 
   // N_T = T [S Lambda_O, S P Lambda_O, ..., S P^(n-1) Lambda_O], P = -Lambda_O G  (eq. 13, 16),
   // stored transposed, block k in rows k nj .. (k+1) nj - 1.
-  const int nj = ws.sys.nj;
-  ws.P.noalias() = -ws.sys.Lambda_O * ws.sys.G;
-  ws.TS.noalias() = weights.asDiagonal() * ws.S;
-  ws.block = ws.sys.Lambda_O;
-  ws.NT_t.resize(n * nj, n);
+  typename Z::MatNN P, TS;
+  // lazyProduct: these fixed sizes would otherwise go to Eigen's blocked GEMM (see dynamics.cpp).
+  P = -Lambda_O.lazyProduct(G);
+  TS.noalias() = weights.asDiagonal() * S;
+  typename Z::MatNJ block = Lambda_O, next;
+  typename Z::MatNTt NT_t;
+  NT_t.resize(n * nj, n);
   for (int k = 0; k < n; ++k) {
-    ws.NT_t.middleRows(k * nj, nj).noalias() = ws.block.transpose() * ws.TS.transpose();
+    NT_t.template middleRows<NJ>(k * nj, nj) = block.transpose().lazyProduct(TS.transpose());
     if (k + 1 < n) {
-      ws.next.noalias() = ws.P * ws.block;
-      ws.block.swap(ws.next);
+      next = P.lazyProduct(block);
+      block.swap(next);
     }
   }
-  ws.qr.compute(ws.NT_t);
-  ws.R_t = ws.qr.matrixQR().topRows(n).template triangularView<Eigen::Upper>().transpose();
-  ws.svd.compute(ws.R_t, Eigen::ComputeFullU);
-  ws.sigma = ws.svd.singularValues();
-  ws.U = ws.svd.matrixU();
+  qr.compute(NT_t);
+  const typename Z::MatNN R_t = qr.matrixQR().template topRows<N>(n).template triangularView<Eigen::Upper>().transpose();
+  svd.compute(R_t, Eigen::ComputeFullU);
+
+  ws.P = P;
+  ws.TS = TS;
+  ws.block = block;
+  ws.next = next;
+  ws.NT_t = NT_t;
+  ws.R_t = R_t;
+  ws.sigma = svd.singularValues();
+  ws.U = svd.matrixU();
   if (!(ws.sigma[0] > 0.0) || !std::isfinite(ws.sigma[0])) return {EvalCode::SingularSystem, -1};
   ws.mu_T = ws.sigma[n - 1] / ws.sigma[0];
   for (int i = 0; i < n; ++i) canonical_sign(ws.U.col(i));
   if (!std::isfinite(ws.mu_T)) return {EvalCode::SingularSystem, -1};
   return {};
+}
+
+template <int N, int NJ>
+EvalStatus measure_fixed(const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws) {
+  typename MeasureSizes<N, NJ>::QR qr;
+  typename MeasureSizes<N, NJ>::SVD svd;
+  return measure_sized<N, NJ>(weights, ws, qr, svd);
+}
+}  // namespace
+
+EvalStatus evaluate_measure(const Scene& scene, const Grasp& grasp,
+                            const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
+                            bool warm) {
+  if (EvalStatus st = evaluate_dynamics(scene, grasp, ws.sys, /*with_G=*/true, warm); !st.ok()) return st;
+  output_map(scene, grasp.pose, ws.S);
+  // Fixed sizes for the grasps evaluate_dynamics has fast paths for; the rest on bounded sizes.
+  const int n = ws.sys.n, nj = ws.sys.nj;
+  if (n == 3 && nj == 4) return measure_fixed<3, 4>(weights, ws);
+  if (n == 3 && nj == 6) return measure_fixed<3, 6>(weights, ws);
+  if (n == 6 && nj == 9) return measure_fixed<6, 9>(weights, ws);
+  if (n == 6 && nj == 12) return measure_fixed<6, 12>(weights, ws);
+  return measure_sized<Eigen::Dynamic, Eigen::Dynamic>(weights, ws, ws.qr, ws.svd);
 }
 
 Eigen::MatrixXd output_controllability(const Scene& scene, const Pose& pose, const Workspace& sys) {
