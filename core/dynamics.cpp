@@ -337,6 +337,13 @@ EvalStatus evaluate_dynamics(const Scene& scene, const Grasp& grasp, Workspace& 
   return evaluate_sized<GeneralSizes>(scene, grasp, ws, with_G, warm, fac);
 }
 
+EvalStatus evaluate_dynamics_general(const Scene& scene, const Grasp& grasp, Workspace& ws,
+                                     bool with_G, bool warm) {
+  if (EvalStatus st = prepare(scene, grasp, ws); !st.ok()) return st;
+  Factors<GeneralSizes> fac(ws);
+  return evaluate_sized<GeneralSizes>(scene, grasp, ws, with_G, warm, fac);
+}
+
 EvalStatus system_gravity(const Scene& scene, const Grasp& grasp, Workspace& ws, VecJ& g_sys) {
   EvalStatus st = evaluate_dynamics(scene, grasp, ws, /*with_G=*/false);
   if (st.ok()) g_sys = ws.g_sys;

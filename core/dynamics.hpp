@@ -90,6 +90,7 @@ struct Workspace {
   VecN y, v;
   VecJ u;
 
+  // Decompositions of the general path; the fixed-size fast paths use their own fixed-size ones.
   Eigen::ColPivHouseholderQR<MatJN> qr_W;  // QR of W^T: rank check, W#, E
   Eigen::FullPivLU<MatJJ> lu_sys;
   Eigen::FullPivLU<BoundedMat<kMaxFingerDofs, kMaxFingerDofs>> lu_finger;
@@ -104,6 +105,11 @@ struct Workspace {
 // W#, E, M_H, M_O, g_O, M_sys, g_sys and Lambda_O, and, when with_G is set, G.
 [[nodiscard]] EvalStatus evaluate_dynamics(const Scene& scene, const Grasp& grasp, Workspace& ws,
                                            bool with_G = true, bool warm = false);
+
+// evaluate_dynamics on the general bounded-size path whatever the sizes: the reference that the
+// fixed-size fast paths (planar 2-3 contacts, spatial 3-4) are tested against.
+[[nodiscard]] EvalStatus evaluate_dynamics_general(const Scene& scene, const Grasp& grasp, Workspace& ws,
+                                                   bool with_G = true, bool warm = false);
 
 // g_sys(x_O) alone (IK included): the function whose derivative is G, for tests and tools.
 [[nodiscard]] EvalStatus system_gravity(const Scene& scene, const Grasp& grasp, Workspace& ws,

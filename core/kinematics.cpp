@@ -63,16 +63,24 @@ FingerMat point_jacobian(const FingerKinematics& fk, const Vec3& p, int L) {
   return Jv;
 }
 
-// Adds link L's share of M_H (eq. 2): m Jv^T Jv + Jw^T (R I R^T) Jw = m Jv^T Jv + B^T I B with
-// B = R^T Jw, Jw = [z_0 .. z_L, 0], Jv the point Jacobian of the link's com.
+// Adds link L's share of M_H (eq. 2): m Jv^T Jv + Jw^T (R I R^T) Jw with Jw = [z_0 .. z_L, 0] and
+// Jv the point Jacobian of the link's com; only the (L+1) x (L+1) block is non-zero.
 void add_link_inertia(const Finger& finger, const FingerKinematics& fk, int L, const FingerMat& Jv,
                       FingerMat& M) {
   const auto l = static_cast<std::size_t>(L);
-  FingerMat Jw = FingerMat::Zero();
-  for (int i = 0; i <= L; ++i) Jw.col(i) = fk.joint_axis[static_cast<std::size_t>(i)];
-  const FingerMat B = fk.link_rotation[l].transpose() * Jw;
-  M.noalias() += finger.links[l].mass * (Jv.transpose() * Jv);
-  M.noalias() += B.transpose() * (finger.links[l].inertia * B);
+  const SpatialLink& link = finger.links[l];
+  const Mat3& R = fk.link_rotation[l];
+  std::array<Vec3, kMaxFingerDofs> z_L;  // joint axes in the link frame: R^T z_i
+  for (int i = 0; i <= L; ++i)
+    z_L[static_cast<std::size_t>(i)].noalias() = R.transpose() * fk.joint_axis[static_cast<std::size_t>(i)];
+  for (int b = 0; b <= L; ++b) {
+    const Vec3 Izb = link.inertia * z_L[static_cast<std::size_t>(b)];
+    for (int a = 0; a <= b; ++a) {
+      const double m_ab = link.mass * Jv.col(a).dot(Jv.col(b)) + z_L[static_cast<std::size_t>(a)].dot(Izb);
+      M(a, b) += m_ab;
+      if (a != b) M(b, a) += m_ab;
+    }
+  }
 }
 
 // Adds d^2 (w . p) / dq^2 for point p on link L with point Jacobian Jv (columns z_b x (p - o_b)):

@@ -114,6 +114,14 @@ EvalStatus evaluate_measure(const Scene& scene, const Grasp& grasp,
   return measure_sized<Eigen::Dynamic, Eigen::Dynamic>(weights, ws, ws.qr, ws.svd);
 }
 
+EvalStatus evaluate_measure_general(const Scene& scene, const Grasp& grasp,
+                                    const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
+                                    bool warm) {
+  if (EvalStatus st = evaluate_dynamics_general(scene, grasp, ws.sys, /*with_G=*/true, warm); !st.ok()) return st;
+  output_map(scene, grasp.pose, ws.S);
+  return measure_sized<Eigen::Dynamic, Eigen::Dynamic>(weights, ws, ws.qr, ws.svd);
+}
+
 Eigen::MatrixXd output_controllability(const Scene& scene, const Pose& pose, const Workspace& sys) {
   const int n = sys.n, nj = sys.nj;
   MatNN S;

@@ -29,9 +29,9 @@ struct MeasureWorkspace {
   MatNJ block;   // P^k Lambda_O
   MatNJ next;
   BoundedMat<kMaxPoseDim * kMaxJoints, kMaxPoseDim> NT_t;  // N_T^T
-  Eigen::HouseholderQR<BoundedMat<kMaxPoseDim * kMaxJoints, kMaxPoseDim>> qr;
+  Eigen::HouseholderQR<BoundedMat<kMaxPoseDim * kMaxJoints, kMaxPoseDim>> qr;  // general path only
   MatNN R_t;     // R^T of the QR of N_T^T
-  Eigen::JacobiSVD<MatNN> svd;
+  Eigen::JacobiSVD<MatNN> svd;  // general path only (fast paths use fixed-size ones)
 
   double mu_T = 0.0;
   VecN sigma;    // singular values of N_T, descending
@@ -47,6 +47,12 @@ void output_map(const Scene& scene, const Pose& pose, MatNN& S);
 [[nodiscard]] EvalStatus evaluate_measure(const Scene& scene, const Grasp& grasp,
                                           const Eigen::Ref<const Eigen::VectorXd>& weights,
                                           MeasureWorkspace& ws, bool warm = false);
+
+// evaluate_measure on the general bounded-size path whatever the sizes (reference for the
+// fixed-size fast paths in tests).
+[[nodiscard]] EvalStatus evaluate_measure_general(const Scene& scene, const Grasp& grasp,
+                                                  const Eigen::Ref<const Eigen::VectorXd>& weights,
+                                                  MeasureWorkspace& ws, bool warm = false);
 
 // N (eq. 13) and N_T (eq. 16) as explicit matrices, n x (n nj), after evaluate_dynamics.
 Eigen::MatrixXd output_controllability(const Scene& scene, const Pose& pose, const Workspace& sys);
