@@ -424,4 +424,16 @@ SurfaceCoord SpatialShape::project(const Eigen::Ref<const Vec3>& p) const {
   return c;
 }
 
+std::vector<std::string> face_names(const ShapeSpec& spec, int dimension) {
+  std::vector<std::string> names;
+  if (dimension == 2) {
+    const PlanarShape shape(spec);  // not a temporary: faces() is a reference into it
+    for (const PlanarFace& f : shape.faces()) names.push_back(f.name);
+  } else {
+    const SpatialShape shape(spec);
+    for (const SpatialFace& f : shape.faces()) names.push_back(f.name);
+  }
+  return names;
+}
+
 }  // namespace regrasp

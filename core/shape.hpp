@@ -167,4 +167,7 @@ class SpatialShape {
   std::vector<SpatialFace> faces_;
 };
 
+// Names of the faces of the object's shape (planar or spatial by `dimension`), in face order.
+std::vector<std::string> face_names(const ShapeSpec& spec, int dimension);
+
 }  // namespace regrasp

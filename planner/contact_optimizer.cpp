@@ -525,17 +525,7 @@ bool ipopt_succeeded(Ipopt::ApplicationReturnStatus s) {
          s == Maximum_CpuTime_Exceeded;
 }
 
-std::vector<std::string> face_names(const Scene& scene) {
-  std::vector<std::string> names;
-  if (scene.dimension == 2) {
-    const PlanarShape shape(scene.object.shape);  // not a temporary: faces() is a reference into it
-    for (const PlanarFace& f : shape.faces()) names.push_back(f.name);
-  } else {
-    const SpatialShape shape(scene.object.shape);
-    for (const SpatialFace& f : shape.faces()) names.push_back(f.name);
-  }
-  return names;
-}
+std::vector<std::string> face_names(const Scene& scene) { return face_names(scene.object.shape, scene.dimension); }
 
 // Radical-inverse (Halton) coordinate for high-dimensional sampling.
 double halton(int index, int base) {

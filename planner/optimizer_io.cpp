@@ -12,17 +12,7 @@ namespace {
 
 using io::Node;
 
-std::vector<std::string> face_names(const Scene& scene) {
-  std::vector<std::string> names;
-  if (scene.dimension == 2) {
-    const PlanarShape shape(scene.object.shape);  // not a temporary: faces() is a reference into it
-    for (const PlanarFace& f : shape.faces()) names.push_back(f.name);
-  } else {
-    const SpatialShape shape(scene.object.shape);
-    for (const SpatialFace& f : shape.faces()) names.push_back(f.name);
-  }
-  return names;
-}
+std::vector<std::string> face_names(const Scene& scene) { return face_names(scene.object.shape, scene.dimension); }
 
 std::string join(const std::vector<std::string>& v) {
   std::string s;

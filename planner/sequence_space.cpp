@@ -68,8 +68,7 @@ SequenceModel::SequenceModel(const Task& task, SequenceOptions options, PlaceCon
     : task_(task), options_(std::move(options)), place_(std::move(place)) {
   if (!place_) place_ = [](const OptimizeRequest& r) { return optimize_contacts(r); };
   if (task_.scene.dimension == 2) {
-    const PlanarShape shape(task_.scene.object.shape);
-    for (const PlanarFace& f : shape.faces()) face_names_.push_back(f.name);
+    face_names_ = face_names(task_.scene.object.shape, 2);
     face_count_ = std::max<int>(1, static_cast<int>(face_names_.size()));
   }
   const RotationProfile profile(task_.motion);

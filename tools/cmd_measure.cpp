@@ -9,11 +9,6 @@
 namespace regrasp::cli {
 namespace {
 
-nlohmann::json to_json(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
 
 void setup_measure(CLI::App& sub) {
   auto file = std::make_shared<std::string>();
@@ -26,15 +21,15 @@ void setup_measure(CLI::App& sub) {
     const MeasureResult r = result_of(ws);
     nlohmann::ordered_json out;
     out["mu_T"] = r.mu_T;
-    out["singular_values"] = to_json(r.singular_values);
-    out["directions"] = {{"most_accurate", to_json(r.most_accurate)},
-                         {"least_accurate", to_json(r.least_accurate)}};
+    out["singular_values"] = vector_json(r.singular_values);
+    out["directions"] = {{"most_accurate", vector_json(r.most_accurate)},
+                         {"least_accurate", vector_json(r.least_accurate)}};
     nlohmann::ordered_json q = nlohmann::ordered_json::object();
     for (std::size_t i = 0; i < g.grasp.contacts.size(); ++i)
       q[g.scene.fingers[static_cast<std::size_t>(g.grasp.contacts[i].finger)].name] =
-          to_json(r.joint_angles.row(static_cast<Eigen::Index>(i)).transpose());
+          vector_json(r.joint_angles.row(static_cast<Eigen::Index>(i)).transpose());
     out["joint_angles"] = q;
-    out["weights"] = to_json(g.scene.weights);
+    out["weights"] = vector_json(g.scene.weights);
     std::cout << out.dump(2) << "\n";
   });
 }

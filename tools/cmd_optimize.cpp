@@ -12,11 +12,6 @@
 namespace regrasp::cli {
 namespace {
 
-nlohmann::json to_json(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
 
 nlohmann::json pose_json(const Pose& p, int dimension) {
   if (dimension == 2) return {p.position.x(), p.position.y(), p.phi};
@@ -39,22 +34,22 @@ void setup_optimize(CLI::App& sub) {
       const Contact& c = r.contacts[i];
       nlohmann::json cj;
       cj["finger"] = s.fingers[static_cast<std::size_t>(c.finger)].name;
-      cj["point"] = to_json(c.p_OC.head(s.dimension));
+      cj["point"] = vector_json(c.p_OC.head(s.dimension));
       cj["free"] = i >= nfixed;
       if (i >= nfixed) cj["face"] = r.faces[i - nfixed];
       const Eigen::Index c2 = s.contact_dim();
-      cj["force"] = to_json(r.check.contact_forces.segment(c2 * static_cast<Eigen::Index>(i), c2));
-      cj["joint_angles"] = to_json(r.check.q.row(static_cast<Eigen::Index>(i)).transpose());
+      cj["force"] = vector_json(r.check.contact_forces.segment(c2 * static_cast<Eigen::Index>(i), c2));
+      cj["joint_angles"] = vector_json(r.check.q.row(static_cast<Eigen::Index>(i)).transpose());
       contacts.push_back(cj);
     }
     out["contacts"] = contacts;
     out["pose"] = pose_json(r.pose, s.dimension);
     out["mu_T"] = r.mu_T;
-    out["internal_force"] = to_json(r.check.lambda);
+    out["internal_force"] = vector_json(r.check.lambda);
     out["holding_margin"] = r.check.holding_margin;
     out["epsilon"] = r.check.epsilon;
     if (std::isfinite(r.check.clearance)) out["clearance"] = r.check.clearance;
-    out["torques"] = to_json(r.check.tau);
+    out["torques"] = vector_json(r.check.tau);
     out["status"] = planner::status_name(r.status);
     out["ipopt_status"] = r.ipopt_status;
     out["evaluations"] = r.evaluations;
