@@ -11,6 +11,7 @@ here = os.path.dirname(os.path.abspath(__file__))
 root = os.path.abspath(os.path.join(here, "..", "..", ".."))
 grasp = json.load(open(os.path.join(root, "tasks", "peg_in_hole_grasp.json")))
 spatial = json.load(open(os.path.join(root, "tasks", "nda_box_grasp.json")))
+task = json.load(open(os.path.join(root, "tasks", "baton_twirl.json")))
 
 def out_dir(kind):
     d = os.path.join(here, kind)
@@ -32,7 +33,7 @@ def mutate(base, fn):
     fn(d)
     return d
 
-for kind in ("grasp",):
+for kind in ("grasp", "task"):
     shutil.rmtree(os.path.join(here, kind), ignore_errors=True)
 
 G = "grasp"
@@ -77,4 +78,20 @@ write(G, "degenerate_W_spatial_two_contacts", mutate(spatial, lambda d: d["conta
 write(G, "non_unit_quaternion", mutate(spatial, lambda d: d["pose"].__setitem__("quaternion", [1, 0.1, 0, 0])), "pose.quaternion: expected a unit quaternion")
 write(G, "spatial_axis_not_unit", mutate(spatial, lambda d: d["hand"]["fingers"][0]["joints"][1].__setitem__("axis", [0, 2, 0])), "hand.fingers[0].joints[1].axis: expected a unit axis")
 write(G, "spatial_inertia_not_pd", mutate(spatial, lambda d: d["object"].__setitem__("inertia", [[1, 0, 0], [0, -1, 0], [0, 0, 1]])), "object.inertia: inertia matrix is not positive definite")
+T = "task"
+write(T, "phases_out_of_order", mutate(task, lambda d: d["phases"].__setitem__(2, dict(d["phases"][2], from_deg=20))), "phases[2].from_deg: phases must have increasing from_deg")
+write(T, "first_phase_not_zero", mutate(task, lambda d: d["phases"][0].__setitem__("from_deg", 5)), "phases[0].from_deg: the first phase must start at 0")
+write(T, "switch_beyond_motion", mutate(task, lambda d: d["phases"][3].__setitem__("from_deg", 200)), "phases[3].from_deg: switch angle 200 is not inside the motion")
+write(T, "grasp_size_negative", mutate(task, lambda d: d.__setitem__("grasp_size", -1)), "grasp_size: expected 1 to")
+write(T, "grasp_size_fraction", mutate(task, lambda d: d.__setitem__("grasp_size", 2.5)), "grasp_size: expected an integer, found 2.5")
+write(T, "seed_negative", mutate(task, lambda d: d.__setitem__("planner", {"seed": -1})), "planner.seed: expected a non-negative integer")
+write(T, "unknown_planner_field", mutate(task, lambda d: d.__setitem__("planner", {"sead": 1})), 'planner.sead: unknown field "sead"')
+write(T, "unknown_objective", mutate(task, lambda d: d.__setitem__("planner", {"objective": "fast"})), 'planner.objective: expected "paper" or "min_mu"')
+write(T, "missing_motion", mutate(task, lambda d: d.pop("motion")), "motion: missing required field")
+write(T, "zero_duration", mutate(task, lambda d: d["motion"].__setitem__("duration", 0)), "motion.duration: expected a number > 0")
+write(T, "zero_rotation", mutate(task, lambda d: d["motion"].__setitem__("rotate_deg", 0)), "motion.rotate_deg: expected a non-zero rotation")
+write(T, "phase_weight_zero", mutate(task, lambda d: d["phases"][1].__setitem__("weights", [20, 0, 1])), "phases[1].weights[1]: expected a number > 0")
+write(T, "no_free_finger", mutate(task, lambda d: d.__setitem__("grasp_size", 3)), "hand.fingers: a regrasp needs a free finger")
+write(T, "initial_unknown_finger", mutate(task, lambda d: d.__setitem__("initial_fingers", ["f1", "f9"])), 'initial_fingers[1]: unknown finger "f9"')
+write(T, "unreachable_baton", mutate(task, lambda d: d["motion"].__setitem__("start", [0, 6.0, 0])), "infeasible")
 print("catalogue written under", here)
