@@ -1,8 +1,5 @@
 # regrasp::planner: the Ipopt contact optimiser and the OMPL sequence planner.
 file(GLOB REGRASP_PLANNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(NOT REGRASP_PLANNER_SOURCES)
-  set(REGRASP_PLANNER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/planner.cpp)
-endif()
 add_library(regrasp_planner ${REGRASP_PLANNER_SOURCES})
 add_library(regrasp::planner ALIAS regrasp_planner)
 target_compile_features(regrasp_planner PUBLIC cxx_std_17)

@@ -1,5 +1,6 @@
 // `regrasp export` (tools/cmd_export.cpp): the ROS JointTrajectory JSON, the CSV and the contact
 // schedule, checked against the plan they come from; bad plans leave no output.
+#include "cli_runner.hpp"
 #include "core/io/plan_io.hpp"
 
 #include <gtest/gtest.h>
@@ -18,27 +19,9 @@ using regrasp::io::Json;
 
 namespace {
 
-const std::string kRegrasp = std::string(REGRASP_BINARY_DIR) + "/bin/regrasp";
+using TempDir = regrasp::test::ScratchDir;
+const std::string& kRegrasp = regrasp::test::kRegraspExe;
 const std::string kFixture = std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json";
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path = fs::temp_directory_path() / ("regrasp_export_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
-
-std::string slurp(const std::string& f) {
-  std::ifstream in(f);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 struct Result {
   int code;
@@ -49,7 +32,7 @@ struct Result {
 Result run(const std::string& args, const TempDir& dir) {
   const std::string err = dir.file("stderr.txt");
   const int status = std::system((kRegrasp + " " + args + " 2> '" + err + "'").c_str());
-  Result r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(err)};
+  Result r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, regrasp::test::read_text(err)};
   fs::remove(err);
   return r;
 }
@@ -133,7 +116,7 @@ TEST(Export, CsvHasOneColumnPerJointQuantityAndOneRowPerSample) {
   const regrasp::Plan plan = regrasp::io::read_plan_file(kFixture);
   const Result r = run("export '" + kFixture + "' --format csv -o '" + dir.file("traj.csv") + "'", dir);
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto rows = lines(slurp(dir.file("traj.csv")));
+  const auto rows = lines(regrasp::test::read_text(dir.file("traj.csv")));
   ASSERT_EQ(rows.size(), plan.samples.size() + 1);
   const auto header = split(rows[0], ',');
   const std::size_t nj = plan.joint_names.size();
@@ -153,7 +136,7 @@ TEST(Export, CsvHasOneColumnPerJointQuantityAndOneRowPerSample) {
     EXPECT_EQ(t, plan.samples[i - 1].t);
     EXPECT_EQ(std::stod(cells[1 + 3 * nj + 5]), plan.samples[i - 1].tau[5]);
   }
-  const auto crows = lines(slurp(dir.file("traj.contacts.csv")));
+  const auto crows = lines(regrasp::test::read_text(dir.file("traj.contacts.csv")));
   ASSERT_EQ(crows.size(), 1u + 3u + 2u);  // header, 3 holds, 2 transits
   EXPECT_EQ(crows[0], "finger,mode,t_start,t_end,point_x,point_y");
   for (std::size_t i = 1; i < crows.size(); ++i) EXPECT_EQ(split(crows[i], ',').size(), 6u) << crows[i];
@@ -177,7 +160,7 @@ TEST(Export, BadPlanIsOneLineWithThePathAndNoOutput) {
   }
   const Result r = run("export '" + dir.file("bad.json") + "' -o '" + dir.file("keep.json") + "'", dir);
   EXPECT_NE(r.code, 0);
-  EXPECT_EQ(slurp(dir.file("keep.json")), "previous");
+  EXPECT_EQ(regrasp::test::read_text(dir.file("keep.json")), "previous");
   const Result missing = run("export '" + dir.file("nope.json") + "' -o '" + dir.file("o.json") + "'", dir);
   EXPECT_NE(missing.code, 0);
   EXPECT_NE(missing.err.find("cannot read file"), std::string::npos) << missing.err;

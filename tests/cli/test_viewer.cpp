@@ -4,6 +4,7 @@
 //
 // The browser is Debian's `chromium` (installed by tools/setup); REGRASP_CHROMIUM overrides the
 // command. Screenshot: <build>/tests/viewer/peg_regrasp.png.
+#include "cli_runner.hpp"
 #include "core/io/plan_io.hpp"
 
 #include <gtest/gtest.h>
@@ -23,27 +24,9 @@ using regrasp::io::Json;
 
 namespace {
 
-const std::string kRegrasp = std::string(REGRASP_BINARY_DIR) + "/bin/regrasp";
+using TempDir = regrasp::test::ScratchDir;
+const std::string& kRegrasp = regrasp::test::kRegraspExe;
 const std::string kFixture = std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json";
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path = fs::temp_directory_path() / ("regrasp_viewer_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
-
-std::string slurp(const std::string& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 int sh(const std::string& cmd) {
   const int status = std::system(cmd.c_str());
@@ -104,7 +87,7 @@ std::string errors_box(const std::string& dom) {
 
 TEST(Viewer, PageIsSelfContainedAndEmbedsThePlan) {
   TempDir dir;
-  const std::string html = slurp(render(kFixture, dir));
+  const std::string html = regrasp::test::read_text(render(kFixture, dir));
   for (const char* external : {"http://", "https://", "<script src", "<link", "@import", "url(", "@font-face"})
     EXPECT_EQ(html.find(external), std::string::npos) << "external reference: " << external;
   EXPECT_EQ(html.find("@REGRASP_PLAN_JSON@"), std::string::npos);
@@ -117,7 +100,7 @@ TEST(Viewer, PlanTextCannotCloseTheScript) {
   Json doc = regrasp::io::read_file_strict(kFixture);
   doc["summary"]["status"] = "</script><script>document.title='x'</script><!--";
   { std::ofstream(dir.file("evil.json")) << doc.dump(); }
-  const std::string html = slurp(render(dir.file("evil.json"), dir));
+  const std::string html = regrasp::test::read_text(render(dir.file("evil.json"), dir));
   EXPECT_EQ(html.find("</script><script>document.title"), std::string::npos);
   EXPECT_EQ(embedded_plan(html)["summary"]["status"], doc["summary"]["status"]);
 }
@@ -132,7 +115,7 @@ TEST(Viewer, BadPlanWritesNoPage) {
                " 2> " + quote(err)),
             0);
   EXPECT_FALSE(fs::exists(dir.file("v.html")));
-  EXPECT_NE(slurp(err).find("samples[7].t"), std::string::npos) << slurp(err);
+  EXPECT_NE(regrasp::test::read_text(err).find("samples[7].t"), std::string::npos) << regrasp::test::read_text(err);
 }
 
 TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
@@ -143,8 +126,8 @@ TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
   // Real playback (requestAnimationFrame) at 20x: the page marks the end itself.
   const std::string dom = dir.file("autoplay.html");
   ASSERT_EQ(run_chromium("file://" + page + "?autoplay&speed=20", "--dump-dom", dom, dir), 0)
-      << slurp(dir.file("chromium.log"));
-  const std::string a = slurp(dom);
+      << regrasp::test::read_text(dir.file("chromium.log"));
+  const std::string a = regrasp::test::read_text(dom);
   EXPECT_EQ(attr(a, "data-state"), "ended");
   EXPECT_EQ(attr(a, "data-index"), std::to_string(plan.samples.size() - 1));
   EXPECT_NEAR(std::stod(attr(a, "data-t") == "<missing>" ? "-1" : attr(a, "data-t")), plan.samples.back().t, 1e-9);
@@ -153,7 +136,7 @@ TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
   // Every sample drawn in order (the test hook), still without an error.
   const std::string dom2 = dir.file("step.html");
   ASSERT_EQ(run_chromium("file://" + page + "?step", "--dump-dom", dom2, dir), 0);
-  const std::string b = slurp(dom2);
+  const std::string b = regrasp::test::read_text(dom2);
   EXPECT_EQ(attr(b, "data-state"), "ended");
   EXPECT_GE(std::stoi(attr(b, "data-frames") == "<missing>" ? "0" : attr(b, "data-frames")),
             static_cast<int>(plan.samples.size()));
@@ -165,7 +148,7 @@ TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
   const std::string png = (shots / "peg_regrasp.png").string();
   fs::remove(png);
   ASSERT_EQ(run_chromium("file://" + page + "?t=0.8", "--screenshot=" + quote(png), dir.file("shot.log"), dir), 0);
-  const std::string img = slurp(png);
+  const std::string img = regrasp::test::read_text(png);
   ASSERT_GT(img.size(), 10000u) << "screenshot missing or blank";
   EXPECT_EQ(img.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
 }
@@ -174,14 +157,14 @@ TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
 // test above would see a real error.
 TEST(Viewer, HeadlessChromiumReportsPageErrors) {
   TempDir dir;
-  std::string html = slurp(render(kFixture, dir));
+  std::string html = regrasp::test::read_text(render(kFixture, dir));
   const auto end = html.rfind("</body>");
   ASSERT_NE(end, std::string::npos);
   html.insert(end, "<script>console.error('probe-console'); throw new Error('probe-throw');</script>");
   { std::ofstream(dir.file("broken.html")) << html; }
   const std::string dom = dir.file("dom.html");
   ASSERT_EQ(run_chromium("file://" + dir.file("broken.html") + "?step", "--dump-dom", dom, dir), 0);
-  const std::string errors = errors_box(slurp(dom));
+  const std::string errors = errors_box(regrasp::test::read_text(dom));
   EXPECT_NE(errors.find("probe-console"), std::string::npos) << errors;
   EXPECT_NE(errors.find("probe-throw"), std::string::npos) << errors;
 }
@@ -234,7 +217,7 @@ TEST(Viewer, SpatialPlanDrawsWithoutErrors) {
   for (const char* view : {"xz", "xy", "yz"}) {
     const std::string dom = dir.file(std::string("dom_") + view + ".html");
     ASSERT_EQ(run_chromium("file://" + page + "?step&view=" + view, "--dump-dom", dom, dir), 0);
-    const std::string d = slurp(dom);
+    const std::string d = regrasp::test::read_text(dom);
     EXPECT_EQ(attr(d, "data-state"), "ended") << view;
     EXPECT_EQ(errors_box(d), "") << view;
   }
@@ -242,5 +225,5 @@ TEST(Viewer, SpatialPlanDrawsWithoutErrors) {
   fs::create_directories(shots);
   const std::string png = (shots / "spatial_xz.png").string();
   ASSERT_EQ(run_chromium("file://" + page + "?t=0.5", "--screenshot=" + quote(png), dir.file("shot.log"), dir), 0);
-  EXPECT_GT(slurp(png).size(), 10000u);
+  EXPECT_GT(regrasp::test::read_text(png).size(), 10000u);
 }
