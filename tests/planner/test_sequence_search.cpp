@@ -58,7 +58,7 @@ OptimizeResult grid_placer(const OptimizeRequest& r, int n) {
 }
 
 TEST(SequenceSearch, OptimumEqualsExhaustiveEnumeration) {
-  ASSERT_TRUE(seed_ompl(7) || true);
+  (void)seed_ompl(7);  // false when another test of this process seeded OMPL first
   const Task task = load("three_finger_two_switch.json");
   for (auto kind : {SequenceObjectiveKind::Paper, SequenceObjectiveKind::MinMu}) {
     SequenceOptions opt;
