@@ -158,6 +158,11 @@ struct PlannerSettings {
   int iterations = 0;        // 0: planner default (iteration-based termination when > 0)
   double sample_rate = 100.0;  // Hz
   std::string objective = "paper";  // "paper" or "min_mu"
+  // The search's contact lattice: each face of the object split into this many cells; the
+  // search picks cells, the contact optimiser places each contact within its cell.
+  int cells_per_face = 12;
+  // Every regrasp must raise mu_T (after, under the new phase's T, above before, under the old).
+  bool require_improvement = true;
 };
 
 struct Task {

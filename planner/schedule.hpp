@@ -85,7 +85,8 @@ struct JointState {
                                       int finger, const Vec3& p_OC, const Vec3& n_out_O, double d,
                                       double dd, double ddd, double t, JointState& out);
 
-// The free finger's motion between a release (or t = 0) and a regrasp (or t = D).
+// The free finger's motion between a release (or t = 0) and a regrasp (or t = D). `state` refers
+// to the scene it was planned in, which must outlive it; outside its trajectory it returns NaN.
 struct FreeMotion {
   int finger = -1;
   double t_start = 0.0;

@@ -102,6 +102,16 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   const auto t0 = std::chrono::steady_clock::now();
   silence_ompl();
   SequenceResult result;
+  if (settings.informed && !model->analysed()) model->analyse();
+  if (model->analysed() && model->continuable_nodes(0).empty()) {
+    // No initial grasp starts a complete sequence: nothing to search.
+    result.status = SequenceStatus::Infeasible;
+    result.message = infeasible_message(*model);
+    result.placements = model->placements();
+    result.checks = model->checks();
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return result;
+  }
   auto space = std::make_shared<SequenceStateSpace>(model);
   auto si = std::make_shared<ob::SpaceInformation>(space);
   si->setStateValidityChecker(std::make_shared<SequenceValidityChecker>(si, model));
@@ -118,15 +128,29 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
 
   auto planner = std::make_shared<og::RRTstar>(si);
   planner->setNearestNeighbors<ompl::NearestNeighborsLinear>();
-  // Every extension is one regrasp from the nearest state: a range below any distance between
-  // distinct grasps makes RRT* always steer (interpolate) instead of adding the raw sample.
-  planner->setRange(1e-6);
+  // The range is the largest distance between grasps (SequenceStateSpace::distance): OMPL's
+  // k-nearest RRT* only chooses parents and rewires among neighbours closer than the range. A
+  // raw sample (uniform, not a grasp) is farther than that from everything, so RRT* always steers
+  // toward it (interpolate: one regrasp from the nearest grasp); a grasp sample (from the
+  // continuation analysis) is connected directly when it is one regrasp from its nearest state.
+  planner->setRange(space->getMaximumExtent());
   planner->setGoalBias(0.0);
   planner->setKNearest(true);
+  // Choosing the parent and rewiring must reach the predecessors and successors of a new grasp,
+  // which the directed distance puts behind the grasps of its own phase: ten times OMPL's
+  // default k (k = 10 (e + e / dim) log n).
+  planner->setRewireFactor(10.0);
   planner->setProblemDefinition(pdef);
   planner->setup();
 
-  const unsigned iterations = settings.iterations > 0 ? settings.iterations : default_iterations(model->task());
+  unsigned iterations = settings.iterations > 0 ? settings.iterations : default_iterations(model->task());
+  if (settings.iterations == 0 && model->analysed()) {
+    // Informed: the sampler draws only grasps on complete sequences, so the work scales with
+    // their number (about 20 iterations each), not with the whole sequence tree.
+    double n = 0.0;
+    for (int p = 0; p < model->phase_count(); ++p) n += static_cast<double>(model->continuable_nodes(p).size());
+    iterations = static_cast<unsigned>(std::clamp(20.0 * n, 200.0, 4000.0));
+  }
   ob::IterationTerminationCondition iter(iterations);
   bool capped = false;
   const auto deadline = t0 + std::chrono::duration<double>(settings.time_limit);
@@ -201,7 +225,9 @@ SequenceResult enumerate_sequences(const std::shared_ptr<SequenceModel>& model, 
         if (held) continue;
         for (int cand = 0; cand < m.candidate_count(); ++cand) {
           GraspNode next;
-          if (!m.successor(node, node.finger[i], g, next, cand)) continue;
+          // continuable() is exact (exhaustive and memoised), so pruning with it drops only
+          // grasps that no complete sequence goes through.
+          if (!m.successor(node, node.finger[i], g, next, cand) || !m.continuable(next)) continue;
           path.push_back(next);
           visit(next, m.combine(cost, m.edge_cost(next)));
           path.pop_back();
@@ -253,32 +279,132 @@ SequenceResult enumerate_sequences(const std::shared_ptr<SequenceModel>& model, 
 SequenceResult evaluate_sequence(const std::shared_ptr<SequenceModel>& model, const FixedSequence& seq) {
   SequenceResult r;
   SequenceModel& m = *model;
-  GraspNode node;
-  if (!m.initial(seq.initial, node)) {
-    r.status = SequenceStatus::Infeasible;
-    r.message = "infeasible initial grasp: " + m.last_failure();
-    return r;
-  }
-  r.grasps.push_back(node);
-  for (std::size_t k = 0; k < seq.swaps.size(); ++k) {
-    GraspNode next;
-    if (!m.successor(node, seq.swaps[k].first, seq.swaps[k].second, next)) {
-      r.status = SequenceStatus::Infeasible;
-      r.message = "infeasible regrasp at switch " + std::to_string(k + 1) + ": " + m.last_failure();
-      return r;
-    }
-    r.grasps.push_back(next);
-    node = next;
-  }
-  if (static_cast<int>(r.grasps.size()) != m.phase_count()) {
+  if (static_cast<int>(seq.swaps.size()) + 1 != m.phase_count()) {
     r.status = SequenceStatus::InvalidTask;
     r.message = "the sequence has " + std::to_string(seq.swaps.size()) + " switches, the task " +
                 std::to_string(m.phase_count() - 1);
     return r;
   }
+  // The finger order is fixed; the contacts are the best over the model's candidates (cells),
+  // found depth first like enumerate_sequences.
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<GraspNode> path, best_path;
+  int deepest = -1;
+  std::function<void(const GraspNode&, double)> visit = [&](const GraspNode& node, double cost) {
+    deepest = std::max(deepest, node.phase);
+    if (node.phase == m.phase_count() - 1) {
+      if (cost < best) {
+        best = cost;
+        best_path = path;
+      }
+      return;
+    }
+    const auto& swap = seq.swaps[static_cast<std::size_t>(node.phase)];
+    for (int cand = 0; cand < m.candidate_count(); ++cand) {
+      GraspNode next;
+      if (!m.successor(node, swap.first, swap.second, next, cand) || !m.continuable(next)) continue;
+      path.push_back(next);
+      visit(next, m.combine(cost, m.edge_cost(next)));
+      path.pop_back();
+    }
+  };
+  for (int cand = 0; cand < m.initial_candidate_count(); ++cand) {
+    GraspNode first;
+    if (!m.initial(seq.initial, first, cand) || !m.info(first).valid) continue;
+    path.assign(1, first);
+    visit(first, m.edge_cost(first));
+  }
+  if (best_path.empty()) {
+    r.status = SequenceStatus::Infeasible;
+    r.message = deepest < 0 ? "infeasible initial grasp: " + m.last_failure()
+                            : "infeasible regrasp at switch " + std::to_string(deepest + 1) + ": " + m.last_failure();
+    return r;
+  }
+  r.grasps = best_path;
   r.status = SequenceStatus::Solved;
   finish(m, r);
   return r;
+}
+
+namespace {
+
+// Cost of a sequence under the model's objective; infinity when a grasp is invalid, a regrasp is
+// not a transition or a switch does not clear.
+double chain_cost(SequenceModel& m, const std::vector<GraspNode>& chain) {
+  double cost = 0.0;
+  for (std::size_t p = 0; p < chain.size(); ++p) {
+    if (!m.info(chain[p]).valid) return std::numeric_limits<double>::infinity();
+    if (p > 0 && (!m.is_transition(chain[p - 1], chain[p]) || !m.switch_clear(chain[p - 1], chain[p]) ||
+                  !m.improves(chain[p - 1], chain[p])))
+      return std::numeric_limits<double>::infinity();
+    cost = m.combine(cost, m.edge_cost(chain[p]));
+  }
+  return cost;
+}
+
+// Replaces finger f's contact by `c` (point and cell) in chain[from..] while f keeps holding.
+void substitute(std::vector<GraspNode>& chain, std::size_t from, int f, const Vec3& point, int cell) {
+  for (std::size_t q = from; q < chain.size(); ++q) {
+    bool held = false;
+    for (int i = 0; i < chain[q].count; ++i)
+      if (chain[q].finger[i] == f) {
+        chain[q].point[i] = point;
+        chain[q].cell[i] = cell;
+        held = true;
+      }
+    if (!held) return;
+  }
+}
+
+}  // namespace
+
+SequenceResult polish_sequence(const std::shared_ptr<SequenceModel>& lattice,
+                               const std::shared_ptr<SequenceModel>& refine, const SequenceResult& sequence,
+                               PolishStats* stats) {
+  SequenceResult out = sequence;
+  if (!sequence.ok()) return out;
+  SequenceModel& m = *lattice;
+  std::vector<GraspNode> chain = sequence.grasps;
+  double cost = chain_cost(m, chain);
+  for (std::size_t p = 0; p < chain.size(); ++p) {
+    GraspNode placed;
+    bool ok = false;
+    if (p == 0) {
+      const int cand = m.initial_candidate_of(chain[0]);
+      std::vector<int> fingers(chain[0].finger.begin(), chain[0].finger.begin() + chain[0].count);
+      ok = cand >= 0 && refine->initial(fingers, placed, cand);
+    } else {
+      int release = -1, regrasp = -1, cell = -1;
+      for (int i = 0; i < chain[p - 1].count; ++i) {
+        bool kept = false;
+        for (int j = 0; j < chain[p].count; ++j) kept = kept || chain[p].finger[j] == chain[p - 1].finger[i];
+        if (!kept) release = chain[p - 1].finger[i];
+      }
+      for (int j = 0; j < chain[p].count; ++j) {
+        bool had = false;
+        for (int i = 0; i < chain[p - 1].count; ++i) had = had || chain[p - 1].finger[i] == chain[p].finger[j];
+        if (!had) {
+          regrasp = chain[p].finger[j];
+          cell = chain[p].cell[j];
+        }
+      }
+      ok = release >= 0 && regrasp >= 0 && cell >= 0 && refine->successor(chain[p - 1], release, regrasp, placed, cell);
+    }
+    if (stats) ++stats->attempted;
+    if (!ok) continue;
+    std::vector<GraspNode> trial = chain;
+    for (int i = 0; i < placed.count; ++i) substitute(trial, p, placed.finger[i], placed.point[i], placed.cell[i]);
+    const double c = chain_cost(m, trial);
+    if (c <= cost) {
+      if (stats) ++stats->accepted;
+      chain.swap(trial);
+      cost = c;
+    }
+  }
+  out.grasps = chain;
+  finish(m, out);
+  out.placements = sequence.placements + refine->placements();
+  return out;
 }
 
 }  // namespace regrasp::planner

@@ -61,8 +61,12 @@ struct SequenceResult {
 };
 
 struct SearchSettings {
-  unsigned iterations = 0;   // 0: default_iterations(task)
+  unsigned iterations = 0;   // 0: default_iterations(task), or 20 per grasp on a complete
+                             // sequence when informed
   double time_limit = 10.0;  // s, wall-clock cap
+  // Run the model's continuation analysis first (SequenceModel::analyse) and sample only grasps
+  // that lie on complete sequences. Needs a placer that takes cells (place_at_cell_centres).
+  bool informed = false;
 };
 
 // Iterations that let RRT* reach the enumeration optimum on small tasks: proportional to the
@@ -88,6 +92,23 @@ struct FixedSequence {
 };
 [[nodiscard]] SequenceResult evaluate_sequence(const std::shared_ptr<SequenceModel>& model,
                                                const FixedSequence& sequence);
+
+// Contact placement within the cells of a lattice sequence (the search's result): in sequence
+// order, `refine` (a model with the same task and options and the contact optimiser as placer)
+// places the new contacts of each phase — the initial pair jointly, then each regrasping finger —
+// within their cells: mu_T at the phase's first pose under its T is maximised subject to
+// feasibility at the phase's samples, with the contacts kept from before as already placed. A
+// placed contact replaces its cell centre only when the whole sequence stays valid (every grasp
+// across its phase, every switch clear) and its cost does not increase; so the result is
+// never worse than the lattice sequence, and it is valid. Grasps are re-validated with
+// `lattice`'s checks.
+struct PolishStats {
+  int attempted = 0;  // optimiser calls
+  int accepted = 0;   // contacts moved from their cell centre
+};
+[[nodiscard]] SequenceResult polish_sequence(const std::shared_ptr<SequenceModel>& lattice,
+                                             const std::shared_ptr<SequenceModel>& refine,
+                                             const SequenceResult& sequence, PolishStats* stats = nullptr);
 
 // The number of sequences (leaves of the sequence tree) of a task, as a double (it overflows
 // integers for large tasks).

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 
 namespace regrasp::planner {
@@ -35,6 +36,7 @@ void sort_node(GraspNode& n) {
   for (int i = 0; i < n.count; ++i) {
     s.finger[i] = n.finger[order[i]];
     s.point[i] = n.point[order[i]];
+    s.cell[i] = n.cell[order[i]];
   }
   n = s;
 }
@@ -102,8 +104,9 @@ std::string SequenceModel::node_key(const GraspNode& n) const {
   return key;
 }
 
-bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& free,
-                          GraspNode& out, const std::vector<Contact>& releasing, int candidate) {
+bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& fixed_cells,
+                          const std::vector<int>& free, GraspNode& out, const std::vector<Contact>& releasing,
+                          int candidate) {
   std::string key;
   append_int(key, phase);
   for (const Contact& c : fixed) {
@@ -129,18 +132,19 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
   req.pose = poses.front();
   req.weights = task_.phases[phase].weights;
   req.fixed = fixed;
-  int digits = candidate;  // several free fingers: one whole face each, candidate in base F
+  // candidate: one cell per free finger, in base candidate_count() (the first free finger is
+  // the lowest digit); a cell is part candidate % w of face candidate / w.
+  int digits = candidate;
   for (int f : free) {
     FreeContact fc;
     fc.finger = f;
-    if (free.size() > 1 && candidate >= 0) {
-      fc.faces.push_back(face_names_[static_cast<std::size_t>(digits % face_count_)]);
-      digits /= face_count_;
-    } else if (candidate >= 0 && candidate < candidate_count()) {
+    if (candidate >= 0) {
+      const int cell = digits % candidate_count();
+      digits /= candidate_count();
       const int w = options_.face_windows;
-      fc.faces.push_back(face_names_[static_cast<std::size_t>(candidate / w)]);
-      fc.window_lo = static_cast<double>(candidate % w) / w;
-      fc.window_hi = static_cast<double>(candidate % w + 1) / w;
+      fc.faces.push_back(face_names_[static_cast<std::size_t>(cell / w)]);
+      fc.window_lo = static_cast<double>(cell % w) / w;
+      fc.window_hi = static_cast<double>(cell % w + 1) / w;
     }
     req.free.push_back(fc);
   }
@@ -158,6 +162,9 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
   }
   req.also_feasible_at.assign(poses.begin() + 1, poses.end());
   req.starts = options_.optimizer_starts;
+  // One free contact: a fine sampling of its cell; the initial pair: the optimiser's automatic
+  // sampling (the product grid would be the square).
+  if (free.size() == 1) req.samples_per_variable = options_.optimizer_samples;
   ++placements_;
   const OptimizeResult r = place_(req);
   GraspNode node;
@@ -168,6 +175,16 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
     for (int i = 0; i < node.count; ++i) {
       node.finger[i] = r.contacts[i].finger;
       node.point[i] = r.contacts[i].p_OC;
+      node.cell[i] = -1;
+      for (std::size_t k = 0; k < fixed.size(); ++k)  // kept contacts keep their cells
+        if (fixed[k].finger == node.finger[i] && k < fixed_cells.size()) node.cell[i] = fixed_cells[k];
+    }
+    int digits = candidate;
+    for (int f : free) {  // cells of the placed contacts, as encoded above
+      const int cell = candidate >= 0 ? digits % candidate_count() : -1;
+      digits = candidate >= 0 ? digits / candidate_count() : -1;
+      for (int i = 0; i < node.count; ++i)
+        if (node.finger[i] == f) node.cell[i] = cell;
     }
     sort_node(node);
     ok = info(node).valid;
@@ -184,12 +201,12 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
 bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out, int candidate) {
   std::vector<int> f = fingers;
   std::sort(f.begin(), f.end());
-  return place(0, {}, f, out, {}, candidate);
+  return place(0, {}, {}, f, out, {}, candidate);
 }
 
 int SequenceModel::initial_candidate_count() const {
   int n = 1;
-  for (int i = 0; i < grasp_size(); ++i) n *= face_count_;
+  for (int i = 0; i < grasp_size(); ++i) n *= candidate_count();
   return n;
 }
 
@@ -197,8 +214,17 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
   if (from.phase < 0 || from.phase + 1 >= phase_count()) return false;
   if (!holds(from, release) || holds(from, regrasp)) return false;
   std::vector<Contact> fixed, releasing;
-  for (const Contact& c : from.contacts()) (c.finger != release ? fixed : releasing).push_back(c);
-  if (!place(from.phase + 1, fixed, {regrasp}, out, releasing, candidate)) return false;
+  std::vector<int> fixed_cells;
+  const std::vector<Contact> held = from.contacts();
+  for (int i = 0; i < from.count; ++i) {
+    if (held[static_cast<std::size_t>(i)].finger == release) {
+      releasing.push_back(held[static_cast<std::size_t>(i)]);
+    } else {
+      fixed.push_back(held[static_cast<std::size_t>(i)]);
+      fixed_cells.push_back(from.cell[i]);
+    }
+  }
+  if (!place(from.phase + 1, fixed, fixed_cells, {regrasp}, out, releasing, candidate)) return false;
   if (forbidden(from, out)) {
     last_failure_ = "phase " + std::to_string(out.phase) + ": no collision-free transit for this regrasp";
     return false;
@@ -209,7 +235,181 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
                     task_.scene.fingers[static_cast<std::size_t>(release)].name + "\"";
     return false;
   }
+  if (!improves(from, out)) {
+    last_failure_ = "phase " + std::to_string(out.phase) + ": the regrasp does not raise mu_T (" +
+                    std::to_string(info(from).mu_end) + " before, " + std::to_string(info(out).mu_start) + " after)";
+    return false;
+  }
   return true;
+}
+
+bool SequenceModel::reaches(const GraspNode& a, const GraspNode& b) {
+  if (!is_transition(a, b)) return false;
+  GraspNode out;
+  if (a.phase == -1) {
+    const int cand = initial_candidate_of(b);
+    if (cand < 0) return false;
+    std::vector<int> fingers(b.finger.begin(), b.finger.begin() + b.count);
+    if (!task_.initial_fingers.empty()) {
+      std::vector<int> want = task_.initial_fingers;
+      std::sort(want.begin(), want.end());
+      if (want != fingers) return false;
+    }
+    return initial(fingers, out, cand) && out.same_as(b);
+  }
+  int release = -1, regrasp = -1, cell = -1;
+  for (int i = 0; i < a.count; ++i)
+    if (!holds(b, a.finger[i])) release = a.finger[i];
+  for (int j = 0; j < b.count; ++j)
+    if (!holds(a, b.finger[j])) {
+      regrasp = b.finger[j];
+      cell = b.cell[j];
+    }
+  return release >= 0 && regrasp >= 0 && cell >= 0 && successor(a, release, regrasp, out, cell) && out.same_as(b);
+}
+
+bool SequenceModel::improves(const GraspNode& a, const GraspNode& b) {
+  if (!options_.require_improvement || a.phase < 0) return true;
+  return info(b).valid && info(a).valid && info(b).mu_start > info(a).mu_end;
+}
+
+bool SequenceModel::continuable(const GraspNode& node) {
+  if (node.phase < 0 || node.phase >= phase_count() || !info(node).valid) return false;
+  if (node.phase == phase_count() - 1) return true;
+  const std::string key = node_key(node);
+  auto it = continuation_.find(key);
+  if (it != continuation_.end()) return it->second;
+  bool ok = false;
+  for (int i = 0; i < node.count && !ok; ++i)
+    for (int g = 0; g < finger_count() && !ok; ++g) {
+      if (holds(node, g)) continue;
+      for (int cand = 0; cand < candidate_count() && !ok; ++cand) {
+        GraspNode next;
+        ok = successor(node, node.finger[i], g, next, cand) && continuable(next);
+      }
+    }
+  return continuation_.emplace(key, ok).first->second;
+}
+
+void SequenceModel::analyse() {
+  continuable_.assign(static_cast<std::size_t>(phase_count()), {});
+  std::set<std::string> seen;
+  std::vector<GraspNode> frontier;
+  std::vector<std::vector<int>> initials;
+  if (!task_.initial_fingers.empty()) {
+    initials.push_back(task_.initial_fingers);
+  } else {
+    std::vector<int> pick(static_cast<std::size_t>(grasp_size()));
+    std::function<void(int, int)> rec = [&](int start, int depth) {
+      if (depth == grasp_size()) {
+        initials.push_back(pick);
+        return;
+      }
+      for (int f = start; f < finger_count(); ++f) {
+        pick[static_cast<std::size_t>(depth)] = f;
+        rec(f + 1, depth + 1);
+      }
+    };
+    rec(0, 0);
+  }
+  for (const auto& fingers : initials)
+    for (int cand = 0; cand < initial_candidate_count(); ++cand) {
+      GraspNode first;
+      if (initial(fingers, first, cand) && continuable(first) && seen.insert(node_key(first)).second)
+        frontier.push_back(first);
+    }
+  // Forward from the start: every continuable successor of a listed grasp.
+  for (int p = 0; p < phase_count(); ++p) {
+    continuable_[static_cast<std::size_t>(p)] = frontier;
+    std::vector<GraspNode> next_frontier;
+    if (p + 1 < phase_count())
+      for (const GraspNode& n : frontier)
+        for (int i = 0; i < n.count; ++i)
+          for (int g = 0; g < finger_count(); ++g) {
+            if (holds(n, g)) continue;
+            for (int cand = 0; cand < candidate_count(); ++cand) {
+              GraspNode next;
+              if (successor(n, n.finger[i], g, next, cand) && continuable(next) &&
+                  seen.insert(node_key(next)).second)
+                next_frontier.push_back(next);
+            }
+          }
+    frontier.swap(next_frontier);
+  }
+  analysed_ = true;
+}
+
+int SequenceModel::initial_candidate_of(const GraspNode& node) const {
+  int cand = 0, base = 1;
+  for (int i = 0; i < node.count; ++i) {  // fingers ascending, as initial() orders them
+    if (node.cell[i] < 0) return -1;
+    cand += node.cell[i] * base;
+    base *= candidate_count();
+  }
+  return cand;
+}
+
+OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
+  OptimizeResult out;
+  out.status = OptimizeStatus::InvalidRequest;
+  if (!r.scene || r.scene->dimension != 2 || !r.free_pose.empty()) {
+    out.message = "the cell placer needs a planar scene and a fixed pose";
+    return out;
+  }
+  const PlanarShape shape(r.scene->object.shape);
+  std::vector<Contact> contacts = r.fixed;
+  for (const FreeContact& fc : r.free) {
+    if (fc.faces.size() != 1) {
+      out.message = "the cell placer needs one face per free contact";
+      return out;
+    }
+    const PlanarFace& face = shape.face(fc.faces.front());
+    const double s = face.s_lo + 0.5 * (fc.window_lo + fc.window_hi) * (face.s_hi - face.s_lo);
+    const Vec2 p = shape.eval(s).p;
+    Contact c;
+    c.finger = fc.finger;
+    c.p_OC = Vec3(p.x(), p.y(), 0.0);
+    contacts.push_back(c);
+    out.faces.push_back(fc.faces.front());
+  }
+  out.pose = r.pose;
+  out.contacts = contacts;
+  out.evaluations = 1;
+  // Two planar point contacts are force closure exactly when the segment between them lies
+  // inside both friction cones (Nguyen): a necessary test that costs no hull.
+  if (contacts.size() == 2 && r.feasibility.check_force_closure) {
+    const double mu = r.scene->object.friction;
+    const double cos_cone = 1.0 / std::sqrt(1.0 + mu * mu);
+    const Vec2 p0 = contacts[0].p_OC.head<2>(), p1 = contacts[1].p_OC.head<2>();
+    const Vec2 d = (p1 - p0).normalized();
+    const Vec2 n0 = shape.eval(shape.project(p0)).n, n1 = shape.eval(shape.project(p1)).n;
+    if (!((p1 - p0).norm() > 0.0) || n0.dot(d) < cos_cone - 1e-9 || n1.dot(-d) < cos_cone - 1e-9) {
+      out.status = OptimizeStatus::Infeasible;
+      out.message = "at pose: not force closure (the segment between the contacts leaves a friction cone)";
+      return out;
+    }
+  }
+  FeasibilityOptions later = r.feasibility;
+  later.obstacles.clear();
+  // Force closure does not depend on the pose (the contact wrenches turn with the object, which
+  // leaves the hull's shape and so epsilon unchanged): checked at `pose` only.
+  later.check_force_closure = false;
+  for (std::size_t i = 0; i <= r.also_feasible_at.size(); ++i) {
+    const GraspCheck chk = check_grasp(*r.scene, i == 0 ? r.pose : r.also_feasible_at[i - 1], contacts,
+                                       i == 0 ? r.weights : Eigen::VectorXd(), i == 0 ? r.feasibility : later);
+    if (!chk.ok()) {
+      out.status = OptimizeStatus::Infeasible;
+      out.message = (i == 0 ? std::string("at pose: ") : "at also_feasible_at[" + std::to_string(i - 1) + "]: ") +
+                    failure_name(chk.failure);
+      return out;
+    }
+    if (i == 0) {
+      out.check = chk;
+      out.mu_T = chk.mu_T;
+    }
+  }
+  out.status = OptimizeStatus::Solved;
+  return out;
 }
 
 bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
@@ -240,6 +440,20 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
     opt.finger_finger = true;
     ok = clearance(task_.scene, pose, states, opt).clearance >= options_.feasibility.min_clearance;
   }
+  // The released finger retreats from there: every finger of b clears it by obstacle_clearance
+  // (the rule the placement applies, FeasibilityOptions::obstacles).
+  CollisionOptions pair_only;
+  pair_only.with_object = false;
+  for (std::size_t i = 0; ok && i < a.contacts().size(); ++i) {
+    const FingerState& released = states[i];
+    bool kept = false;
+    for (int j = 0; j < b.count; ++j) kept = kept || b.finger[j] == released.finger;
+    if (kept) continue;
+    for (std::size_t j = 0; ok && j < states.size(); ++j)
+      if (j != i)
+        ok = clearance(task_.scene, pose, {states[j], released}, pair_only).clearance >=
+             options_.feasibility.obstacle_clearance;
+  }
   return switch_cache_.emplace(key, ok).first->second;
 }
 
@@ -260,6 +474,8 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
   MeasureWorkspace mws;
   for (std::size_t i = 0; i < poses.size() && ni.valid; ++i) {
     FeasibilityOptions opt = options_.feasibility;
+    // Force closure does not depend on the pose (the wrenches turn with the object): checked once.
+    opt.check_force_closure = opt.check_force_closure && i == 0;
     if (options_.dynamic_holding) opt.object_acceleration = accels_[node.phase][i];
     ++checks_;
     const GraspCheck chk = check_grasp(task_.scene, poses[i], contacts, Eigen::VectorXd(), opt);
@@ -279,6 +495,7 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
       break;
     }
     if (i == 0) ni.mu_start = mws.mu_T;
+    ni.mu_end = mws.mu_T;
     ni.mu_min = std::min(ni.mu_min, mws.mu_T);
   }
   if (!ni.valid) ni.mu_min = 0.0;
@@ -324,7 +541,8 @@ unsigned int SequenceStateSpace::getDimension() const {
 }
 
 double SequenceStateSpace::getMaximumExtent() const {
-  return model_->phase_count() + 1.0 + model_->grasp_size() * 1.5;
+  // R = B + 1: beyond every distance between grasps that a regrasp joins (distance()).
+  return base_bound() + 1.0;
 }
 
 bool SequenceStateSpace::satisfiesBounds(const ob::State* state) const {
@@ -337,14 +555,10 @@ void SequenceStateSpace::copyState(ob::State* destination, const ob::State* sour
   const auto* s = source->as<StateType>();
   d->node = s->node;
   d->hint = s->hint;
+  d->raw = s->raw;
 }
 
-double SequenceStateSpace::distance(const ob::State* sa, const ob::State* sb) const {
-  const GraspNode& a = node(sa);
-  const GraspNode& b = node(sb);
-  // Weights: one phase step is 1; a finger present in one assignment only is 0.5 (so a regrasp,
-  // which swaps one finger, costs 1 in assignment too); a common finger's contact moved by the
-  // object's bounding radius is 0.5. Symmetric, zero exactly for equal grasps.
+double SequenceStateSpace::base_distance(const GraspNode& a, const GraspNode& b) const {
   double d = std::abs(a.phase - b.phase);
   int common = 0;
   for (int i = 0; i < a.count; ++i)
@@ -353,10 +567,31 @@ double SequenceStateSpace::distance(const ob::State* sa, const ob::State* sb) co
         ++common;
         d += 0.5 * (a.point[i] - b.point[j]).norm() / radius_;
       }
-  // The root has no assignment: samples of phase -1 are then nearest to it, which gives the
-  // initial grasp its share of the extensions.
-  if (a.count > 0 && b.count > 0) d += 0.5 * (a.count + b.count - 2 * common);
+  if (a.count > 0 && b.count > 0) d += 0.25 * (a.count + b.count - 2 * common);
   return d;
+}
+
+double SequenceStateSpace::base_bound() const {
+  return model_->phase_count() + 1.5 * model_->grasp_size();
+}
+
+double SequenceStateSpace::distance(const ob::State* sa, const ob::State* sb) const {
+  const GraspNode& a = node(sa);
+  const GraspNode& b = node(sb);
+  // The base metric: one phase step is 1; a finger present in one assignment only is 0.25 (a
+  // regrasp, which swaps one finger, costs 0.5); a common finger's contact moved by the object's
+  // bounding radius is 0.5 (the root has no assignment). It is at most base_bound() = B.
+  const double d = base_distance(a, b);
+  // A raw sample is farther than the range R = B + 1 from every state: RRT* steers toward it.
+  if (sa->as<StateType>()->raw || sb->as<StateType>()->raw) return d + 2.0 * getMaximumExtent();
+  if (a.same_as(b)) return 0.0;
+  // Between grasps the distance says whether one regrasp joins them: within the range when a
+  // reaches b (the base metric) or b reaches a (plus 0.1, so that a sample's nearest tree state
+  // is a grasp it can be reached from, not one it leads to); beyond the range otherwise, so that
+  // RRT* chooses parents and rewires only among grasps that a regrasp joins.
+  if (model_->reaches(a, b)) return d;
+  if (model_->reaches(b, a)) return d + 0.1;
+  return d + getMaximumExtent();
 }
 
 bool SequenceStateSpace::equalStates(const ob::State* a, const ob::State* b) const {
@@ -370,6 +605,7 @@ void SequenceStateSpace::interpolate(const ob::State* from, const ob::State* to,
   const double hint = to->as<StateType>()->hint;
   auto* out = state->as<StateType>();
   out->hint = 0.0;
+  out->raw = false;
   out->node = GraspNode();
   out->node.phase = -2;
   SequenceModel& m = *model_;
@@ -380,7 +616,12 @@ void SequenceStateSpace::interpolate(const ob::State* from, const ob::State* to,
       for (int i = 0; i < b.count; ++i) fingers.push_back(b.finger[i]);
     if (static_cast<int>(fingers.size()) != m.grasp_size()) return;
     const int n = m.initial_candidate_count();
-    const int pick = std::min(n - 1, static_cast<int>(hint * n));
+    int pick = std::min(n - 1, static_cast<int>(hint * n));
+    // A sample with cells (from the continuation analysis) names its initial grasp exactly.
+    bool same = static_cast<int>(fingers.size()) == b.count;
+    std::sort(fingers.begin(), fingers.end());
+    for (int i = 0; same && i < b.count; ++i) same = fingers[static_cast<std::size_t>(i)] == b.finger[i];
+    if (same && b.phase == 0 && m.initial_candidate_of(b) >= 0) pick = m.initial_candidate_of(b);
     if (!m.initial(fingers, out->node, pick) || !m.info(out->node).valid) out->node.phase = -2;
     return;
   }
@@ -405,8 +646,11 @@ void SequenceStateSpace::interpolate(const ob::State* from, const ob::State* to,
   const std::size_t pick = std::min(combos - 1, static_cast<std::size_t>(hint * static_cast<double>(combos)));
   const int r = release[pick / (regrasp.size() * faces)];
   const int g = regrasp[(pick / faces) % regrasp.size()];
-  const int face = static_cast<int>(pick % faces);
-  if (!m.successor(a, r, g, out->node, face)) out->node.phase = -2;
+  int cell = static_cast<int>(pick % faces);
+  // The regrasping finger goes to the sample's cell for it, when the sample has one.
+  for (int i = 0; i < b.count; ++i)
+    if (b.finger[i] == g && b.cell[i] >= 0) cell = b.cell[i];
+  if (!m.successor(a, r, g, out->node, cell)) out->node.phase = -2;
 }
 
 ob::StateSamplerPtr SequenceStateSpace::allocDefaultStateSampler() const {
@@ -421,11 +665,15 @@ SequenceStateSampler::SequenceStateSampler(const SequenceStateSpace* space)
     : ob::StateSampler(space), sequence_space_(space) {}
 
 void SequenceStateSampler::sampleUniform(ob::State* state) {
+  sample_in_phase(state, rng_.uniformInt(-1, sequence_space_->model().phase_count() - 1));
+}
+
+void SequenceStateSampler::sample_in_phase(ob::State* state, int phase) {
   SequenceModel& m = sequence_space_->model();
   auto* s = state->as<SequenceStateSpace::StateType>();
   GraspNode& n = s->node;
   n = GraspNode();
-  n.phase = rng_.uniformInt(-1, m.phase_count() - 1);
+  n.phase = phase;
   n.count = m.grasp_size();
   // A uniformly random assignment: partial Fisher-Yates over the fingers.
   std::vector<int> fingers(static_cast<std::size_t>(m.finger_count()));
@@ -439,16 +687,26 @@ void SequenceStateSampler::sampleUniform(ob::State* state) {
   for (int i = 0; i < n.count; ++i) {
     const Vec2 p = shape.eval(rng_.uniformReal(0.0, shape.perimeter())).p;
     n.point[i] = Vec3(p.x(), p.y(), 0.0);
+    n.cell[i] = -1;
   }
   sort_node(n);
   s->hint = rng_.uniform01();
+  s->raw = true;
+  // Informed sampling: after the continuation analysis, a sample of phase p >= 0 is one of the
+  // grasps of that phase that lie on a complete sequence (uniformly), so that the tree grows
+  // toward grasps with a future; the hint still breaks ties in steering.
+  if (m.analysed() && n.phase >= 0) {
+    const auto& nodes = m.continuable_nodes(n.phase);
+    if (!nodes.empty()) {
+      n = nodes[static_cast<std::size_t>(rng_.uniformInt(0, static_cast<int>(nodes.size()) - 1))];
+      s->raw = false;
+    }
+  }
 }
 
 void SequenceStateSampler::sampleUniformNear(ob::State* state, const ob::State* near, double) {
-  sampleUniform(state);
   const GraspNode& c = SequenceStateSpace::node(near);
-  auto& n = state->as<SequenceStateSpace::StateType>()->node;
-  n.phase = std::min(sequence_space_->model().phase_count() - 1, std::max(0, c.phase + 1));
+  sample_in_phase(state, std::min(sequence_space_->model().phase_count() - 1, std::max(0, c.phase + 1)));
 }
 
 void SequenceStateSampler::sampleGaussian(ob::State* state, const ob::State* mean, double stdDev) {
@@ -474,7 +732,7 @@ SequenceMotionValidator::SequenceMotionValidator(const ob::SpaceInformationPtr& 
 bool SequenceMotionValidator::checkMotion(const ob::State* s1, const ob::State* s2) const {
   const GraspNode& a = SequenceStateSpace::node(s1);
   const GraspNode& b = SequenceStateSpace::node(s2);
-  if (!model_->is_transition(a, b) || model_->forbidden(a, b) || !model_->switch_clear(a, b)) {
+  if (!model_->reaches(a, b)) {
     ++invalid_;
     return false;
   }

@@ -65,11 +65,19 @@ struct SequenceOptions {
   // the acceleration): 2 N is 4 % of the baton's weight, above the largest dynamic load of the
   // baton task (I phi'' <= 1 * 2.0 N m at duration 3 s over lever arms of ~0.5 m).
   double placement_holding_margin = 2.0;
-  int optimizer_starts = 0;     // OptimizeRequest::starts (0: the optimiser's default)
+  // Within a cell mu_T can vary sharply (the singular values cross): with its default 9 samples
+  // of a cell the optimiser ended 30 % below a 400-point grid of the same cell on the small test
+  // task; from the best of 16 it matches the grid (tests/planner/test_sequence_search.cpp).
+  int optimizer_starts = 1;     // OptimizeRequest::starts
+  int optimizer_samples = 16;   // OptimizeRequest::samples_per_variable (per free contact)
   // Each face is split into this many equal parts, each a separate placement candidate: the
   // paper's best contact at a switch can leave no feasible contact for the next phase, so the
   // search must be able to pick a contact that is optimal only within part of a face.
   int face_windows = 3;
+  // A regrasp must raise the measure: mu_T of the new grasp at the switch (under the new phase's
+  // T) above that of the grasp it replaces (under the old phase's T), the paper's reason for
+  // regrasping (Fig. 8(b): mu_T jumps up at every switch).
+  bool require_improvement = false;
 };
 
 // One grasp (the content of a state).
@@ -78,6 +86,9 @@ struct GraspNode {
   int count = 0;
   std::array<int, kMaxContacts> finger{};  // ascending
   std::array<Vec3, kMaxContacts> point{};  // body-fixed contact points
+  // Cell of each contact (candidate index: part cell % face_windows of face cell / face_windows),
+  // -1 when placed anywhere. Not part of the grasp's identity (same_as ignores it).
+  std::array<int, kMaxContacts> cell{};
   std::vector<Contact> contacts() const;
   bool same_as(const GraspNode& o) const;
 };
@@ -114,10 +125,24 @@ class SequenceModel {
   bool initial(const std::vector<int>& fingers, GraspNode& out, int candidate = -1);
   int initial_candidate_count() const;
 
+  // Continuation analysis (lattice search): whether `node` starts a complete sequence, i.e.
+  // a chain of valid regrasps (any release, any free finger, any cell) reaches the last phase.
+  // Memoised depth-first search over successor(); forbid() invalidates it.
+  bool continuable(const GraspNode& node);
+  // Runs the analysis from every initial grasp (every finger subset, or the task's
+  // initial_fingers, times every cell combination) and lists, per phase, the grasps reached from
+  // the start that continue to the end: the search's sampler draws from them. Deterministic order.
+  void analyse();
+  bool analysed() const { return analysed_; }
+  const std::vector<GraspNode>& continuable_nodes(int phase) const { return continuable_[static_cast<std::size_t>(phase)]; }
+  // The initial-grasp candidate (see initial()) that places a grasp's fingers in its cells.
+  int initial_candidate_of(const GraspNode& node) const;
+
   struct NodeInfo {
     bool valid = false;
     double mu_start = 0.0;  // mu_T at the phase's first pose under its T
     double mu_min = 0.0;    // min mu_T over the phase samples
+    double mu_end = 0.0;    // mu_T at the phase's last pose (the next switch) under its T
     std::string why;        // first failure, when not valid
   };
   const NodeInfo& info(const GraspNode& node);
@@ -125,11 +150,23 @@ class SequenceModel {
   // Structural part of a motion: consecutive phases, one swap, kept contacts identical.
   bool is_transition(const GraspNode& a, const GraspNode& b) const;
   // At the switch instant the releasing and the regrasping finger both touch the object: every
-  // finger of a and of b, in contact at b's first pose, must clear the object and each other.
+  // finger of a and of b, in contact at b's first pose, must clear the object and each other,
+  // and the fingers of b must clear the released finger by feasibility.obstacle_clearance.
   bool switch_clear(const GraspNode& a, const GraspNode& b);
+  // Whether b is what the model places from a: the initial grasp with b's fingers in b's cells
+  // (a the root), or the successor of a that regrasps b's new finger in its cell (so every check
+  // of successor() holds: placement, validity, switch, forbidden, improvement). The motion
+  // validator's test.
+  bool reaches(const GraspNode& a, const GraspNode& b);
+  // require_improvement: mu_T after the regrasp a -> b exceeds mu_T before it (true otherwise).
+  bool improves(const GraspNode& a, const GraspNode& b);
   // Removes the regrasp a -> b from the search (lazy validation: a later stage, the transit
   // planner, found it unusable).
-  void forbid(const GraspNode& a, const GraspNode& b) { forbidden_.insert(node_key(a) + "|" + node_key(b)); }
+  void forbid(const GraspNode& a, const GraspNode& b) {
+    forbidden_.insert(node_key(a) + "|" + node_key(b));
+    continuation_.clear();
+    analysed_ = false;
+  }
   bool forbidden(const GraspNode& a, const GraspNode& b) const {
     return forbidden_.count(node_key(a) + "|" + node_key(b)) > 0;
   }
@@ -145,8 +182,9 @@ class SequenceModel {
 
  private:
   std::string node_key(const GraspNode& n) const;
-  bool place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& free,
-             GraspNode& out, const std::vector<Contact>& releasing = {}, int candidate = -1);
+  bool place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& fixed_cells,
+             const std::vector<int>& free, GraspNode& out, const std::vector<Contact>& releasing,
+             int candidate);
 
   Task task_;
   SequenceOptions options_;
@@ -157,6 +195,9 @@ class SequenceModel {
   std::map<std::string, NodeInfo> info_cache_;
   std::map<std::string, bool> switch_cache_;
   std::set<std::string> forbidden_;
+  std::map<std::string, bool> continuation_;
+  std::vector<std::vector<GraspNode>> continuable_;
+  bool analysed_ = false;
   int face_count_ = 1;
   std::vector<std::string> face_names_;
   int placements_ = 0;
@@ -164,5 +205,12 @@ class SequenceModel {
   int deepest_ = -1;
   std::string last_failure_;
 };
+
+// The lattice placer: every free contact at the centre of its cell (the request's single face
+// and window; InvalidRequest without one), feasible when check_grasp passes at `pose` (with the
+// request's obstacles) and at every `also_feasible_at` pose (without them); mu_T at `pose`. No
+// optimisation: the search runs on it (cheap and exhaustive over cells), and the contact
+// optimiser then places each contact within its cell (polish_sequence, sequence_planner.hpp).
+[[nodiscard]] OptimizeResult place_at_cell_centres(const OptimizeRequest& request);
 
 }  // namespace regrasp::planner

@@ -22,6 +22,7 @@ class SequenceStateSpace : public ompl::base::StateSpace {
    public:
     GraspNode node;
     double hint = 0.0;  // sampler's tie-break for steering, in [0, 1); not part of the grasp
+    bool raw = false;   // a uniform sample, not a grasp: farther than the range from every state
   };
 
   explicit SequenceStateSpace(std::shared_ptr<SequenceModel> model);
@@ -34,8 +35,10 @@ class SequenceStateSpace : public ompl::base::StateSpace {
   void enforceBounds(ompl::base::State*) const override {}
   bool satisfiesBounds(const ompl::base::State* state) const override;
   void copyState(ompl::base::State* destination, const ompl::base::State* source) const override;
-  // Phase difference, plus assignment mismatch, plus contact displacement of common fingers.
+  // Phase difference, plus assignment mismatch, plus contact displacement of common fingers;
+  // beyond getMaximumExtent() for raw samples and for grasps no regrasp joins (see the definition).
   double distance(const ompl::base::State* a, const ompl::base::State* b) const override;
+  bool hasSymmetricDistance() const override { return false; }  // b -> a is 0.1 farther
   bool equalStates(const ompl::base::State* a, const ompl::base::State* b) const override;
   // Steering: the regrasp of `from` toward `to` (t is ignored: a motion is one regrasp).
   void interpolate(const ompl::base::State* from, const ompl::base::State* to, double t,
@@ -50,11 +53,14 @@ class SequenceStateSpace : public ompl::base::StateSpace {
   }
 
  private:
+  double base_distance(const GraspNode& a, const GraspNode& b) const;
+  double base_bound() const;
   std::shared_ptr<SequenceModel> model_;
   double radius_ = 1.0;
 };
 
-// Uniform samples: a phase, an assignment, contact points uniform in arc length, a hint.
+// Samples: a phase uniformly; then, after the continuation analysis, one of that phase's grasps
+// on a complete sequence (else an assignment and contact points uniform in arc length); a hint.
 class SequenceStateSampler : public ompl::base::StateSampler {
  public:
   explicit SequenceStateSampler(const SequenceStateSpace* space);
@@ -65,6 +71,7 @@ class SequenceStateSampler : public ompl::base::StateSampler {
                       double stdDev) override;
 
  private:
+  void sample_in_phase(ompl::base::State* state, int phase);
   const SequenceStateSpace* sequence_space_;
 };
 
@@ -79,7 +86,7 @@ class SequenceValidityChecker : public ompl::base::StateValidityChecker {
   std::shared_ptr<SequenceModel> model_;
 };
 
-// A motion is valid when it is a regrasp (is_transition) into a valid grasp.
+// A motion is valid when b is the regrasp the model places from a (SequenceModel::reaches) and b is valid.
 class SequenceMotionValidator : public ompl::base::MotionValidator {
  public:
   SequenceMotionValidator(const ompl::base::SpaceInformationPtr& si,

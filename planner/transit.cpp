@@ -21,6 +21,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 
 namespace regrasp::planner {
 namespace ob = ompl::base;
@@ -46,17 +47,12 @@ void hermite(int which, double u, double& h, double& hd, double& hdd) {
   }
 }
 
-// Index of the grasp that holds at time t (a sample at a switch belongs to the new grasp).
-int phase_at(const RotationProfile& profile, const std::vector<GraspPhase>& phases, double t) {
-  int p = 0;
-  for (std::size_t i = 1; i < phases.size(); ++i)
-    if (t >= profile.time_at(phases[i].from)) p = static_cast<int>(i);
-  return p;
-}
-
 // The trajectory of one transit.
+// It outlives plan_transit (FreeMotion::state keeps it), so it owns a copy of the profile; the
+// scene must outlive the motion (FreeMotion's contract).
 struct Trajectory {
   const Scene* scene = nullptr;
+  std::optional<RotationProfile> profile_copy;
   const RotationProfile* profile = nullptr;
   int finger = -1;
   double t_a = 0.0, t_b = 0.0;
@@ -130,13 +126,21 @@ struct Environment {
   const std::vector<GraspPhase>* phases = nullptr;
   int finger = -1;
   double min_clearance = 0.0;
+  mutable std::vector<double> starts;  // cache of the phases' start times
 
   double clearance_at(const FingerVec& q, double t, bool near_contact) const {
     const Finger& f = scene->fingers[finger];
     for (int j = 0; j < f.dofs(); ++j)
       if (!f.joint_limits.empty() && (q[j] < f.joint_limits[j].lo || q[j] > f.joint_limits[j].hi))
         return -1.0;
-    const GraspPhase& ph = (*phases)[phase_at(*profile, *phases, t)];
+    // The grasp that holds at t (a sample at a switch belongs to the new grasp); the phases'
+    // start times are computed once (time_at is a bisection).
+    if (starts.empty())
+      for (std::size_t i = 0; i < phases->size(); ++i) starts.push_back(profile->time_at((*phases)[i].from));
+    int p = 0;
+    for (std::size_t i = 1; i < starts.size(); ++i)
+      if (t >= starts[i]) p = static_cast<int>(i);
+    const GraspPhase& ph = (*phases)[static_cast<std::size_t>(p)];
     std::vector<FingerState> states;
     for (const Contact& c : ph.contacts) {
       if (c.finger == finger) continue;
@@ -249,7 +253,8 @@ TransitResult plan_transit(const TransitRequest& req) {
   const int dofs = f.dofs();
   auto traj = std::make_shared<Trajectory>();
   traj->scene = req.scene;
-  traj->profile = req.profile;
+  traj->profile_copy.emplace(*req.profile);
+  traj->profile = &*traj->profile_copy;
   traj->finger = req.finger;
   traj->t_a = req.t_start;
   traj->t_b = req.t_end;
@@ -386,7 +391,12 @@ TransitResult plan_transit(const TransitRequest& req) {
   res.motion.state = [traj](double t) {
     JointState js;
     bool near = false;
-    if (!traj->eval(t, js, near)) js = JointState();
+    if (!traj->eval(t, js, near)) {  // not expected after the re-check; never a silent zero
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      js.q.setConstant(nan);
+      js.qd.setConstant(nan);
+      js.qdd.setConstant(nan);
+    }
     return js;
   };
   res.motion.moving = [traj](double t) {
@@ -442,7 +452,11 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       const TransitResult r = plan_transit(req);
       if (!r.ok) {
         out.error = "transit: " + r.error;
-        out.blame_phase = (r.start_blocked && p > 0) || q >= phases.size() ? static_cast<int>(p) : static_cast<int>(q);
+        // Blame the release unless only the regrasp end is blocked: the grasp entered at the
+        // release can be entered from other grasps (another release point), whereas forbidding
+        // the regrasp removes it whatever the finger did before.
+        const bool blame_release = p > 0 && (r.start_blocked || !r.goal_blocked || q >= phases.size());
+        out.blame_phase = blame_release || q >= phases.size() ? static_cast<int>(p) : static_cast<int>(q);
         return out;
       }
       out.motions.push_back(r.motion);

@@ -68,7 +68,9 @@ struct TransitPlan {
   bool ok = false;
   std::string error;
   // On failure: the phase whose switch is to blame (its grasp cannot be entered with this
-  // transit): the release switch when the retreat is blocked, else the regrasp switch.
+  // transit): the regrasp switch when only the approach is blocked or the finger was free from
+  // the start, else the release switch (the grasp it enters can be entered from elsewhere, with
+  // another release point, while forbidding the regrasp would remove it for every history).
   int blame_phase = -1;
   std::vector<FreeMotion> motions;
   std::vector<FingerVec> rest;

@@ -9,6 +9,7 @@
 #include "tools/eval_error.hpp"
 
 #include <chrono>
+#include <tuple>
 #include <iostream>
 
 namespace regrasp::cli {
@@ -96,18 +97,35 @@ void setup_plan(CLI::App& sub) {
 
     SequenceOptions opt;
     opt.objective = task.planner.objective == "min_mu" ? SequenceObjectiveKind::MinMu : SequenceObjectiveKind::Paper;
-    auto model = std::make_shared<SequenceModel>(task, opt, PlaceContacts());
+    opt.face_windows = task.planner.cells_per_face;
+    opt.require_improvement = task.planner.require_improvement;
+    // The search runs on the contact lattice (cell centres, cheap to check); the contact
+    // optimiser then places every contact of the found sequence within its cell.
+    auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+    auto refine = std::make_shared<SequenceModel>(task, opt, PlaceContacts());
     SearchSettings settings;
     settings.iterations = static_cast<unsigned>(task.planner.iterations);
     settings.time_limit = task.planner.time_limit;
-    SequenceResult seq = plan_sequence(model, settings);
+    settings.informed = true;
+    PolishStats polish;
+    auto search = [&] {
+      polish = PolishStats();
+      const SequenceResult found = plan_sequence(model, settings);
+      SequenceResult r = polish_sequence(model, refine, found, &polish);
+      r.iterations = found.iterations;
+      r.tree_states = found.tree_states;
+      r.time_capped = found.time_capped;
+      r.seconds = found.seconds;
+      return std::make_pair(found, r);
+    };
+    auto [lattice_seq, seq] = search();
 
     if (o->compare_paper) {
       nlohmann::json cmp;
       cmp["objective"] = task.planner.objective;
       cmp["found"] = sequence_json(task, seq);
       if (task.scene.fingers.size() == 3 && task.grasp_size == 2) {
-        const SequenceResult paper = evaluate_sequence(model, paper_sequence(task));
+        const SequenceResult paper = polish_sequence(model, refine, evaluate_sequence(model, paper_sequence(task)));
         cmp["paper"] = sequence_json(task, paper);
       } else {
         cmp["paper"] = {{"status", "not applicable (needs 3 fingers, grasp_size 2)"}};
@@ -124,8 +142,8 @@ void setup_plan(CLI::App& sub) {
     int repairs = 0;
     for (; !transits.ok && transits.blame_phase > 0 && repairs < kMaxTransitRepairs; ++repairs) {
       const auto b = static_cast<std::size_t>(transits.blame_phase);
-      model->forbid(seq.grasps[b - 1], seq.grasps[b]);
-      seq = plan_sequence(model, settings);
+      model->forbid(lattice_seq.grasps[b - 1], lattice_seq.grasps[b]);
+      std::tie(lattice_seq, seq) = search();
       if (!seq.ok()) throw Failure("plan: " + seq.message + " (after removing " + std::to_string(repairs + 1) +
                                    " regrasps whose transit failed; last: " + transits.error + ")", 2);
       phases = grasp_phases(task, *model, seq);
@@ -155,6 +173,9 @@ void setup_plan(CLI::App& sub) {
                                           {"iterations", seq.iterations},
                                           {"tree_states", seq.tree_states},
                                           {"placements", seq.placements},
+                                          {"cells_per_face", opt.face_windows},
+                                          {"optimised_contacts", polish.accepted},
+                                          {"optimiser_calls", polish.attempted},
                                           {"grasp_checks", seq.checks},
                                           {"time_capped", seq.time_capped},
                                           {"transit_repairs", repairs}};

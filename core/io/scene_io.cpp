@@ -349,11 +349,18 @@ Task parse_task(const Json& doc) {
     }
   }
   if (auto pl = root.find("planner")) {
-    pl->allow_only({"seed", "time_limit", "iterations", "sample_rate", "objective"});
+    pl->allow_only({"seed", "time_limit", "iterations", "sample_rate", "objective", "cells_per_face",
+                    "require_improvement"});
     if (auto s = pl->find("seed")) t.planner.seed = s->count();
     if (auto s = pl->find("time_limit")) t.planner.time_limit = s->positive();
     if (auto s = pl->find("iterations")) t.planner.iterations = static_cast<int>(s->count());
     if (auto s = pl->find("sample_rate")) t.planner.sample_rate = s->positive();
+    if (auto s = pl->find("require_improvement")) t.planner.require_improvement = s->boolean();
+    if (auto s = pl->find("cells_per_face")) {
+      const unsigned n = s->count();
+      if (n < 1 || n > 64) s->fail("expected a count from 1 to 64, found " + std::to_string(n));
+      t.planner.cells_per_face = static_cast<int>(n);
+    }
     if (auto s = pl->find("objective")) {
       t.planner.objective = s->string();
       if (t.planner.objective != "paper" && t.planner.objective != "min_mu")
