@@ -1,4 +1,7 @@
 // regrasp plan from the command line: failures are one line with a non-zero exit and no file.
+#include "cli/cli_runner.hpp"
+
+#include <nlohmann/json.hpp>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -9,6 +12,7 @@
 #include <string>
 
 namespace {
+using namespace regrasp::test;
 
 const std::string kBin = std::string(REGRASP_BINARY_DIR) + "/bin/regrasp";
 const std::string kData = std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/";
@@ -24,6 +28,69 @@ int run(const std::string& args, std::string& err) {
 }
 
 bool exists(const std::string& f) { return std::ifstream(f).good(); }
+
+const std::string kBatonTask = std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json";
+
+TEST(PlanCli, BatonTwirlPlansAndEveryRegraspRaisesMu) {
+  ScratchDir dir;
+  const std::string out = dir.file("baton.plan.json");
+  const CommandResult r = run_regrasp("plan '" + kBatonTask + "' -o '" + out + "'");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const nlohmann::json plan = nlohmann::json::parse(read_text(out));
+  ASSERT_EQ(plan["events"].size(), 3u);
+  const double switches[] = {30.0, 80.0, 145.0};
+  for (std::size_t k = 0; k < 3; ++k) {
+    const auto& e = plan["events"][k];
+    EXPECT_NEAR(e["phi_deg"].get<double>(), switches[k], 1e-9);
+    // The paper's claim (Fig. 8(b)): mu_T just after each regrasp exceeds mu_T just before it.
+    EXPECT_GT(e["mu_T_after"].get<double>(), e["mu_T_before"].get<double>()) << "switch at " << switches[k];
+    EXPECT_NE(e["release"], e["regrasp"]);
+  }
+  EXPECT_EQ(plan["phases"].size(), 4u);
+  EXPECT_FALSE(plan["summary"]["planner"]["time_capped"].get<bool>());
+  EXPECT_EQ(plan["summary"]["planner"]["sequence"], "RRTstar");
+  EXPECT_GT(plan["summary"]["min_mu_T"].get<double>(), 0.0);
+  // 100 Hz over 3 s, both ends included.
+  EXPECT_EQ(plan["samples"].size(), 301u);
+}
+
+TEST(PlanCli, SameSeedGivesAByteIdenticalPlanAcrossProcesses) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.plan.json"), b = dir.file("b.plan.json");
+  ASSERT_EQ(run_regrasp("plan '" + kBatonTask + "' --no-timing -o '" + a + "'").code, 0);
+  ASSERT_EQ(run_regrasp("plan '" + kBatonTask + "' --no-timing -o '" + b + "'").code, 0);
+  const std::string ta = read_text(a), tb = read_text(b);
+  ASSERT_FALSE(ta.empty());
+  EXPECT_TRUE(ta == tb) << "plans differ";
+}
+
+TEST(PlanCli, ComparePaperReportsBothSequences) {
+  const CommandResult r = run_regrasp("plan '" + kBatonTask + "' --compare-paper");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json cmp = nlohmann::json::parse(r.out);
+  EXPECT_EQ(cmp["objective"], "paper");
+  EXPECT_EQ(cmp["found"]["status"], "solved");
+  ASSERT_TRUE(cmp["paper"].contains("status"));
+  if (cmp["paper"]["status"] == "solved") EXPECT_LE(cmp["found"]["cost"].get<double>(), cmp["paper"]["cost"].get<double>() + 1e-9);
+  else EXPECT_FALSE(cmp["paper"]["message"].get<std::string>().empty());
+}
+
+TEST(PlanCli, MinMuObjectiveIsRecorded) {
+  ScratchDir dir;
+  const std::string out = dir.file("minmu.plan.json");
+  const CommandResult r = run_regrasp("plan '" + kBatonTask + "' --objective min_mu -o '" + out + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json plan = nlohmann::json::parse(read_text(out));
+  EXPECT_EQ(plan["summary"]["planner"]["objective"], "min_mu");
+  // The score of min_mu is the smallest mu_T over the phase samples, which include both sides of
+  // every switch: it is at most each event's mu_T before and after.
+  const double score = plan["summary"]["planner"]["score"].get<double>();
+  EXPECT_GT(score, 0.0);
+  for (const auto& e : plan["events"]) {
+    EXPECT_LE(score, e["mu_T_before"].get<double>() + 1e-9);
+    EXPECT_LE(score, e["mu_T_after"].get<double>() + 1e-9);
+  }
+}
 
 TEST(PlanCli, UnreachableTaskFailsWithOneLineAndNoFile) {
   const std::string out = std::string(::testing::TempDir()) + "unreachable_plan.json";
