@@ -1,0 +1,212 @@
+// The time-indexed motion: the rest-to-rest profile, the kinematic closure of contacting fingers
+// and the free fingers' transits, each against central differences of its own positions; the
+// transit against its requirements (collision-free, joint limits, zero relative velocity at the
+// contact).
+#include "core/collision.hpp"
+#include "core/dynamics.hpp"
+#include "core/io/scene_io.hpp"
+#include "core/kinematics.hpp"
+#include "planner/schedule.hpp"
+#include "planner/sequence_planner.hpp"
+#include "planner/transit.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace regrasp::planner {
+namespace {
+
+constexpr double kH = 1e-5;  // s, central-difference step
+
+Task baton() { return io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json"); }
+
+TEST(Schedule, ProfileDerivativesMatchCentralDifferences) {
+  const Task task = baton();
+  const RotationProfile p(task.motion);
+  EXPECT_NEAR(p.angle(0.0), 0.0, 1e-15);
+  EXPECT_NEAR(p.angle(p.duration()), p.rotation(), 1e-12);
+  EXPECT_NEAR(p.rate(0.0), 0.0, 1e-12);
+  EXPECT_NEAR(p.rate(p.duration()), 0.0, 1e-12);
+  EXPECT_NEAR(p.acceleration(0.0), 0.0, 1e-12);
+  EXPECT_NEAR(p.acceleration(p.duration()), 0.0, 1e-12);
+  for (double t = 0.1; t < p.duration(); t += 0.37) {
+    EXPECT_NEAR(p.rate(t), (p.angle(t + kH) - p.angle(t - kH)) / (2 * kH), 1e-8) << t;
+    EXPECT_NEAR(p.acceleration(t), (p.rate(t + kH) - p.rate(t - kH)) / (2 * kH), 1e-7) << t;
+    const Eigen::Vector3d v = p.velocity(t), a = p.acceleration_vector(t);
+    const Pose P = p.pose(t + kH), M = p.pose(t - kH);
+    EXPECT_NEAR(v[2], (P.phi - M.phi) / (2 * kH), 1e-8);
+    EXPECT_NEAR(a[2], p.acceleration(t), 1e-12);
+    EXPECT_NEAR(p.time_at(std::abs(p.angle(t))), t, 1e-12);
+  }
+}
+
+// q, qd, qdd of a JointState function against central differences of q and qd.
+template <class F>
+void expect_consistent(F state, double t, double tol_qd, double tol_qdd, const std::string& what) {
+  JointState s0, sp, sm;
+  ASSERT_TRUE(state(t, s0)) << what;
+  ASSERT_TRUE(state(t + kH, sp)) << what;
+  ASSERT_TRUE(state(t - kH, sm)) << what;
+  const FingerVec qd_fd = (sp.q - sm.q) / (2 * kH);
+  const FingerVec qdd_fd = (sp.qd - sm.qd) / (2 * kH);
+  EXPECT_LT((s0.qd - qd_fd).cwiseAbs().maxCoeff(), tol_qd) << what << " qd at t = " << t;
+  EXPECT_LT((s0.qdd - qdd_fd).cwiseAbs().maxCoeff(), tol_qdd) << what << " qdd at t = " << t;
+}
+
+TEST(Schedule, ContactClosureDerivativesMatchCentralDifferences) {
+  const Task task = baton();
+  const RotationProfile p(task.motion);
+  // Contacts on the lower face that the fingers can reach early in the motion.
+  int checked = 0;
+  for (int f = 0; f < 3; ++f) {
+    Contact c;
+    c.finger = f;
+    c.p_OC = Vec3(-0.4 + 0.4 * f, -0.15, 0.0);
+    for (double t = 0.05; t < 0.6; t += 0.11) {
+      JointState probe;
+      if (!contact_joint_state(task.scene, p, c, t, probe)) continue;
+      ++checked;
+      expect_consistent([&](double tt, JointState& s) { return contact_joint_state(task.scene, p, c, tt, s); }, t, 1e-6,
+                        1e-5, "finger " + std::to_string(f));
+      // The fingertip is on the contact point.
+      const Pose P = p.pose(t);
+      const Vec3 tip = fingertip(task.scene.fingers[static_cast<std::size_t>(f)], probe.q);
+      EXPECT_LT((tip - (P.position + contact_offset(task.scene, P, c.p_OC))).norm(), 1e-9);
+    }
+  }
+  EXPECT_GE(checked, 6);
+}
+
+TEST(Schedule, OffsetClosureDerivativesMatchCentralDifferences) {
+  const Task task = baton();
+  const RotationProfile p(task.motion);
+  const Vec3 point(0.0, -0.15, 0.0), n_out(0.0, -1.0, 0.0);
+  // d(t) = 0.05 sin(t): its derivatives are exact, so the closure's own must match differences.
+  auto state = [&](double t, JointState& s) {
+    return offset_joint_state(task.scene, p, 1, point, n_out, 0.05 * std::sin(t), 0.05 * std::cos(t), -0.05 * std::sin(t),
+                              t, s);
+  };
+  for (double t = 0.1; t < 1.0; t += 0.2) expect_consistent(state, t, 1e-6, 1e-5, "offset");
+}
+
+class BatonPlanFixture : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    (void)seed_ompl(1);
+    task_ = new Task(baton());
+    SequenceOptions opt;
+    opt.face_windows = task_->planner.cells_per_face;
+    opt.require_improvement = task_->planner.require_improvement;
+    auto model = std::make_shared<SequenceModel>(*task_, opt, place_at_cell_centres);
+    SearchSettings s;
+    s.informed = true;
+    SequenceResult r = plan_sequence(model, s);
+    ASSERT_TRUE(r.ok()) << r.message;
+    for (int repair = 0; repair < 8; ++repair) {
+      phases_.clear();
+      for (std::size_t k = 0; k < r.grasps.size(); ++k) {
+        GraspPhase g;
+        g.from = model->phase_from(static_cast<int>(k));
+        g.to = model->phase_to(static_cast<int>(k));
+        g.weights = task_->phases[k].weights;
+        g.contacts = r.grasps[k].contacts();
+        phases_.push_back(g);
+      }
+      transits_ = plan_transits(*task_, phases_, 0.0);
+      if (transits_.ok) break;
+      model->forbid(r.grasps[static_cast<std::size_t>(transits_.blame_phase - 1)],
+                    r.grasps[static_cast<std::size_t>(transits_.blame_phase)]);
+      r = plan_sequence(model, s);
+      ASSERT_TRUE(r.ok()) << r.message;
+    }
+    ASSERT_TRUE(transits_.ok) << transits_.error;
+  }
+  static void TearDownTestSuite() { delete task_; }
+  static Task* task_;
+  static std::vector<GraspPhase> phases_;
+  static TransitPlan transits_;
+};
+Task* BatonPlanFixture::task_ = nullptr;
+std::vector<GraspPhase> BatonPlanFixture::phases_;
+TransitPlan BatonPlanFixture::transits_;
+
+TEST_F(BatonPlanFixture, TransitDerivativesMatchCentralDifferences) {
+  ASSERT_FALSE(transits_.motions.empty());
+  for (const FreeMotion& m : transits_.motions) {
+    const double span = m.t_end - m.t_start;
+    for (int i = 1; i < 20; ++i) {
+      const double t = m.t_start + span * i / 20.0;
+      // Piecewise quintic: a difference straddling a waypoint sees a jump in qddd only, so qd and
+      // qdd stay consistent everywhere.
+      expect_consistent(
+          [&](double tt, JointState& s) {
+            s = m.state(tt);
+            return s.q.allFinite() && s.qd.allFinite() && s.qdd.allFinite();
+          },
+          t, 1e-5, 1e-3, task_->scene.fingers[static_cast<std::size_t>(m.finger)].name);
+    }
+  }
+}
+
+TEST_F(BatonPlanFixture, TransitsAreCollisionFreeWithinLimitsAndArriveAtRest) {
+  const RotationProfile profile(task_->motion);
+  int arrivals = 0, samples = 0;
+  for (const FreeMotion& m : transits_.motions) {
+    const Finger& f = task_->scene.fingers[static_cast<std::size_t>(m.finger)];
+    // Arrival at a regrasp (the phase that starts at t_end holds this finger): the tip moves
+    // with its contact point, i.e. zero relative velocity.
+    for (const GraspPhase& g : phases_) {
+      if (std::abs(profile.time_at(g.from) - m.t_end) > 1e-9) continue;
+      for (const Contact& c : g.contacts) {
+        if (c.finger != m.finger) continue;
+        JointState held;
+        ASSERT_TRUE(contact_joint_state(task_->scene, profile, c, m.t_end, held));
+        const JointState arrive = m.state(m.t_end);
+        ++arrivals;
+        EXPECT_LT((arrive.q - held.q).cwiseAbs().maxCoeff(), 1e-9) << f.name;
+        EXPECT_LT((arrive.qd - held.qd).cwiseAbs().maxCoeff(), 1e-7) << f.name;
+      }
+    }
+    for (double t = m.t_start; t <= m.t_end; t += 0.005) {
+      const JointState s = m.state(t);
+      ++samples;
+      ASSERT_TRUE(s.q.allFinite()) << f.name << " t = " << t;
+      for (std::size_t j = 0; j < f.joint_limits.size(); ++j) {
+        EXPECT_GE(s.q[static_cast<Eigen::Index>(j)], f.joint_limits[j].lo - 1e-12);
+        EXPECT_LE(s.q[static_cast<Eigen::Index>(j)], f.joint_limits[j].hi + 1e-12);
+      }
+      // Against the object and the fingers holding it at t (the tip near its contact is excluded
+      // by design, within the retreat and approach).
+      const Pose pose = profile.pose(t);
+      std::size_t ph = 0;
+      for (std::size_t k = 1; k < phases_.size(); ++k)
+        if (t >= profile.time_at(phases_[k].from)) ph = k;
+      std::vector<FingerState> others;
+      for (const Contact& c : phases_[ph].contacts) {
+        if (c.finger == m.finger) continue;
+        JointState js;
+        ASSERT_TRUE(contact_joint_state(task_->scene, profile, c, t, js));
+        FingerState st;
+        st.finger = c.finger;
+        st.q = js.q;
+        others.push_back(st);
+      }
+      FingerState me;
+      me.finger = m.finger;
+      me.q = s.q;
+      me.in_contact = t - m.t_start < 0.2 || m.t_end - t < 0.2;
+      for (const FingerState& o : others) {
+        CollisionOptions pair;
+        pair.with_object = false;
+        EXPECT_GT(clearance(task_->scene, pose, {o, me}, pair).clearance, 0.0) << f.name << " vs other at t = " << t;
+      }
+      if (!me.in_contact) EXPECT_GT(clearance(task_->scene, pose, {me}).clearance, 0.0) << f.name << " at t = " << t;
+    }
+  }
+  EXPECT_EQ(arrivals, 3);  // one per regrasp
+  EXPECT_GT(samples, 300);
+}
+
+}  // namespace
+}  // namespace regrasp::planner
