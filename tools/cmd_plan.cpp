@@ -2,36 +2,17 @@
 // the contact optimiser), the free fingers' transits and the time-indexed plan.
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
-#include "planner/schedule.hpp"
-#include "planner/sequence_planner.hpp"
-#include "planner/transit.hpp"
+#include "planner/plan_task.hpp"
 #include "tools/cli.hpp"
 #include "tools/eval_error.hpp"
 
 #include <chrono>
-#include <tuple>
 #include <iostream>
 
 namespace regrasp::cli {
 namespace {
 
-// Searches re-run after a failed transit before the task is reported infeasible.
-constexpr int kMaxTransitRepairs = 8;
-
 using namespace regrasp::planner;
-
-std::vector<GraspPhase> grasp_phases(const Task& task, const SequenceModel& model, const SequenceResult& r) {
-  std::vector<GraspPhase> out;
-  for (std::size_t p = 0; p < r.grasps.size(); ++p) {
-    GraspPhase g;
-    g.from = model.phase_from(static_cast<int>(p));
-    g.to = model.phase_to(static_cast<int>(p));
-    g.weights = task.phases[p].weights;
-    g.contacts = r.grasps[p].contacts();
-    out.push_back(g);
-  }
-  return out;
-}
 
 nlohmann::json sequence_json(const Task& task, const SequenceResult& r) {
   nlohmann::json j;
@@ -95,90 +76,24 @@ void setup_plan(CLI::App& sub) {
     if (o->out.empty() && !o->compare_paper) throw Failure("-o: expected an output plan file");
     seed_ompl(task.planner.seed);
 
-    SequenceOptions opt;
-    opt.objective = task.planner.objective == "min_mu" ? SequenceObjectiveKind::MinMu : SequenceObjectiveKind::Paper;
-    opt.face_windows = task.planner.cells_per_face;
-    opt.require_improvement = task.planner.require_improvement;
-    // The search runs on the contact lattice (cell centres, cheap to check); the contact
-    // optimiser then places every contact of the found sequence within its cell.
-    auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
-    auto refine = std::make_shared<SequenceModel>(task, opt, PlaceContacts());
-    SearchSettings settings;
-    settings.iterations = static_cast<unsigned>(task.planner.iterations);
-    settings.time_limit = task.planner.time_limit;
-    settings.informed = true;
-    PolishStats polish;
-    auto search = [&] {
-      polish = PolishStats();
-      const SequenceResult found = plan_sequence(model, settings);
-      SequenceResult r = polish_sequence(model, refine, found, &polish);
-      r.iterations = found.iterations;
-      r.tree_states = found.tree_states;
-      r.time_capped = found.time_capped;
-      r.seconds = found.seconds;
-      return std::make_pair(found, r);
-    };
-    auto [lattice_seq, seq] = search();
-
+    PlanTaskResult r = plan_task(task, doc);
     if (o->compare_paper) {
       nlohmann::json cmp;
       cmp["objective"] = task.planner.objective;
-      cmp["found"] = sequence_json(task, seq);
+      cmp["found"] = sequence_json(task, r.sequence);
       if (task.scene.fingers.size() == 3 && task.grasp_size == 2) {
-        const SequenceResult paper = polish_sequence(model, refine, evaluate_sequence(model, paper_sequence(task)));
+        const SequenceResult paper = polish_sequence(r.model, r.refine, evaluate_sequence(r.model, paper_sequence(task)));
         cmp["paper"] = sequence_json(task, paper);
       } else {
         cmp["paper"] = {{"status", "not applicable (needs 3 fingers, grasp_size 2)"}};
       }
       std::cout << cmp.dump(2) << "\n";
     }
-    if (!seq.ok()) throw Failure("plan: " + seq.message, 2);
+    if (!r.ok) throw Failure(r.error, 2);
     if (o->out.empty()) return;
-
-    // Lazy validation of the transits (as in LazyPRM): when a free finger cannot make its
-    // transit, that regrasp is removed from the search and the search runs again.
-    std::vector<GraspPhase> phases = grasp_phases(task, *model, seq);
-    TransitPlan transits = plan_transits(task, phases, opt.feasibility.min_clearance);
-    int repairs = 0;
-    for (; !transits.ok && transits.blame_phase > 0 && repairs < kMaxTransitRepairs; ++repairs) {
-      const auto b = static_cast<std::size_t>(transits.blame_phase);
-      model->forbid(lattice_seq.grasps[b - 1], lattice_seq.grasps[b]);
-      std::tie(lattice_seq, seq) = search();
-      if (!seq.ok()) throw Failure("plan: " + seq.message + " (after removing " + std::to_string(repairs + 1) +
-                                   " regrasps whose transit failed; last: " + transits.error + ")", 2);
-      phases = grasp_phases(task, *model, seq);
-      transits = plan_transits(task, phases, opt.feasibility.min_clearance);
-    }
-    if (!transits.ok) throw Failure("plan: " + transits.error, 2);
-
-    ScheduleInput in;
-    in.task = &task;
-    in.task_json = doc;
-    in.phases = phases;
-    in.free_motions = transits.motions;
-    in.rest = transits.rest;
-    in.feasibility = opt.feasibility;
-    ScheduleResult sched = build_schedule(in);
-    if (!sched.ok) throw Failure(sched.error, 2);
-    Plan& plan = sched.plan;
+    Plan& plan = r.plan;
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     plan.summary.planning_seconds = o->no_timing ? 0.0 : seconds;
-    plan.summary.status = "solved";
-    plan.summary.planner = nlohmann::json{{"sequence", "RRTstar"},
-                                          {"transit", "RRTConnect"},
-                                          {"objective", task.planner.objective},
-                                          {"cost", seq.cost},
-                                          {"score", seq.score},
-                                          {"seed", task.planner.seed},
-                                          {"iterations", seq.iterations},
-                                          {"tree_states", seq.tree_states},
-                                          {"placements", seq.placements},
-                                          {"cells_per_face", opt.face_windows},
-                                          {"optimised_contacts", polish.accepted},
-                                          {"optimiser_calls", polish.attempted},
-                                          {"grasp_checks", seq.checks},
-                                          {"time_capped", seq.time_capped},
-                                          {"transit_repairs", repairs}};
     try {
       io::write_plan_file(plan, o->out);
     } catch (const std::exception& e) {

@@ -6,8 +6,8 @@
 #include "core/dynamics.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
+#include "planner/plan_task.hpp"
 #include "planner/schedule.hpp"
-#include "planner/sequence_planner.hpp"
 #include "planner/transit.hpp"
 
 #include <gtest/gtest.h>
@@ -90,36 +90,23 @@ TEST(Schedule, OffsetClosureDerivativesMatchCentralDifferences) {
   for (double t = 0.1; t < 1.0; t += 0.2) expect_consistent(state, t, 1e-6, 1e-5, "offset");
 }
 
+// The baton plan's grasps and transits, from the same pipeline as `regrasp plan`.
 class BatonPlanFixture : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     (void)seed_ompl(1);
     task_ = new Task(baton());
-    SequenceOptions opt;
-    opt.face_windows = task_->planner.cells_per_face;
-    opt.require_improvement = task_->planner.require_improvement;
-    auto model = std::make_shared<SequenceModel>(*task_, opt, place_at_cell_centres);
-    SearchSettings s;
-    s.informed = true;
-    SequenceResult r = plan_sequence(model, s);
-    ASSERT_TRUE(r.ok()) << r.message;
-    for (int repair = 0; repair < 8; ++repair) {
-      phases_.clear();
-      for (std::size_t k = 0; k < r.grasps.size(); ++k) {
-        GraspPhase g;
-        g.from = model->phase_from(static_cast<int>(k));
-        g.to = model->phase_to(static_cast<int>(k));
-        g.weights = task_->phases[k].weights;
-        g.contacts = r.grasps[k].contacts();
-        phases_.push_back(g);
-      }
-      transits_ = plan_transits(*task_, phases_, 0.0);
-      if (transits_.ok) break;
-      model->forbid(r.grasps[static_cast<std::size_t>(transits_.blame_phase - 1)],
-                    r.grasps[static_cast<std::size_t>(transits_.blame_phase)]);
-      r = plan_sequence(model, s);
-      ASSERT_TRUE(r.ok()) << r.message;
+    const PlanTaskResult r = plan_task(*task_, nlohmann::json::object());
+    ASSERT_TRUE(r.ok) << r.error;
+    for (std::size_t k = 0; k < r.sequence.grasps.size(); ++k) {
+      GraspPhase g;
+      g.from = r.model->phase_from(static_cast<int>(k));
+      g.to = r.model->phase_to(static_cast<int>(k));
+      g.weights = task_->phases[k].weights;
+      g.contacts = r.sequence.grasps[k].contacts();
+      phases_.push_back(g);
     }
+    transits_ = plan_transits(*task_, phases_, 0.0);
     ASSERT_TRUE(transits_.ok) << transits_.error;
   }
   static void TearDownTestSuite() { delete task_; }
