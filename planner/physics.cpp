@@ -1,0 +1,893 @@
+// Physics replay of a plan in MuJoCo; see physics.hpp for the model, the run and the criteria.
+#include "planner/physics.hpp"
+
+#include "core/io/atomic_write.hpp"
+#include "core/io/json_reader.hpp"
+#include "core/io/scene_io.hpp"
+#include "core/model.hpp"
+#include "core/shape.hpp"
+
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <sstream>
+
+namespace regrasp::planner {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTimeEps = 1e-9;  // s: io::kSampleRateTolerance, times k * dt round off far below
+// A contact starts with zero penetration and builds its force within a few time constants; the
+// force comparison skips the samples before that.
+constexpr double kForceSettleTimeconsts = 2.5;
+
+// ---- MuJoCo plumbing ----------------------------------------------------------------------------
+
+struct ModelDeleter {
+  void operator()(mjModel* m) const { mj_deleteModel(m); }
+};
+struct DataDeleter {
+  void operator()(mjData* d) const { mj_deleteData(d); }
+};
+using ModelPtr = std::unique_ptr<mjModel, ModelDeleter>;
+using DataPtr = std::unique_ptr<mjData, DataDeleter>;
+
+// MuJoCo's default handlers print, append to MUJOCO_LOG.TXT in the working directory and (errors)
+// exit the process. Warnings are counted in mjData::warning anyway, so the handler only keeps the
+// first text; an error becomes a PhysicsError.
+thread_local std::string* warning_sink = nullptr;
+void on_mujoco_warning(const char* msg) {
+  if (warning_sink && warning_sink->empty()) *warning_sink = msg;
+}
+void on_mujoco_error(const char* msg) { throw PhysicsError(std::string("MuJoCo: ") + msg); }
+void install_handlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mju_user_warning = on_mujoco_warning;
+    mju_user_error = on_mujoco_error;
+  });
+}
+
+ModelPtr load_mjcf(const std::string& xml) {
+  install_handlers();
+  const char* name = "regrasp_physics.xml";
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  if (mj_makeEmptyFileVFS(vfs.get(), name, static_cast<int>(xml.size())) != 0)
+    throw PhysicsError("MuJoCo: cannot create the model file in memory");
+  const int i = mj_findFileVFS(vfs.get(), name);
+  std::memcpy(vfs->filedata[i], xml.data(), xml.size());
+  char error[1024] = "";
+  mjModel* m = mj_loadXML(name, vfs.get(), error, sizeof error);
+  mj_deleteVFS(vfs.get());
+  if (!m) throw PhysicsError(std::string("MuJoCo refused the model: ") + error);
+  return ModelPtr(m);
+}
+
+const char* warning_name(int i) {
+  switch (i) {
+    case mjWARN_INERTIA: return "INERTIA";
+    case mjWARN_CONTACTFULL: return "CONTACTFULL";
+    case mjWARN_CNSTRFULL: return "CNSTRFULL";
+    case mjWARN_VGEOMFULL: return "VGEOMFULL";
+    case mjWARN_BADQPOS: return "BADQPOS";
+    case mjWARN_BADQVEL: return "BADQVEL";
+    case mjWARN_BADQACC: return "BADQACC";
+    case mjWARN_BADCTRL: return "BADCTRL";
+    default: return "UNKNOWN";
+  }
+}
+// Every warning but the visual-geometry buffer means the integration cannot be trusted.
+bool warning_fatal(int i) { return i != mjWARN_VGEOMFULL; }
+
+// ---- the task ----------------------------------------------------------------------------------
+
+Task parse_plan_task(const Plan& plan) {
+  if (plan.dimension != 2) throw PhysicsError("physics replay supports planar plans only");
+  try {
+    return io::parse_task(plan.task);
+  } catch (const io::InputError& e) {
+    const std::string path = e.path.empty() ? std::string("(root)") : e.path;
+    throw io::InputError(e.path.empty() ? "task" : "task." + e.path,
+                         std::string(e.what()).substr(path.size() + 2));
+  }
+}
+
+double object_length(const ShapeSpec& s) {
+  switch (s.type) {
+    case ShapeType::Box: return std::max(s.size.x(), s.size.y());
+    case ShapeType::Circle: return 2.0 * s.radius;
+    case ShapeType::Polygon: {
+      Vec2 lo = s.vertices.front(), hi = lo;
+      for (const Vec2& v : s.vertices) {
+        lo = lo.cwiseMin(v);
+        hi = hi.cwiseMax(v);
+      }
+      return (hi - lo).maxCoeff();
+    }
+    default: throw PhysicsError("physics replay supports planar plans only");
+  }
+}
+
+// ---- MJCF text ---------------------------------------------------------------------------------
+
+// The shortest of %.15g .. %.17g that reads back as exactly v.
+std::string num(double v) {
+  char buf[32];
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
+std::string nums(std::initializer_list<double> vs) {
+  std::string out;
+  for (double v : vs) out += (out.empty() ? "" : " ") + num(v);
+  return out;
+}
+
+std::string xml_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&apos;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// The derived sizes of a model: L, rho and the task.
+struct ModelSpec {
+  Task task;
+  double length = 1.0;  // L
+  double rho = 0.0;     // fingertip radius
+};
+
+ModelSpec model_spec(const Plan& plan, const PhysicsOptions& o) {
+  ModelSpec s;
+  s.task = parse_plan_task(plan);
+  s.length = object_length(s.task.scene.object.shape);
+  s.rho = o.tip_radius * s.length;
+  if (!(s.rho > 0.0)) throw PhysicsError("physics: the fingertip radius must be > 0");
+  return s;
+}
+
+// Convex CCW polygon moved inwards by d: every edge line shifted along its inward normal, the new
+// vertices where consecutive shifted lines meet.
+std::vector<Vec2> inset_polygon(const std::vector<Vec2>& v, double d) {
+  const int n = static_cast<int>(v.size());
+  std::vector<Vec2> normal(n);
+  std::vector<double> offset(n);
+  for (int i = 0; i < n; ++i) {
+    const Vec2 e = (v[(i + 1) % n] - v[i]).normalized();
+    normal[i] = Vec2(-e.y(), e.x());  // left of a CCW edge: inwards
+    offset[i] = normal[i].dot(v[i]) + d;
+  }
+  std::vector<Vec2> out(n);
+  for (int i = 0; i < n; ++i) {
+    const int a = (i + n - 1) % n, b = i;  // the edges meeting at vertex i
+    Eigen::Matrix2d A;
+    A.row(0) = normal[a].transpose();
+    A.row(1) = normal[b].transpose();
+    out[i] = A.inverse() * Vec2(offset[a], offset[b]);
+  }
+  // The inset must still be a convex CCW polygon (d small against every edge).
+  for (int i = 0; i < n; ++i) {
+    const Vec2 e0 = out[(i + 1) % n] - out[i], e1 = out[(i + 2) % n] - out[(i + 1) % n];
+    if (e0.x() * e1.y() - e0.y() * e1.x() <= 0.0 || e0.dot(v[(i + 1) % n] - v[i]) <= 0.0)
+      throw PhysicsError("physics: the object polygon is too small for the fingertip radius");
+  }
+  return out;
+}
+
+// <asset> content (the object's mesh) and the object's collision <geom>. A polygon (a box is the
+// polygon of its corners) is an extruded convex mesh, collided through libccd: unlike MuJoCo's
+// analytic sphere-box collider, which reports the sphere's radius as the depth once the sphere's
+// centre is inside the box, it gives the right depth however deep a fingertip arrives (a
+// regrasping fingertip can arrive inside when the object's pose error has moved the surface
+// towards it). On the example plan the two agree to 0.01 mm.
+void object_geom(const ModelSpec& s, std::string& asset, std::string& geom) {
+  const ShapeSpec& shape = s.task.scene.object.shape;
+  const double hz = 0.1 * s.length;  // thickness out of the plane: any value, contacts lie at z = 0
+  const double rho = s.rho;
+  const std::string common = "name=\"object\" contype=\"0\" conaffinity=\"1\" rgba=\"0.85 0.6 0.2 1\"";
+  auto mesh = [&](const std::vector<Vec2>& v) {
+    std::string vertex;
+    for (double z : {-hz, hz})
+      for (const Vec2& p : inset_polygon(v, rho)) vertex += (vertex.empty() ? "" : "  ") + nums({p.x(), p.y(), z});
+    asset = "  <asset>\n    <mesh name=\"object\" vertex=\"" + vertex + "\"/>\n  </asset>\n";
+    geom = "<geom " + common + " type=\"mesh\" mesh=\"object\"/>";
+  };
+  switch (shape.type) {
+    case ShapeType::Box: {
+      const double a = 0.5 * shape.size.x(), b = 0.5 * shape.size.y();
+      mesh({Vec2(a, -b), Vec2(a, b), Vec2(-a, b), Vec2(-a, -b)});
+      return;
+    }
+    case ShapeType::Polygon:
+      mesh(shape.vertices);
+      return;
+    case ShapeType::Circle:
+      if (shape.radius <= rho) throw PhysicsError("physics: the object is too small for the fingertip radius");
+      // A sphere: in the plane z = 0 it is the disc, like a cylinder, with an exact collider.
+      geom = "<geom " + common + " type=\"sphere\" size=\"" + num(shape.radius - rho) + "\"/>";
+      return;
+    default: throw PhysicsError("physics replay supports planar plans only");
+  }
+}
+
+std::string mjcf_text(const Plan& plan, const ModelSpec& s, const PhysicsOptions& o) {
+  const Scene& scene = s.task.scene;
+  const double mu = scene.object.friction;
+  std::string asset, geom;
+  object_geom(s, asset, geom);
+  std::ostringstream x;
+  x << "<mujoco model=\"regrasp physics replay\">\n"
+    << "  <!-- The physics replay's model of a plan (regrasp replay, planner/physics.hpp), built\n"
+    << "       from the plan's task; planar: the plane is x-y. Fingertip spheres of radius\n"
+    << "       " << num(s.rho) << " m are centred on the fingertip points; the object's collision shape is\n"
+    << "       inset by that radius. Only fingertips touch the object; during the replay only a holding\n"
+    << "       fingertip does (its contype is switched at the plan's events). Links and fingertips never\n"
+    << "       touch each other. Keyframe plan_start: the plan's first sample. -->\n"
+    << "  <compiler angle=\"radian\" inertiafromgeom=\"false\"/>\n"
+    << "  <option timestep=\"" << num(o.timestep) << "\" gravity=\""
+    << nums({scene.gravity.x(), scene.gravity.y(), 0.0}) << "\" cone=\"elliptic\" impratio=\""
+    << num(o.impratio) << "\" integrator=\"Euler\" solver=\"Newton\"/>\n"
+    << "  <default>\n"
+    << "    <geom contype=\"0\" conaffinity=\"0\" condim=\"3\" friction=\"" << nums({mu, 0.0, 0.0})
+    << "\" solref=\"" << nums({o.contact_timeconst, o.contact_dampratio}) << "\" solimp=\""
+    << nums({o.solimp_dmin, o.solimp_dmax, o.solimp_width * s.length}) << "\"/>\n"
+    << "    <joint limited=\"false\" damping=\"0\" armature=\"0\"/>\n"
+    << "  </default>\n"
+    << asset << "  <worldbody>\n"
+    << "    <body name=\"object\" pos=\"0 0 0\">\n"
+    << "      <joint name=\"object/x\" type=\"slide\" axis=\"1 0 0\"/>\n"
+    << "      <joint name=\"object/y\" type=\"slide\" axis=\"0 1 0\"/>\n"
+    << "      <joint name=\"object/phi\" type=\"hinge\" axis=\"0 0 1\"/>\n"
+    << "      <inertial pos=\"0 0 0\" mass=\"" << num(scene.object.mass) << "\" diaginertia=\""
+    << nums({scene.object.inertia_planar, scene.object.inertia_planar, scene.object.inertia_planar}) << "\"/>\n"
+    << "      " << geom << "\n"
+    << "    </body>\n";
+  std::ostringstream act;
+  for (const Finger& f : scene.fingers) {
+    const std::string n = xml_escape(f.name);
+    x << "    <body name=\"" << n << "/link1\" pos=\"" << nums({f.base.x(), f.base.y(), 0.0})
+      << "\" axisangle=\"" << nums({0.0, 0.0, 1.0, f.base_angle}) << "\">\n";
+    std::string indent = "      ";
+    for (int i = 0; i < 2; ++i) {
+      const PlanarLink& l = f.planar_links[i];
+      const double r = f.link_radius > 0.0 ? f.link_radius : 0.02 * l.length;
+      if (i == 1) x << indent << "<body name=\"" << n << "/link2\" pos=\"" << nums({f.planar_links[0].length, 0.0, 0.0}) << "\">\n";
+      if (i == 1) indent += "  ";
+      x << indent << "<joint name=\"" << n << "/q" << i + 1 << "\" type=\"hinge\" axis=\"0 0 1\"/>\n"
+        << indent << "<inertial pos=\"" << nums({l.com * l.length, 0.0, 0.0}) << "\" mass=\"" << num(l.mass)
+        << "\" diaginertia=\"" << nums({l.inertia, l.inertia, l.inertia}) << "\"/>\n"
+        << indent << "<geom type=\"capsule\" fromto=\"" << nums({0.0, 0.0, 0.0, l.length, 0.0, 0.0})
+        << "\" size=\"" << num(r) << "\" rgba=\"0.4 0.5 0.7 1\"/>\n";
+      if (i == 1)
+        x << indent << "<geom name=\"" << n << "/tip\" type=\"sphere\" pos=\"" << nums({l.length, 0.0, 0.0})
+          << "\" size=\"" << num(s.rho) << "\" contype=\"1\" conaffinity=\"0\" rgba=\"0.8 0.2 0.2 1\"/>\n"
+          << indent << "<site name=\"" << n << "/tip\" pos=\"" << nums({l.length, 0.0, 0.0}) << "\"/>\n";
+      const bool limited = static_cast<int>(f.torque_limits.size()) > i;
+      act << "    <motor name=\"" << n << "/q" << i + 1 << "\" joint=\"" << n << "/q" << i + 1 << "\" gear=\"1\"";
+      if (limited) act << " ctrllimited=\"true\" ctrlrange=\"" << nums({-f.torque_limits[i], f.torque_limits[i]}) << "\"";
+      else act << " ctrllimited=\"false\"";
+      act << "/>\n";
+    }
+    x << "      </body>\n    </body>\n";
+  }
+  x << "  </worldbody>\n  <actuator>\n" << act.str() << "  </actuator>\n";
+  // The plan's first sample as a keyframe (qpos: object x, y, phi, then each finger's q1, q2), so
+  // that a viewer can start where the replay starts.
+  if (!plan.samples.empty()) {
+    const PlanSample& s0 = plan.samples.front();
+    std::string qpos = nums({s0.pose.position.x(), s0.pose.position.y(), s0.pose.phi});
+    for (const Finger& f : scene.fingers)
+      for (int i = 0; i < 2; ++i) {
+        const auto it = std::find(plan.joint_names.begin(), plan.joint_names.end(), f.name + "/q" + std::to_string(i + 1));
+        qpos += " " + num(it == plan.joint_names.end() ? 0.0 : s0.q[it - plan.joint_names.begin()]);
+      }
+    x << "  <keyframe>\n    <key name=\"plan_start\" time=\"" << num(s0.t) << "\" qpos=\"" << qpos << "\"/>\n  </keyframe>\n";
+  }
+  x << "</mujoco>\n";
+  return x.str();
+}
+
+// ---- plan lookups ------------------------------------------------------------------------------
+
+// Phase whose [t_start, t_end) holds t (the last one is closed); a sample at an event's t belongs
+// to the phase that starts there.
+int phase_at(const Plan& plan, double t) {
+  const int n = static_cast<int>(plan.phases.size());
+  for (int p = n - 1; p >= 0; --p)
+    if (t + kTimeEps >= plan.phases[p].t_start) return p;
+  return 0;
+}
+
+struct HoldingPeriod {
+  int finger = -1;
+  double t_start = 0.0, t_end = 0.0;
+  Vec2 contact = Vec2::Zero();
+  Vec2 tangent = Vec2::Zero();  // CCW tangent of the boundary at `contact`, O frame
+  // Run state.
+  bool started = false;
+  Vec2 onset = Vec2::Zero();  // fingertip in O at the first step
+  double theta0 = 0.0;        // last link's angle relative to the object at the first step
+  double absence = 0.0;
+  bool absence_counted = false;
+  double force_sq = 0.0, plan_force_sq = 0.0;
+};
+
+// ---- report text -------------------------------------------------------------------------------
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+std::string mm(double v) { return std::abs(v) < 1.0 ? fmt("%.3g", v * 1e3) + " mm" : fmt("%.3g", v) + " m"; }
+std::string deg(double v) { return fmt("%.3g", v * 180.0 / kPi) + " deg"; }
+
+}  // namespace
+
+std::string build_mjcf(const Plan& plan, const PhysicsOptions& options) {
+  return mjcf_text(plan, model_spec(plan, options), options);
+}
+
+PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
+  using Clock = std::chrono::steady_clock;
+  const auto wall0 = Clock::now();
+  if (!(o.timestep > 0.0)) throw PhysicsError("physics: the timestep must be > 0");
+  const ModelSpec spec = model_spec(plan, o);
+  const Scene& scene = spec.task.scene;
+  const int nf = static_cast<int>(scene.fingers.size());
+  const int ns = static_cast<int>(plan.samples.size());
+  if (ns < 2) throw PhysicsError("physics: the plan needs at least two samples");
+  if (plan.phases.empty()) throw PhysicsError("physics: the plan has no phases");
+
+  ModelPtr model = load_mjcf(mjcf_text(plan, spec, o));
+  mjModel* m = model.get();
+  DataPtr data(mj_makeData(m));
+  mjData* d = data.get();
+  std::string first_warning;
+  warning_sink = &first_warning;
+  struct SinkReset {
+    ~SinkReset() { warning_sink = nullptr; }
+  } sink_reset;
+
+  auto id = [&](mjtObj type, const std::string& name) {
+    const int i = mj_name2id(m, type, name.c_str());
+    if (i < 0) throw PhysicsError("physics: model has no " + name);
+    return i;
+  };
+
+  // Plan joint a <-> MuJoCo joint, dof, actuator; finger of each joint.
+  const int nj = static_cast<int>(plan.joint_names.size());
+  std::vector<int> qadr(nj), dadr(nj), act(nj), finger_of(nj, -1);
+  std::vector<double> tlim(nj, std::numeric_limits<double>::infinity());
+  for (int j = 0; j < nf; ++j) {
+    const Finger& f = scene.fingers[j];
+    for (int i = 0; i < 2; ++i) {
+      const std::string jn = f.name + "/q" + std::to_string(i + 1);
+      const auto it = std::find(plan.joint_names.begin(), plan.joint_names.end(), jn);
+      if (it == plan.joint_names.end()) throw PhysicsError("physics: the plan has no joint " + jn);
+      const int a = static_cast<int>(it - plan.joint_names.begin());
+      const int mj = id(mjOBJ_JOINT, jn);
+      qadr[a] = m->jnt_qposadr[mj];
+      dadr[a] = m->jnt_dofadr[mj];
+      act[a] = id(mjOBJ_ACTUATOR, jn);
+      finger_of[a] = j;
+      if (static_cast<int>(f.torque_limits.size()) > i) tlim[a] = f.torque_limits[i];
+    }
+  }
+  for (int a = 0; a < nj; ++a)
+    if (finger_of[a] < 0) throw PhysicsError("physics: plan joint " + plan.joint_names[a] + " is not in the task's hand");
+  const int ox = m->jnt_qposadr[id(mjOBJ_JOINT, "object/x")];
+  const int oy = m->jnt_qposadr[id(mjOBJ_JOINT, "object/y")];
+  const int ophi = m->jnt_qposadr[id(mjOBJ_JOINT, "object/phi")];
+  const int vx = m->jnt_dofadr[id(mjOBJ_JOINT, "object/x")];
+  const int vy = m->jnt_dofadr[id(mjOBJ_JOINT, "object/y")];
+  const int vphi = m->jnt_dofadr[id(mjOBJ_JOINT, "object/phi")];
+  const int object_geom_id = id(mjOBJ_GEOM, "object");
+  std::vector<int> tip_geom(nf), tip_site(nf), last_body(nf);
+  for (int j = 0; j < nf; ++j) {
+    tip_geom[j] = id(mjOBJ_GEOM, scene.fingers[j].name + "/tip");
+    tip_site[j] = id(mjOBJ_SITE, scene.fingers[j].name + "/tip");
+    last_body[j] = id(mjOBJ_BODY, scene.fingers[j].name + "/link2");
+  }
+
+  // Holding state of each finger at each sample, the plan's contact force, and phase membership.
+  std::vector<std::vector<int>> sample_holds(ns, std::vector<int>(nf, 0));
+  std::vector<std::vector<Vec2>> sample_force(ns, std::vector<Vec2>(nf, Vec2::Zero()));
+  for (int k = 0; k < ns; ++k)
+    for (const PlanContactForce& c : plan.samples[k].contact_forces) {
+      const int j = scene.finger_index(c.finger);
+      if (j < 0) throw PhysicsError("physics: unknown finger " + c.finger + " in samples");
+      sample_holds[k][j] = 1;
+      sample_force[k][j] = c.force.head<2>();
+    }
+  const int np = static_cast<int>(plan.phases.size());
+  std::vector<std::vector<int>> phase_holds(np, std::vector<int>(nf, 0));
+  std::vector<std::vector<Vec2>> phase_contact(np, std::vector<Vec2>(nf, Vec2::Zero()));
+  for (int p = 0; p < np; ++p)
+    for (std::size_t i = 0; i < plan.phases[p].fingers.size(); ++i) {
+      const int j = scene.finger_index(plan.phases[p].fingers[i]);
+      if (j < 0) throw PhysicsError("physics: unknown finger " + plan.phases[p].fingers[i] + " in phases");
+      phase_holds[p][j] = 1;
+      phase_contact[p][j] = plan.phases[p].contacts[i].head<2>();
+    }
+
+  // Holding periods: consecutive phases that keep a finger at the same body point.
+  const PlanarShape shape(scene.object.shape);
+  std::vector<HoldingPeriod> periods;
+  for (int j = 0; j < nf; ++j) {
+    int open = -1;
+    for (int p = 0; p < np; ++p) {
+      if (!phase_holds[p][j]) {
+        open = -1;
+        continue;
+      }
+      const Vec2 c = phase_contact[p][j];
+      if (open >= 0 && (periods[open].contact - c).norm() <= 1e-9 * spec.length) {
+        periods[open].t_end = plan.phases[p].t_end;
+        continue;
+      }
+      HoldingPeriod h;
+      h.finger = j;
+      h.t_start = plan.phases[p].t_start;
+      h.t_end = plan.phases[p].t_end;
+      h.contact = c;
+      const Vec2 n = shape.eval(shape.project(c)).n;
+      h.tangent = Vec2(-n.y(), n.x());
+      periods.push_back(h);
+      open = static_cast<int>(periods.size()) - 1;
+    }
+  }
+  std::sort(periods.begin(), periods.end(), [](const HoldingPeriod& a, const HoldingPeriod& b) {
+    return a.t_start != b.t_start ? a.t_start < b.t_start : a.finger < b.finger;
+  });
+
+  // Initial state: the first sample; the object's velocity from the first three poses.
+  const PlanSample& s0 = plan.samples[0];
+  auto pose3 = [&](int k) {
+    const PlanSample& s = plan.samples[k];
+    return Eigen::Vector3d(s.pose.position.x(), s.pose.position.y(), s.pose.phi);
+  };
+  d->qpos[ox] = s0.pose.position.x();
+  d->qpos[oy] = s0.pose.position.y();
+  d->qpos[ophi] = s0.pose.phi;
+  Eigen::Vector3d v0 = Eigen::Vector3d::Zero();
+  if (ns >= 3) {
+    const double h = plan.samples[1].t - s0.t;
+    v0 = (-3.0 * pose3(0) + 4.0 * pose3(1) - pose3(2)) / (2.0 * h);
+  }
+  d->qvel[vx] = v0.x();
+  d->qvel[vy] = v0.y();
+  d->qvel[vphi] = v0.z();
+  for (int a = 0; a < nj; ++a) {
+    d->qpos[qadr[a]] = s0.q[a];
+    d->qvel[dadr[a]] = s0.qd[a];
+  }
+  d->time = s0.t;
+  mj_forward(m, d);
+
+  PhysicsReport r;
+  r.mujoco_version = mj_versionString();
+  r.timestep = o.timestep;
+  r.object_length = spec.length;
+  r.tip_radius = spec.rho;
+  r.position_tolerance = o.position_tolerance * spec.length;
+  r.angle_tolerance = o.angle_tolerance_deg * kPi / 180.0;
+  r.slip_tolerance = o.slip_tolerance * spec.length;
+  r.contact_loss_time = o.contact_loss_time;
+  r.joint_names = plan.joint_names;
+  r.tracking_frequency = o.tracking_frequency;
+  for (const HoldingPeriod& hp : periods) {  // r.contacts[i] reports periods[i]
+    PhysicsContact c;
+    c.finger = scene.fingers[hp.finger].name;
+    c.t_start = hp.t_start;
+    c.t_end = hp.t_end;
+    c.contact = hp.contact;
+    r.contacts.push_back(c);
+  }
+
+  // Gains from the diagonal of the hand's joint-space inertia at the first sample.
+  {
+    std::vector<mjtNum> M(static_cast<std::size_t>(m->nv) * m->nv);
+    mj_fullM(m, M.data(), d->qM);
+    r.kp.resize(nj);
+    r.kd.resize(nj);
+    const double w = o.tracking_frequency;
+    for (int a = 0; a < nj; ++a) {
+      const double mii = M[static_cast<std::size_t>(dadr[a]) * m->nv + dadr[a]];
+      r.kp[a] = w * w * mii;
+      r.kd[a] = 2.0 * o.tracking_damping * w * mii;
+    }
+  }
+
+  const double t_begin = s0.t, t_final = plan.samples.back().t;
+  const long steps = std::lround((t_final - t_begin) / o.timestep);
+  r.steps = steps;
+  r.duration = t_final - t_begin;
+  r.torque_peak = Eigen::VectorXd::Zero(nj);
+  Eigen::VectorXd torque_sq = Eigen::VectorXd::Zero(nj);
+  Eigen::VectorXd ff(nj), qref(nj), qdref(nj);
+
+  int k = 0;  // interpolation interval [t_k, t_k+1]
+  for (long n = 0; n <= steps; ++n) {
+    const double t = n == steps ? t_final : t_begin + static_cast<double>(n) * o.timestep;
+    d->time = t;
+    while (k + 2 < ns && plan.samples[k + 1].t <= t + kTimeEps) ++k;
+    const PlanSample& sa = plan.samples[k];
+    const PlanSample& sb = plan.samples[k + 1];
+    const double h = sb.t - sa.t;
+    const double u = std::clamp((t - sa.t) / h, 0.0, 1.0);
+    const int phase = phase_at(plan, t);
+    const int phase_a = phase_at(plan, sa.t), phase_b = phase_at(plan, sb.t);
+    for (int j = 0; j < nf; ++j) m->geom_contype[tip_geom[j]] = phase_holds[phase][j] ? 1 : 0;
+
+    mj_step1(m, d);  // kinematics and collisions at the state of time t
+
+    // Object pose against the plan (linear between samples).
+    const Eigen::Vector3d plan_pose = (1.0 - u) * pose3(k) + u * pose3(k + 1);
+    const Eigen::Vector3d sim_pose(d->qpos[ox], d->qpos[oy], d->qpos[ophi]);
+    const double pos_err = (sim_pose.head<2>() - plan_pose.head<2>()).norm();
+    const double ang_err = std::abs(sim_pose.z() - plan_pose.z());
+    if (pos_err > r.max_position_error) {
+      r.max_position_error = pos_err;
+      r.max_position_error_t = t;
+    }
+    if (ang_err > r.max_angle_error) {
+      r.max_angle_error = ang_err;
+      r.max_angle_error_t = t;
+    }
+    r.final_position_error = pos_err;
+    r.final_angle_error = ang_err;
+    r.final_pose = sim_pose;
+    r.final_plan_pose = plan_pose;
+
+    // Contacts of the holding periods that cover t.
+    const double c = std::cos(sim_pose.z()), s = std::sin(sim_pose.z());
+    for (std::size_t pi = 0; pi < periods.size(); ++pi) {
+      HoldingPeriod& hp = periods[pi];
+      PhysicsContact& pc = r.contacts[pi];
+      const bool last = hp.t_end >= t_final - kTimeEps;
+      if (t + kTimeEps < hp.t_start || (last ? t > hp.t_end + kTimeEps : t + kTimeEps >= hp.t_end)) continue;
+      const int j = hp.finger;
+      const mjtNum* tip = d->site_xpos + 3 * tip_site[j];
+      const Vec2 rel(tip[0] - sim_pose.x(), tip[1] - sim_pose.y());
+      const Vec2 in_o(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y());
+      const mjtNum* xm = d->xmat + 9 * last_body[j];
+      const double theta = std::atan2(xm[3], xm[0]) - sim_pose.z();
+      if (!hp.started) {
+        hp.started = true;
+        hp.onset = in_o;
+        hp.theta0 = theta;
+      }
+      const double slip = (in_o - hp.onset).dot(hp.tangent);
+      pc.max_slip = std::max(pc.max_slip, std::abs(slip));
+      pc.final_slip = slip;
+      pc.max_offset = std::max(pc.max_offset, std::abs((in_o - hp.contact).dot(hp.tangent)));
+      const double dtheta = std::remainder(theta - hp.theta0, 2.0 * kPi);
+      pc.rolling_bound = std::max(pc.rolling_bound, spec.rho * std::abs(dtheta));
+      // MuJoCo contacts between this fingertip and the object.
+      bool present = false;
+      for (int i = 0; i < d->ncon; ++i) {
+        const mjContact& con = d->contact[i];
+        if ((con.geom1 == tip_geom[j] && con.geom2 == object_geom_id) ||
+            (con.geom2 == tip_geom[j] && con.geom1 == object_geom_id)) {
+          present = true;
+          if (-con.dist > pc.max_penetration) {
+            pc.max_penetration = -con.dist;
+            pc.max_penetration_t = t;
+          }
+        }
+      }
+      if (present) {
+        hp.absence = 0.0;
+        hp.absence_counted = false;
+      } else if (t > hp.t_start + kTimeEps) {
+        hp.absence += o.timestep;
+        pc.longest_absence = std::max(pc.longest_absence, hp.absence);
+        if (hp.absence > o.contact_loss_time + 0.5 * o.timestep && !hp.absence_counted) {
+          hp.absence_counted = true;
+          ++pc.losses;
+          if (pc.first_loss_t < 0.0) pc.first_loss_t = t - hp.absence;
+        }
+      }
+    }
+    if (n == steps) break;
+
+    // Feedforward and references.
+    const double u2 = u * u, u3 = u2 * u;
+    const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u, h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
+    const double d00 = 6 * u2 - 6 * u, d10 = 3 * u2 - 4 * u + 1, d01 = -6 * u2 + 6 * u, d11 = 3 * u2 - 2 * u;
+    double step_peak = 0.0;
+    int step_peak_joint = -1;
+    bool saturated = false;
+    for (int a = 0; a < nj; ++a) {
+      qref[a] = h00 * sa.q[a] + h10 * h * sa.qd[a] + h01 * sb.q[a] + h11 * h * sb.qd[a];
+      qdref[a] = (d00 * sa.q[a] + d10 * h * sa.qd[a] + d01 * sb.q[a] + d11 * h * sb.qd[a]) / h;
+      // Within a phase the torques are smooth; across an event every holding finger's force jumps
+      // (the grasp changes), so each side keeps the torque of its own sample.
+      if (phase_a == phase_b) ff[a] = (1.0 - u) * sa.tau[a] + u * sb.tau[a];
+      else ff[a] = phase == phase_a ? sa.tau[a] : sb.tau[a];
+      const double e = qref[a] - d->qpos[qadr[a]];
+      if (std::abs(e) > r.max_tracking_error) {
+        r.max_tracking_error = std::abs(e);
+        r.max_tracking_error_joint = a;
+        r.max_tracking_error_t = t;
+      }
+      double tau = ff[a] + r.kp[a] * e + r.kd[a] * (qdref[a] - d->qvel[dadr[a]]);
+      if (std::abs(tau) >= tlim[a]) {
+        tau = std::copysign(tlim[a], tau);
+        saturated = true;
+      }
+      d->ctrl[act[a]] = tau;
+      const double diff = std::abs(tau - ff[a]);
+      torque_sq[a] += diff * diff;
+      r.torque_peak[a] = std::max(r.torque_peak[a], diff);
+      if (diff > step_peak) {
+        step_peak = diff;
+        step_peak_joint = a;
+      }
+    }
+    if (step_peak > r.torque_peak_all) {
+      r.torque_peak_all = step_peak;
+      r.torque_peak_joint = step_peak_joint;
+      r.torque_peak_t = t;
+    }
+    if (saturated) ++r.saturated_steps;
+
+    mj_step2(m, d);  // constraint forces at t, then the state of t + dt
+
+    // Contact forces against the plan's at the sample times (efc_force now solves the state of t).
+    if (std::abs(t - sa.t) < 0.5 * o.timestep) {
+      PhysicsTraceSample ts;
+      ts.t = t;
+      ts.pose = sim_pose;
+      ts.plan_pose = pose3(k);
+      ts.force.assign(nf, Vec2::Zero());
+      ts.plan_force = sample_force[k];
+      for (int i = 0; i < d->ncon; ++i) {
+        const mjContact& con = d->contact[i];
+        for (int j = 0; j < nf; ++j) {
+          const bool tip_first = con.geom1 == tip_geom[j] && con.geom2 == object_geom_id;
+          const bool tip_second = con.geom2 == tip_geom[j] && con.geom1 == object_geom_id;
+          if (!tip_first && !tip_second) continue;
+          mjtNum local[6];
+          mj_contactForce(m, d, i, local);
+          Vec2 world = Vec2::Zero();
+          for (int row = 0; row < 3; ++row) world += local[row] * Vec2(con.frame[3 * row], con.frame[3 * row + 1]);
+          // The force acts on geom2 along the frame's normal (geom1 -> geom2), on geom1 opposite.
+          ts.force[j] += tip_first ? world : Vec2(-world);
+        }
+      }
+      for (std::size_t pi = 0; pi < periods.size(); ++pi) {
+        HoldingPeriod& hp = periods[pi];
+        const int j = hp.finger;
+        if (!sample_holds[k][j] || t + kTimeEps < hp.t_start || t + kTimeEps >= hp.t_end) continue;
+        if (t < hp.t_start + kForceSettleTimeconsts * o.contact_timeconst) continue;
+        const double e = (ts.force[j] - sample_force[k][j]).norm();
+        PhysicsContact& pc = r.contacts[pi];
+        pc.force_max_error = std::max(pc.force_max_error, e);
+        ++pc.force_samples;
+        hp.force_sq += e * e;
+        hp.plan_force_sq += sample_force[k][j].squaredNorm();
+      }
+      r.trace.push_back(std::move(ts));
+    }
+
+    // Warnings: a bad acceleration resets mjData, so the run stops at the first fatal one.
+    for (int i = 0; i < mjNWARNING; ++i)
+      if (warning_fatal(i) && d->warning[i].number > 0 && r.stopped.empty())
+        r.stopped = std::string("MuJoCo warning ") + warning_name(i) + " at t = " + fmt("%.4g", t) + " s" +
+                    (first_warning.empty() ? "" : " (" + first_warning + ")");
+    if (!r.stopped.empty()) break;
+  }
+
+  for (int i = 0; i < mjNWARNING; ++i)
+    if (d->warning[i].number > 0) r.warnings.push_back({warning_name(i), d->warning[i].number, warning_fatal(i)});
+  const double total_steps = static_cast<double>(std::max<long>(steps, 1));
+  r.torque_rms = (torque_sq / total_steps).cwiseSqrt();
+  r.torque_rms_all = std::sqrt(torque_sq.sum() / (total_steps * std::max(nj, 1)));
+  for (std::size_t pi = 0; pi < periods.size(); ++pi) {
+    PhysicsContact& x = r.contacts[pi];
+    if (x.force_samples == 0) continue;
+    x.force_rms_error = std::sqrt(periods[pi].force_sq / x.force_samples);
+    x.plan_force_rms = std::sqrt(periods[pi].plan_force_sq / x.force_samples);
+  }
+
+  // Verdict.
+  if (!r.stopped.empty()) r.failures.push_back("run stopped: " + r.stopped);
+  if (r.final_position_error > r.position_tolerance)
+    r.failures.push_back("final position error " + mm(r.final_position_error) + " > tolerance " + mm(r.position_tolerance));
+  if (r.final_angle_error > r.angle_tolerance)
+    r.failures.push_back("final angle error " + deg(r.final_angle_error) + " > tolerance " + deg(r.angle_tolerance));
+  for (PhysicsContact& x : r.contacts) {
+    const std::string span = " (" + fmt("%.3g", x.t_start) + "-" + fmt("%.3g", x.t_end) + " s)";
+    x.slip_ok = x.max_slip <= r.slip_tolerance;
+    x.contact_ok = x.losses == 0;
+    if (!x.slip_ok)
+      r.failures.push_back(x.finger + " slips " + mm(x.max_slip) + span + " > threshold " + mm(r.slip_tolerance));
+    if (x.losses > 0)
+      r.failures.push_back(x.finger + " loses contact " + std::to_string(x.losses) + "x" + span + ", first at t = " +
+                           fmt("%.4g", x.first_loss_t) + " s, longest " + fmt("%.3g", x.longest_absence) + " s");
+  }
+  for (const PhysicsWarning& w : r.warnings)
+    if (w.fatal && r.stopped.find(w.name) == std::string::npos)
+      r.failures.push_back("MuJoCo warning " + w.name + " (" + std::to_string(w.count) + "x)");
+  r.wall_seconds = std::chrono::duration<double>(Clock::now() - wall0).count();
+  return r;
+}
+
+PhysicsModelTerms model_terms(const Plan& plan, int sample, const PhysicsOptions& o) {
+  const ModelSpec spec = model_spec(plan, o);
+  const Scene& scene = spec.task.scene;
+  if (sample < 0 || sample >= static_cast<int>(plan.samples.size())) throw PhysicsError("physics: no such sample");
+  ModelPtr model = load_mjcf(mjcf_text(plan, spec, o));
+  mjModel* m = model.get();
+  DataPtr data(mj_makeData(m));
+  mjData* d = data.get();
+  const PlanSample& s = plan.samples[sample];
+  const int nj = static_cast<int>(plan.joint_names.size());
+  std::vector<int> dadr(nj);
+  for (int a = 0; a < nj; ++a) {
+    const int j = mj_name2id(m, mjOBJ_JOINT, plan.joint_names[a].c_str());
+    if (j < 0) throw PhysicsError("physics: model has no joint " + plan.joint_names[a]);
+    d->qpos[m->jnt_qposadr[j]] = s.q[a];
+    d->qvel[m->jnt_dofadr[j]] = s.qd[a];
+    dadr[a] = m->jnt_dofadr[j];
+  }
+  const int obj = mj_name2id(m, mjOBJ_JOINT, "object/x");
+  d->qpos[m->jnt_qposadr[obj]] = s.pose.position.x();
+  d->qpos[m->jnt_qposadr[obj] + 1] = s.pose.position.y();
+  d->qpos[m->jnt_qposadr[obj] + 2] = s.pose.phi;
+  mj_forward(m, d);
+  std::vector<mjtNum> M(static_cast<std::size_t>(m->nv) * m->nv);
+  mj_fullM(m, M.data(), d->qM);
+  PhysicsModelTerms t;
+  t.M.resize(nj, nj);
+  t.bias.resize(nj);
+  for (int a = 0; a < nj; ++a) {
+    t.bias[a] = d->qfrc_bias[dadr[a]];
+    for (int b = 0; b < nj; ++b) t.M(a, b) = M[static_cast<std::size_t>(dadr[a]) * m->nv + dadr[b]];
+  }
+  const int nf = static_cast<int>(scene.fingers.size());
+  t.tips.resize(nf, 2);
+  for (int j = 0; j < nf; ++j) {
+    const int site = mj_name2id(m, mjOBJ_SITE, (scene.fingers[j].name + "/tip").c_str());
+    t.tips(j, 0) = d->site_xpos[3 * site];
+    t.tips(j, 1) = d->site_xpos[3 * site + 1];
+  }
+  const int body = mj_name2id(m, mjOBJ_BODY, "object");
+  t.object_mass = m->body_mass[body];
+  t.object_inertia = m->body_inertia[3 * body + 2];
+  return t;
+}
+
+nlohmann::json physics_report_to_json(const PhysicsReport& r) {
+  using nlohmann::json;
+  auto vec = [](const Eigen::VectorXd& v) {
+    json a = json::array();
+    for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
+    return a;
+  };
+  json j;
+  j["ok"] = r.ok();
+  j["failures"] = r.failures;
+  j["mujoco"] = r.mujoco_version;
+  j["timestep"] = r.timestep;
+  j["steps"] = r.steps;
+  j["duration"] = r.duration;
+  j["wall_seconds"] = r.wall_seconds;
+  j["object_length"] = r.object_length;
+  j["tip_radius"] = r.tip_radius;
+  j["tolerances"] = {{"position", r.position_tolerance},
+                     {"angle_deg", r.angle_tolerance * 180.0 / kPi},
+                     {"slip", r.slip_tolerance},
+                     {"contact_loss_time", r.contact_loss_time}};
+  j["gains"] = {{"tracking_frequency", r.tracking_frequency},
+                {"joint_names", r.joint_names},
+                {"kp", vec(r.kp)},
+                {"kd", vec(r.kd)}};
+  j["tracking_error"] = {{"max", r.max_tracking_error},
+                         {"joint", r.max_tracking_error_joint >= 0 ? r.joint_names[r.max_tracking_error_joint] : ""},
+                         {"t", r.max_tracking_error_t}};
+  j["pose_error"] = {
+      {"final", {{"position", r.final_position_error}, {"angle_deg", r.final_angle_error * 180.0 / kPi}}},
+      {"max",
+       {{"position", r.max_position_error},
+        {"position_t", r.max_position_error_t},
+        {"angle_deg", r.max_angle_error * 180.0 / kPi},
+        {"angle_t", r.max_angle_error_t}}},
+      {"final_pose", vec(r.final_pose)},
+      {"final_plan_pose", vec(r.final_plan_pose)}};
+  json contacts = json::array();
+  for (const PhysicsContact& c : r.contacts)
+    contacts.push_back({{"finger", c.finger},
+                        {"t_start", c.t_start},
+                        {"t_end", c.t_end},
+                        {"contact", {c.contact.x(), c.contact.y()}},
+                        {"max_slip", c.max_slip},
+                        {"final_slip", c.final_slip},
+                        {"max_offset", c.max_offset},
+                        {"max_penetration", c.max_penetration},
+                        {"max_penetration_t", c.max_penetration_t},
+                        {"rolling_bound", c.rolling_bound},
+                        {"losses", c.losses},
+                        {"longest_absence", c.longest_absence},
+                        {"first_loss_t", c.first_loss_t},
+                        {"force_rms_error", c.force_rms_error},
+                        {"force_max_error", c.force_max_error},
+                        {"plan_force_rms", c.plan_force_rms},
+                        {"force_samples", c.force_samples},
+                        {"slip_ok", c.slip_ok},
+                        {"contact_ok", c.contact_ok}});
+  j["contacts"] = contacts;
+  j["torque_difference"] = {{"peak", r.torque_peak_all},
+                            {"peak_joint", r.torque_peak_joint >= 0 ? r.joint_names[r.torque_peak_joint] : ""},
+                            {"peak_t", r.torque_peak_t},
+                            {"rms", r.torque_rms_all},
+                            {"per_joint_peak", vec(r.torque_peak)},
+                            {"per_joint_rms", vec(r.torque_rms)},
+                            {"saturated_steps", r.saturated_steps}};
+  json warnings = json::array();
+  for (const PhysicsWarning& w : r.warnings) warnings.push_back({{"name", w.name}, {"count", w.count}, {"fatal", w.fatal}});
+  j["warnings"] = warnings;
+  if (!r.stopped.empty()) j["stopped"] = r.stopped;
+  io::check_finite(j);
+  return j;
+}
+
+std::string format_physics_report(const PhysicsReport& r) {
+  std::ostringstream o;
+  o << "physics: MuJoCo " << r.mujoco_version << ", timestep " << fmt("%.3g", r.timestep * 1e3) << " ms, "
+    << r.steps << " steps over " << fmt("%.4g", r.duration) << " s, " << fmt("%.3g", r.wall_seconds) << " s wall\n";
+  o << "  object pose error  final " << mm(r.final_position_error) << ", " << deg(r.final_angle_error)
+    << "  (tolerance " << mm(r.position_tolerance) << ", " << deg(r.angle_tolerance) << ")\n";
+  o << "                     max   " << mm(r.max_position_error) << " at t = " << fmt("%.3g", r.max_position_error_t)
+    << " s, " << deg(r.max_angle_error) << " at t = " << fmt("%.3g", r.max_angle_error_t) << " s\n";
+  o << "  contact  finger  t [s]          slip max (final)     threshold  losses  rolling  "
+       "penetration  force err rms / plan rms\n";
+  for (const PhysicsContact& c : r.contacts) {
+    char line[256];
+    std::snprintf(line, sizeof line, "           %-6s  %5.3g - %-5.3g  %9s (%9s)  %9s  %6d  %8s  %11s  %.3g / %.3g N%s\n",
+                  c.finger.c_str(), c.t_start, c.t_end, mm(c.max_slip).c_str(), mm(c.final_slip).c_str(),
+                  mm(r.slip_tolerance).c_str(), c.losses, mm(c.rolling_bound).c_str(), mm(c.max_penetration).c_str(),
+                  c.force_rms_error, c.plan_force_rms, c.slip_ok && c.contact_ok ? "" : "  FAIL");
+    o << line;
+  }
+  o << "  joint tracking  max |q - q_plan| " << fmt("%.3g", r.max_tracking_error) << " rad";
+  if (r.max_tracking_error_joint >= 0)
+    o << " (" << r.joint_names[r.max_tracking_error_joint] << ", t = " << fmt("%.3g", r.max_tracking_error_t) << " s)";
+  o << ", gains w = " << fmt("%.3g", r.tracking_frequency) << " rad/s\n";
+  o << "  torque - feedforward  peak " << fmt("%.3g", r.torque_peak_all) << " N m";
+  if (r.torque_peak_joint >= 0) o << " (" << r.joint_names[r.torque_peak_joint] << ", t = " << fmt("%.3g", r.torque_peak_t) << " s)";
+  o << ", rms " << fmt("%.3g", r.torque_rms_all) << " N m";
+  if (r.saturated_steps > 0) o << ", " << r.saturated_steps << " steps at a torque limit";
+  o << "\n  warnings: ";
+  if (r.warnings.empty()) o << "none";
+  for (std::size_t i = 0; i < r.warnings.size(); ++i)
+    o << (i ? ", " : "") << r.warnings[i].name << " x" << r.warnings[i].count;
+  o << "\n";
+  if (r.ok()) o << "physics: passed, the object ends within tolerance of the planned pose\n";
+  else
+    for (const std::string& f : r.failures) o << "physics: FAIL " << f << "\n";
+  return o.str();
+}
+
+}  // namespace regrasp::planner

@@ -1,0 +1,237 @@
+// Physics replay of a plan in MuJoCo (`regrasp replay PLAN.json --physics`): an independent
+// check that the plan's joint torques, applied to a simulated hand whose fingertips touch the
+// object through soft frictional contacts, carry the object along the planned motion.
+//
+// Nothing of the plan's own model is reused beyond the embedded task (io::parse_task): the hand
+// and the object are rebuilt as an MJCF model and MuJoCo integrates them.
+//
+// The model (build_mjcf; planar plans only, the plane is x-y, MuJoCo's gravity is the task's
+// [gx, gy, 0]):
+//   object  one body at its mass centre on slide-x, slide-y and hinge-z joints (qpos = the plan's
+//           [x, y, phi]), explicit <inertial> with the task's mass and inertia (diaginertia
+//           I I I: only the z entry acts in the plane). Collision shape: box and polygon ->
+//           extruded convex mesh, circle -> sphere (identical to a cylinder in the plane), each
+//           inset by the fingertip radius (below), so that a fingertip sphere centred on the
+//           plan's contact point touches it with zero penetration.
+//   fingers one body per link on a hinge-z joint, base at `base` rotated by `base_angle`, link
+//           frame along x (MODEL.md: q1 from the base x axis, q2 relative to link 1), explicit
+//           <inertial> at com * length with the link's mass and inertia (diaginertia I I I),
+//           capsule links (visual only: they collide with nothing), a sphere fingertip of radius
+//           rho centred on the fingertip point, one motor per joint (gear 1; ctrlrange = the
+//           task's torque limits when it has them).
+//   contacts only fingertip-object pairs ever touch: every geom has contype = conaffinity = 0
+//           except the object (conaffinity 1) and the fingertip of a finger that holds the object
+//           in the current phase (contype 1, switched at the plan's events); fingertips never
+//           touch each other, links never touch anything. Elliptic friction cones, condim 3,
+//           the task's friction coefficient on both geoms, solref / solimp / impratio below.
+//
+// The run (simulate_plan): the state starts at the first sample (object velocity from the
+// first three sample poses), then every step applies
+//   tau = tau_ff(t) + Kp (q_plan(t) - q) + Kd (qd_plan(t) - qd)   (clamped to torque limits)
+// with q_plan, qd_plan a cubic Hermite interpolation of the samples' q, qd and tau_ff the samples'
+// tau, linear in time between two samples of the same phase; between two samples on either side
+// of an event each side keeps the torque of its own sample, because every holding finger's force
+// jumps when the grasp changes (so a regrasping finger does not push before it holds, nor a
+// releasing one let go early). Kp = w^2 M_ii, Kd = 2 zeta w M_ii per joint, M_ii the joint's
+// diagonal of the hand's inertia at the first sample: every joint tracks like a critically damped
+// oscillator of natural frequency w (default 20 rad/s, ~3 Hz). Why that value: the feedforward is
+// the plan's exact inverse dynamics, so the PD only corrects deviations (on the example plan the
+// joints stay within ~3e-4 rad of the plan); a stiffer PD fights the contacts instead: a finite
+// fingertip rolls by rho d_theta where the plan's point does not move, and the PD turns that
+// mismatch into torques that grow with w (on the example plan the applied-minus-feedforward peak
+// is 0.6 / 1.0 / 1.8 / 3.3 N m at w = 10 / 20 / 40 / 80 rad/s); and w dt = 0.01 is far inside the explicit integrator's
+// stability limit. A grasp whose large internal force is only stable under a much stiffer servo
+// (compression between two contacts a distance d apart acts as a negative stiffness ~ |f_I| / d,
+// which MODEL.md's G leaves out) fails here; tracking_frequency makes that explorable.
+//
+// Reported (PhysicsReport): object pose error against the plan (max over the run, final at the
+// last sample), per holding period the fingertip's slip (tangential displacement of the fingertip
+// point in the object frame since the period started), contact losses (holding fingertip without
+// a MuJoCo contact for longer than contact_loss_time), the contact force against the plan's,
+// applied minus feedforward torque (peak, RMS), MuJoCo's warnings. The check fails (ok() false)
+// when the final pose is farther from the plan's than the tolerance, a slip exceeds its threshold,
+// a contact is lost, MuJoCo warns about the integration (inertia, bad qpos / qvel / qacc / ctrl,
+// full contact or constraint buffers), or the run stops early.
+#pragma once
+
+#include "core/plan.hpp"
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace regrasp::planner {
+
+// The plan cannot be simulated (spatial plan, invalid geometry, MuJoCo refused the model).
+struct PhysicsError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct PhysicsOptions {
+  // Integration. 0.5 ms: the contact time constant (below) spans 8 steps, well above MuJoCo's
+  // minimum of 2, and one sample interval of a 100 Hz plan spans 20 steps; halving it changes the
+  // reported figures by a small fraction of the tolerances (tests/planner/test_physics.cpp).
+  double timestep = 5e-4;  // s
+
+  // Joint tracking (PD about the planned path, on top of the plan's feedforward torque).
+  double tracking_frequency = 20.0;  // rad/s: w
+  double tracking_damping = 1.0;     // zeta
+
+  // Contact softness (MuJoCo solref = (timeconst, dampratio), solimp = (dmin, dmax, width)).
+  // timeconst 4 ms, critically damped: a contact settles within ~10 ms, and the penetration that
+  // carries the plan's forces stays in the tens of micrometres. solimp (0.95, 0.99, width): the
+  // constraint is 95 % hard at first touch and 99 % once penetrated by `width` (a fraction of the
+  // object length below). impratio 10 makes the friction dimensions ten times harder than the
+  // normal one, which keeps the creep of a sticking contact (friction in MuJoCo is a stiff
+  // damper, not a spring) small: on the example plan the slips are 0.4-0.8 mm, about the rolling
+  // bound, against 0.3-1.4 mm with impratio 1.
+  double contact_timeconst = 0.004;  // s
+  double contact_dampratio = 1.0;
+  double solimp_dmin = 0.95;
+  double solimp_dmax = 0.99;
+  double solimp_width = 1e-3;  // fraction of the object length
+  double impratio = 10.0;
+
+  // Fingertip sphere radius, as a fraction of the object length: small, because a ball of radius
+  // rho that turns by d_theta relative to the object rolls (or slips) by rho d_theta, an effect the
+  // plan's point fingertips do not have (on the example plan the object's final error is
+  // proportional to rho: 0.62 / 1.19 / 2.32 / 9.29 mm at rho = 0.05 / 0.1 / 0.2 / 0.8 % of L).
+  // Reported per contact as rolling_bound. 0.1 %: the rolling costs about 5 % of the position
+  // tolerance, and the holding penetration (tens of micrometres) stays a small fraction of the
+  // ball, so contact normals come from the ball's surface rather than from a deep-penetration
+  // estimate.
+  double tip_radius = 1e-3;
+
+  // Judging. The object length L is the largest dimension of the object's shape (box: max(w, h);
+  // polygon: the larger side of its bounding box; circle: the diameter).
+  double angle_tolerance_deg = 2.0;  // final angle error
+  double position_tolerance = 0.02;  // final position error, fraction of L
+  // Slip threshold, fraction of L. Soft contacts creep, so zero is no threshold; half the
+  // position tolerance: a slip s at one contact displaces the object by up to s.
+  double slip_tolerance = 0.01;
+  // A holding fingertip without a MuJoCo contact for longer than this counts as a contact loss
+  // (a few contact time constants: a regrasping fingertip arrives with zero penetration and
+  // needs a few steps to build it up).
+  double contact_loss_time = 0.01;  // s
+};
+
+// One period during which a finger holds the object at one body-fixed point (consecutive phases
+// that keep the finger and its contact are one period).
+struct PhysicsContact {
+  std::string finger;
+  double t_start = 0.0, t_end = 0.0;
+  Eigen::Vector2d contact = Eigen::Vector2d::Zero();  // planned body-fixed point (O frame)
+  double max_slip = 0.0;     // m: max |tangential displacement| of the fingertip in O since t_start
+  double final_slip = 0.0;   // m: the same at t_end (signed, along the CCW tangent)
+  double max_offset = 0.0;   // m: max |tangential distance| of the fingertip from `contact`
+  // m: deepest MuJoCo contact, i.e. how far the fingertip's centre gets below the object's surface
+  // (the plan puts it on the surface). Holding contacts penetrate by tens of micrometres; a
+  // fingertip that regrasps where the object's pose error has moved the surface towards it
+  // arrives deeper, and the contact then pushes the object out (as a real fingertip would have,
+  // on touching it earlier).
+  double max_penetration = 0.0;
+  double max_penetration_t = 0.0;
+  double rolling_bound = 0.0;     // m: rho * max |rotation of the last link relative to the object|
+  int losses = 0;                 // absences longer than contact_loss_time
+  double longest_absence = 0.0;   // s: longest run of steps without a MuJoCo contact
+  double first_loss_t = -1.0;     // s: time the first loss began (-1: none)
+  // N: RMS |f_MuJoCo - f_plan| at the sample times of the period, from 2.5 contact time
+  // constants after its start (a contact starts with zero penetration and builds its force)
+  double force_rms_error = 0.0;
+  double force_max_error = 0.0;   // N
+  double plan_force_rms = 0.0;    // N: RMS |f_plan| at those samples (scale for the two above)
+  int force_samples = 0;
+  bool slip_ok = true;
+  bool contact_ok = true;   // no loss
+};
+
+struct PhysicsWarning {
+  std::string name;  // MuJoCo's mjtWarning, e.g. "BADQACC"
+  int count = 0;
+  bool fatal = false;
+};
+
+// The state at one plan sample time (the step nearest to it).
+struct PhysicsTraceSample {
+  double t = 0.0;
+  Eigen::Vector3d pose = Eigen::Vector3d::Zero();       // simulated [x, y, phi]
+  Eigen::Vector3d plan_pose = Eigen::Vector3d::Zero();  // planned
+  // Per finger in hand order: MuJoCo's contact force on the object (zero when not touching) and
+  // the plan's (zero when not holding).
+  std::vector<Eigen::Vector2d> force, plan_force;
+};
+
+struct PhysicsReport {
+  std::string mujoco_version;
+  double timestep = 0.0;
+  long steps = 0;
+  double duration = 0.0;       // s of simulated time (the plan's span)
+  double wall_seconds = 0.0;   // model construction and simulation
+  double object_length = 0.0;  // m: L
+  double tip_radius = 0.0;     // m: rho
+  double position_tolerance = 0.0;  // m
+  double angle_tolerance = 0.0;     // rad
+  double slip_tolerance = 0.0;      // m
+  double contact_loss_time = 0.0;   // s
+  std::vector<std::string> joint_names;
+  double tracking_frequency = 0.0;  // rad/s
+  Eigen::VectorXd kp, kd;  // N m / rad, N m s / rad, joint_names order
+  double max_tracking_error = 0.0;  // rad: max |q - q_plan| over joints and steps
+  int max_tracking_error_joint = -1;
+  double max_tracking_error_t = 0.0;
+
+  // Object pose error against the plan (position: |p - p_plan|, angle: |phi - phi_plan|).
+  double final_position_error = 0.0, final_angle_error = 0.0;
+  double max_position_error = 0.0, max_angle_error = 0.0;
+  double max_position_error_t = 0.0, max_angle_error_t = 0.0;
+  Eigen::Vector3d final_pose = Eigen::Vector3d::Zero();       // simulated [x, y, phi]
+  Eigen::Vector3d final_plan_pose = Eigen::Vector3d::Zero();  // planned
+
+  std::vector<PhysicsContact> contacts;
+
+  // Applied torque minus the plan's feedforward (per joint and over all joints and steps).
+  Eigen::VectorXd torque_peak, torque_rms;
+  double torque_peak_all = 0.0, torque_rms_all = 0.0;
+  int torque_peak_joint = -1;
+  double torque_peak_t = 0.0;
+  long saturated_steps = 0;  // steps with at least one joint at its torque limit
+
+  std::vector<PhysicsTraceSample> trace;  // one per plan sample reached
+
+  std::vector<PhysicsWarning> warnings;  // only those that occurred
+  std::string stopped;                   // why the run ended early (empty: it did not)
+  std::vector<std::string> failures;     // one line per failed criterion
+
+  bool ok() const { return failures.empty(); }
+};
+
+// The MJCF document of the plan's hand and object (planar plans; throws PhysicsError otherwise,
+// io::InputError with the path prefixed "task" for an invalid embedded task).
+std::string build_mjcf(const Plan& plan, const PhysicsOptions& options = {});
+
+// Simulates the plan (see the file comment). Throws as build_mjcf.
+PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& options = {});
+
+// MuJoCo's view of the model at sample k's state (q, qd of the hand; the object at the sample's
+// pose, at rest), for cross-checks against the task's model: the joint-space inertia of the hand
+// and its bias forces (gravity + Coriolis, eq. 2's h_H + g_H), both in joint_names order, and the
+// fingertip points (one row per finger in hand order).
+struct PhysicsModelTerms {
+  Eigen::MatrixXd M;         // joints x joints
+  Eigen::VectorXd bias;      // joints
+  Eigen::MatrixXd tips;      // fingers x 2
+  double object_mass = 0.0;  // MuJoCo's body mass and z inertia of the object
+  double object_inertia = 0.0;
+};
+PhysicsModelTerms model_terms(const Plan& plan, int sample, const PhysicsOptions& options = {});
+
+// {ok, failures, mujoco, timestep, ..., pose_error, contacts, torque, warnings} (finite numbers).
+nlohmann::json physics_report_to_json(const PhysicsReport& report);
+
+// A few lines: model and run, pose error, one line per contact period, torques, warnings, verdict.
+std::string format_physics_report(const PhysicsReport& report);
+
+}  // namespace regrasp::planner

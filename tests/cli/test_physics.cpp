@@ -1,0 +1,201 @@
+// `regrasp replay PLAN --physics`: the MuJoCo physics check through the command line.
+//
+// The example plan passes (exit 0, summary, JSON report with a "physics" member next to the
+// verification's, the MJCF written); the same plan with its feedforward torques zeroed or its
+// friction halved fails (exit 1, "fails the physics check"); flags are checked; spatial plans get
+// one line; the baton twirl, planned here when the planner can plan it, is replayed and its
+// verdict reported.
+#include "cli/cli_runner.hpp"
+#include "core/io/json_reader.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+
+namespace fs = std::filesystem;
+using regrasp::io::Json;
+using regrasp::test::CommandResult;
+using regrasp::test::read_text;
+using regrasp::test::run_regrasp;
+using regrasp::test::ScratchDir;
+
+namespace {
+
+const std::string kFixture = std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json";
+const std::string kBatonTask = std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json";
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+Json fixture_doc() { return regrasp::io::read_file_strict(kFixture); }
+
+std::string write_plan(const Json& doc, const ScratchDir& dir, const std::string& name) {
+  const std::string f = dir.file(name);
+  std::ofstream(f) << doc.dump(1);
+  return f;
+}
+
+}  // namespace
+
+TEST(PhysicsCli, ExamplePlanPassesWithReportAndModel) {
+  ScratchDir dir;
+  const std::string report = dir.file("report.json"), mjcf = dir.file("model.xml");
+  const CommandResult r =
+      run_regrasp("replay " + q(kFixture) + " --physics --report " + q(report) + " --mjcf " + q(mjcf));
+  std::cout << r.out;
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("verify: passed"), std::string::npos);
+  EXPECT_NE(r.out.find("physics: passed"), std::string::npos);
+  EXPECT_NE(r.out.find("timestep 0.5 ms"), std::string::npos);
+  // The verification comes first.
+  EXPECT_LT(r.out.find("verify: passed"), r.out.find("physics: MuJoCo"));
+
+  const Json doc = regrasp::io::read_file_strict(report);
+  EXPECT_TRUE(doc.at("ok").get<bool>());  // the verification report, unchanged
+  EXPECT_TRUE(doc.at("checks").is_array());
+  const Json& p = doc.at("physics");
+  EXPECT_TRUE(p.at("ok").get<bool>());
+  EXPECT_TRUE(p.at("failures").empty());
+  EXPECT_EQ(p.at("timestep").get<double>(), 5e-4);
+  EXPECT_EQ(p.at("contacts").size(), 3u);
+  EXPECT_LE(p.at("pose_error").at("final").at("position").get<double>(), p.at("tolerances").at("position").get<double>());
+  EXPECT_LE(p.at("pose_error").at("final").at("angle_deg").get<double>(), 2.0);
+  EXPECT_TRUE(p.at("warnings").empty());
+
+  const std::string xml = read_text(mjcf);
+  EXPECT_EQ(xml.rfind("<mujoco", 0), 0u);
+  EXPECT_NE(xml.find("<compiler angle=\"radian\""), std::string::npos);
+  EXPECT_NE(xml.find("cone=\"elliptic\""), std::string::npos);
+  EXPECT_NE(xml.find("</mujoco>"), std::string::npos);
+}
+
+// The model alone, without simulating.
+TEST(PhysicsCli, MjcfWithoutPhysics) {
+  ScratchDir dir;
+  const std::string mjcf = dir.file("model.xml");
+  const CommandResult r = run_regrasp("replay " + q(kFixture) + " --no-verify --mjcf " + q(mjcf));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.find("physics:"), std::string::npos);
+  EXPECT_NE(read_text(mjcf).find("<motor name=\"f3/q2\""), std::string::npos);
+}
+
+// Without the feedforward torques the object falls: exit 1, and the report says why.
+TEST(PhysicsCli, ZeroedFeedforwardFails) {
+  ScratchDir dir;
+  Json doc = fixture_doc();
+  for (Json& s : doc["samples"])
+    for (Json& v : s["tau"]) v = 0.0;
+  const std::string plan = write_plan(doc, dir, "zero_tau.json"), report = dir.file("report.json");
+  const CommandResult r = run_regrasp("replay " + q(plan) + " --no-verify --physics --report " + q(report));
+  std::cout << r.out;
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("fails the physics check: final position error"), std::string::npos) << r.err;
+  const Json rep = regrasp::io::read_file_strict(report);
+  EXPECT_FALSE(rep.contains("checks"));  // --no-verify: the physics report alone
+  EXPECT_FALSE(rep.at("physics").at("ok").get<bool>());
+  EXPECT_FALSE(rep.at("physics").at("failures").empty());
+}
+
+// Friction halved (0.8 -> 0.4) below what the plan's forces need (0.64): the contacts slip. The
+// verification fails too (the forces leave the halved cones); both are named.
+TEST(PhysicsCli, HalvedFrictionFails) {
+  ScratchDir dir;
+  Json doc = fixture_doc();
+  doc["task"]["object"]["friction"] = 0.4;
+  const std::string plan = write_plan(doc, dir, "low_mu.json");
+  const CommandResult r = run_regrasp("replay " + q(plan) + " --physics");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("plan violates friction_cone"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("fails the physics check"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find(" slips "), std::string::npos);
+}
+
+// A tolerance is a flag: the example plan's final error (about 1.2 mm, 0.08 deg) fails 0.01 deg.
+TEST(PhysicsCli, ToleranceFlags) {
+  const CommandResult tight = run_regrasp("replay " + q(kFixture) + " --physics --angle-tol 0.01");
+  EXPECT_EQ(tight.code, 1);
+  EXPECT_NE(tight.err.find("final angle error"), std::string::npos) << tight.err;
+  const CommandResult loose = run_regrasp("replay " + q(kFixture) + " --physics --position-tol 0.05 --slip-tol 0.02");
+  EXPECT_EQ(loose.code, 0) << loose.err;
+  EXPECT_NE(loose.out.find("tolerance 60 mm"), std::string::npos) << loose.out;
+  // Physics tolerances need --physics; non-positive values are refused.
+  EXPECT_NE(run_regrasp("replay " + q(kFixture) + " --angle-tol 1").code, 0);
+  EXPECT_NE(run_regrasp("replay " + q(kFixture) + " --physics --angle-tol 0").code, 0);
+  EXPECT_NE(run_regrasp("replay " + q(kFixture) + " --physics --timestep -1").code, 0);
+  // The verification report alone still needs the verification.
+  ScratchDir dir;
+  EXPECT_NE(run_regrasp("replay " + q(kFixture) + " --no-verify --report " + q(dir.file("r.json"))).code, 0);
+}
+
+TEST(PhysicsCli, TimestepFlagIsUsed) {
+  const CommandResult r = run_regrasp("replay " + q(kFixture) + " --no-verify --physics --timestep 0.00025");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("timestep 0.25 ms, 8000 steps"), std::string::npos) << r.out;
+}
+
+// A valid spatial plan (arbitrary numbers, as in the viewer test) loads; physics refuses it.
+TEST(PhysicsCli, SpatialPlanIsRefusedInOneLine) {
+  ScratchDir dir;
+  Json finger = {{"name", "a"},
+                 {"base", {{"position", {0.3, 0.0, 0.0}}, {"quaternion", {1.0, 0.0, 0.0, 0.0}}}},
+                 {"joints", Json::array({{{"origin", {0, 0, 0.1}}, {"axis", {0, 0, 1}}},
+                                         {{"origin", {0, 0, 0.1}}, {"axis", {0, 1, 0}}},
+                                         {{"origin", {0.5, 0, 0}}, {"axis", {0, 1, 0}}}})},
+                 {"tip", {0.5, 0.0, 0.0}}};
+  Json other = finger;
+  other["name"] = "b";
+  other["base"]["position"] = {-0.3, 0.0, 0.0};
+  Json task = {{"dimension", 3},
+               {"hand", {{"fingers", {finger, other}}}},
+               {"object", {{"mass", 1.0}, {"inertia", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}},
+                           {"shape", {{"type", "box"}, {"size", {0.2, 0.3, 0.4}}}}, {"friction", 0.5}}}};
+  Json samples = Json::array();
+  for (int k = 0; k <= 2; ++k)
+    samples.push_back({{"t", 0.1 * k},
+                       {"pose", {{"position", {0.0, 0.0, 0.8}}, {"quaternion", {1.0, 0.0, 0.0, 0.0}}}},
+                       {"q", {0.0, -0.5, 1.0, 3.0, -0.5, 1.0}},
+                       {"qd", std::vector<double>(6, 0.0)},
+                       {"qdd", std::vector<double>(6, 0.0)},
+                       {"tau", std::vector<double>(6, 0.5)},
+                       {"contact_forces", {{{"finger", "a"}, {"force", {-1.0, 0.2, 2.0}}},
+                                           {{"finger", "b"}, {"force", {1.0, 0.0, 2.0}}}}},
+                       {"mu_T", 0.1}});
+  Json plan = {{"format", "regrasp-plan/1"},
+               {"task", task},
+               {"joint_names", {"a/q1", "a/q2", "a/q3", "b/q1", "b/q2", "b/q3"}},
+               {"events", Json::array()},
+               {"phases", {{{"t_start", 0.0}, {"t_end", 0.2}, {"fingers", {"a", "b"}},
+                            {"contacts", {{0.1, 0.0, 0.0}, {-0.1, 0.0, 0.0}}},
+                            {"weights", {1, 1, 1, 1, 1, 1}}}}},
+               {"samples", samples},
+               {"summary", {{"min_mu_T", 0.1}, {"mean_mu_T", 0.1}, {"planning_seconds", 0.0}}}};
+  const std::string file = write_plan(plan, dir, "spatial.json");
+  const CommandResult r = run_regrasp("replay " + q(file) + " --no-verify --physics");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "regrasp: " + file + ": physics replay supports planar plans only\n");
+  EXPECT_NE(r.out.find("physics: physics replay supports planar plans only"), std::string::npos) << r.out;
+}
+
+// The baton twirl, when the planner plans it. Its verdict is printed and must agree with the exit
+// code and the report; the run itself must be clean (no MuJoCo warning, not stopped). Whether it
+// passes is the plan's property, not this test's: see the physics summary in the output.
+TEST(PhysicsCli, BatonPlanIsReplayed) {
+  ScratchDir dir;
+  const std::string plan = dir.file("baton.plan.json"), report = dir.file("report.json");
+  const CommandResult p = run_regrasp("plan " + q(kBatonTask) + " -o " + q(plan));
+  if (p.code != 0 || !fs::exists(plan)) GTEST_SKIP() << "the baton twirl does not plan: " << p.err;
+  const CommandResult r = run_regrasp("replay " + q(plan) + " --physics --report " + q(report));
+  std::cout << r.out << r.err;
+  const Json rep = regrasp::io::read_file_strict(report);
+  const Json& ph = rep.at("physics");
+  EXPECT_TRUE(ph.at("warnings").empty());
+  EXPECT_FALSE(ph.contains("stopped"));
+  EXPECT_EQ(ph.at("steps").get<long>(), 6000);
+  EXPECT_LT(ph.at("wall_seconds").get<double>(), 2.0);  // a 3 s plan
+  const bool ok = rep.at("ok").get<bool>() && ph.at("ok").get<bool>();
+  EXPECT_EQ(r.code, ok ? 0 : 1);
+  if (!ph.at("ok").get<bool>()) EXPECT_NE(r.err.find("fails the physics check"), std::string::npos);
+}

@@ -1,0 +1,222 @@
+// The MuJoCo physics replay (planner/physics.hpp).
+//
+// The model matches the task (inertia, bias forces and fingertips at a sample against the core's
+// model and the plan's own torques); the example plan passes the physics check; the check can
+// fail (feedforward torques zeroed, friction halved below what the plan's forces need); halving the
+// timestep changes the figures by a small fraction of the tolerances; spatial plans are refused.
+#include "core/io/plan_io.hpp"
+#include "core/io/scene_io.hpp"
+#include "core/kinematics.hpp"
+#include "planner/physics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <string>
+#include <utility>
+
+using namespace regrasp;
+using namespace regrasp::planner;
+using regrasp::io::Json;
+
+namespace {
+
+const std::string kFixture = std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json";
+
+const Plan& fixture() {
+  static const Plan p = io::read_plan_file(kFixture);
+  return p;
+}
+
+const PhysicsReport& fixture_report() {
+  static const PhysicsReport r = simulate_plan(fixture());
+  return r;
+}
+
+// Largest |f_t| / f_n over the plan's contact forces: the friction coefficient the plan needs.
+double needed_friction(const Plan& plan) {
+  double worst = 0.0;
+  for (const PlanSample& s : plan.samples)
+    for (const PlanContactForce& c : s.contact_forces) {
+      const Eigen::Vector2d n = c.normal->head<2>(), f = c.force.head<2>();
+      const double fn = f.dot(n), ft = std::abs(f.x() * n.y() - f.y() * n.x());
+      worst = std::max(worst, ft / fn);
+    }
+  return worst;
+}
+
+}  // namespace
+
+// MuJoCo's joint-space inertia, bias forces and fingertips equal the core's (MODEL.md's link
+// model) at every sample, and a free finger's plan torque is MuJoCo's inverse dynamics
+// M qdd + bias: the MJCF carries the task's masses, inertias, com and gravity exactly.
+TEST(Physics, ModelMatchesTheTask) {
+  const Plan& plan = fixture();
+  const Task task = io::parse_task(plan.task);
+  const Scene& scene = task.scene;
+  double worst_m = 0.0, worst_g = 0.0, worst_tip = 0.0, worst_tau = 0.0;
+  for (int k = 0; k < static_cast<int>(plan.samples.size()); k += 5) {
+    const PlanSample& s = plan.samples[k];
+    const PhysicsModelTerms t = model_terms(plan, k);
+    EXPECT_DOUBLE_EQ(t.object_mass, scene.object.mass);
+    EXPECT_DOUBLE_EQ(t.object_inertia, scene.object.inertia_planar);
+    for (int j = 0; j < static_cast<int>(scene.fingers.size()); ++j) {
+      const Finger& f = scene.fingers[j];
+      const FingerVec q(s.q[2 * j], s.q[2 * j + 1], 0.0), qd(s.qd[2 * j], s.qd[2 * j + 1], 0.0);
+      FingerKinematics fk;
+      forward_kinematics(f, q, fk);
+      const FingerMat M = finger_inertia(f, fk);
+      const FingerVec g = finger_gravity(f, fk, scene.gravity) + finger_coriolis(f, q, qd);
+      worst_tip = std::max(worst_tip, (t.tips.row(j).transpose() - fk.tip.head<2>()).norm());
+      worst_m = std::max(worst_m, (t.M.block<2, 2>(2 * j, 2 * j) - M.topLeftCorner<2, 2>()).cwiseAbs().maxCoeff());
+      worst_g = std::max(worst_g, (t.bias.segment<2>(2 * j) - g.head<2>()).cwiseAbs().maxCoeff());
+      bool holds = false;
+      for (const PlanContactForce& c : s.contact_forces) holds = holds || c.finger == f.name;
+      if (!holds) {
+        const Eigen::Vector2d tau = t.M.block<2, 2>(2 * j, 2 * j) * s.qdd.segment<2>(2 * j) + t.bias.segment<2>(2 * j);
+        worst_tau = std::max(worst_tau, (tau - s.tau.segment<2>(2 * j)).cwiseAbs().maxCoeff());
+      }
+    }
+    // Fingers are independent chains: no inertia coupling between them.
+    for (int a = 0; a < t.M.rows(); ++a)
+      for (int b = 0; b < t.M.cols(); ++b)
+        if (a / 2 != b / 2) EXPECT_EQ(t.M(a, b), 0.0);
+  }
+  std::cout << "MuJoCo vs core: inertia " << worst_m << ", bias " << worst_g << ", tips " << worst_tip
+            << " m, free-finger torque " << worst_tau << " N m\n";
+  EXPECT_LT(worst_m, 1e-10);
+  EXPECT_LT(worst_g, 1e-10);
+  EXPECT_LT(worst_tip, 1e-12);
+  EXPECT_LT(worst_tau, 1e-8);
+}
+
+TEST(Physics, MjcfStatesItsChoices) {
+  const std::string xml = build_mjcf(fixture());
+  for (const char* s : {"<compiler angle=\"radian\"", "cone=\"elliptic\"", "friction=\"0.8 0 0\"",
+                        "<inertial", "type=\"sphere\"", "type=\"capsule\"", "<motor", "gravity=\"0 -9.81 0\"", "<key name=\"plan_start\""})
+    EXPECT_NE(xml.find(s), std::string::npos) << s;
+  EXPECT_NE(xml.find("type=\"mesh\""), std::string::npos);  // the peg polygon
+}
+
+// Every planar shape becomes a MuJoCo model: box and polygon an inset mesh, circle an inset sphere.
+TEST(Physics, EveryPlanarShapeLoads) {
+  const std::pair<Json, const char*> shapes[] = {
+      {{{"type", "box"}, {"size", {1.0, 1.2}}}, "type=\"mesh\""},
+      {{{"type", "circle"}, {"radius", 0.6}}, "type=\"sphere\" size=\"0.5988\""},
+      {{{"type", "polygon"}, {"vertices", {{0.0, -0.6}, {0.6, 0.3}, {-0.6, 0.3}}}}, "type=\"mesh\""}};
+  for (const auto& [shape, expected] : shapes) {
+    Plan plan = fixture();
+    plan.task["object"]["shape"] = shape;
+    EXPECT_NE(build_mjcf(plan).find(expected), std::string::npos) << shape.dump();
+    const PhysicsModelTerms t = model_terms(plan, 0);
+    EXPECT_EQ(t.object_mass, 1.0);
+    EXPECT_EQ(t.object_inertia, 1.0);
+  }
+}
+
+// The collision shape is the task's, inset: the example plan's peg with a roof added above its
+// contacts (the left and right faces keep every contact) replays like the peg, since the contacts
+// see the same faces and the mass properties are explicit.
+TEST(Physics, OnlyTheTouchedFacesMatter) {
+  Plan plan = fixture();
+  plan.task["object"]["shape"]["vertices"] = {{-0.5, -0.2}, {0.5, -0.2}, {0.5, 1.0}, {0.0, 1.3}, {-0.5, 1.0}};
+  EXPECT_NE(build_mjcf(plan).find("<mesh name=\"object\""), std::string::npos);
+  // The roof makes the object longer (1.5 m instead of 1.2 m): the same fingertip radius in metres.
+  const PhysicsReport& peg = fixture_report();
+  PhysicsOptions o;
+  o.tip_radius = peg.tip_radius / 1.5;
+  const PhysicsReport r = simulate_plan(plan, o);
+  EXPECT_NEAR(r.tip_radius, peg.tip_radius, 1e-15);
+  std::cout << format_physics_report(r) << "roofed peg vs peg: final " << r.final_position_error * 1e3 << " vs " << peg.final_position_error * 1e3
+            << " mm, " << r.final_angle_error * 180 / M_PI << " vs " << peg.final_angle_error * 180 / M_PI << " deg\n";
+  EXPECT_TRUE(r.ok());
+  EXPECT_LT(std::abs(r.final_position_error - peg.final_position_error), 0.01 * peg.position_tolerance);
+  EXPECT_LT(std::abs(r.final_angle_error - peg.final_angle_error), 0.01 * peg.angle_tolerance);
+}
+
+TEST(Physics, ExamplePlanPasses) {
+  const PhysicsReport& r = fixture_report();
+  std::cout << format_physics_report(r);
+  EXPECT_TRUE(r.ok());
+  EXPECT_TRUE(r.stopped.empty());
+  EXPECT_TRUE(r.warnings.empty());
+  EXPECT_LE(r.final_position_error, r.position_tolerance);
+  EXPECT_LE(r.final_angle_error, r.angle_tolerance);
+  ASSERT_EQ(r.contacts.size(), 3u);  // f1 until the switch, f2 throughout, f3 after it
+  for (const PhysicsContact& c : r.contacts) {
+    EXPECT_LE(c.max_slip, r.slip_tolerance) << c.finger;
+    EXPECT_EQ(c.losses, 0) << c.finger;
+    EXPECT_GT(c.force_samples, 0) << c.finger;
+    // MuJoCo's contact forces carry the plan's: a few percent of their size.
+    EXPECT_LT(c.force_rms_error, 0.1 * c.plan_force_rms) << c.finger;
+  }
+  EXPECT_EQ(r.steps, 4000);
+}
+
+// The check can fail: without the feedforward torques the fingers track their path but do not
+// squeeze, and the object falls out of the grasp.
+TEST(Physics, ZeroFeedforwardFails) {
+  Plan plan = fixture();
+  for (PlanSample& s : plan.samples) s.tau.setZero();
+  const PhysicsReport r = simulate_plan(plan);
+  std::cout << format_physics_report(r);
+  EXPECT_FALSE(r.ok());
+  EXPECT_GT(r.final_position_error, r.position_tolerance);
+}
+
+// Friction halved below what the plan's forces need (their largest |f_t| / f_n): the contacts slip.
+TEST(Physics, HalvedFrictionFails) {
+  Plan plan = fixture();
+  const double mu = plan.task["object"]["friction"].get<double>();
+  const double needed = needed_friction(plan);
+  plan.task["object"]["friction"] = 0.5 * mu;
+  std::cout << "friction " << mu << " -> " << 0.5 * mu << ", the plan needs " << needed << "\n";
+  ASSERT_LT(0.5 * mu, needed);
+  const PhysicsReport r = simulate_plan(plan);
+  std::cout << format_physics_report(r);
+  EXPECT_FALSE(r.ok());
+  bool slipped = false;
+  for (const PhysicsContact& c : r.contacts) slipped = slipped || !c.slip_ok;
+  EXPECT_TRUE(slipped);
+}
+
+// Halving the timestep moves every figure by a small fraction of its tolerance.
+TEST(Physics, HalvingTheTimestepChangesLittle) {
+  const PhysicsReport& a = fixture_report();
+  PhysicsOptions o;
+  o.timestep = 0.5 * a.timestep;
+  const PhysicsReport b = simulate_plan(fixture(), o);
+  std::cout << "timestep " << a.timestep * 1e3 << " ms -> " << b.timestep * 1e3 << " ms\n"
+            << "  final position error " << a.final_position_error * 1e3 << " -> " << b.final_position_error * 1e3 << " mm\n"
+            << "  final angle error    " << a.final_angle_error * 180 / M_PI << " -> " << b.final_angle_error * 180 / M_PI << " deg\n"
+            << "  max position error   " << a.max_position_error * 1e3 << " -> " << b.max_position_error * 1e3 << " mm\n"
+            << "  max angle error      " << a.max_angle_error * 180 / M_PI << " -> " << b.max_angle_error * 180 / M_PI << " deg\n"
+            << "  torque diff rms      " << a.torque_rms_all << " -> " << b.torque_rms_all << " N m\n"
+            << "  torque diff peak     " << a.torque_peak_all << " -> " << b.torque_peak_all << " N m\n";
+  EXPECT_TRUE(b.ok());
+  EXPECT_EQ(b.steps, 2 * a.steps);
+  EXPECT_LT(std::abs(a.final_position_error - b.final_position_error), 0.05 * a.position_tolerance);
+  EXPECT_LT(std::abs(a.final_angle_error - b.final_angle_error), 0.05 * a.angle_tolerance);
+  EXPECT_LT(std::abs(a.max_position_error - b.max_position_error), 0.05 * a.position_tolerance);
+  EXPECT_LT(std::abs(a.max_angle_error - b.max_angle_error), 0.05 * a.angle_tolerance);
+  ASSERT_EQ(a.contacts.size(), b.contacts.size());
+  for (std::size_t i = 0; i < a.contacts.size(); ++i) {
+    std::cout << "  " << a.contacts[i].finger << " max slip " << a.contacts[i].max_slip * 1e3 << " -> "
+              << b.contacts[i].max_slip * 1e3 << " mm, force rms error " << a.contacts[i].force_rms_error << " -> "
+              << b.contacts[i].force_rms_error << " N\n";
+    EXPECT_LT(std::abs(a.contacts[i].max_slip - b.contacts[i].max_slip), 0.1 * a.slip_tolerance);
+  }
+  EXPECT_LT(std::abs(a.torque_rms_all - b.torque_rms_all), 0.25 * std::max(a.torque_rms_all, 0.1));
+}
+
+TEST(Physics, SpatialPlansAreRefused) {
+  Plan plan = fixture();
+  plan.dimension = 3;
+  try {
+    (void)simulate_plan(plan);
+    FAIL() << "a spatial plan was simulated";
+  } catch (const PhysicsError& e) {
+    EXPECT_STREQ(e.what(), "physics replay supports planar plans only");
+  }
+}
