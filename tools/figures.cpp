@@ -244,7 +244,7 @@ std::string mu_script(const Plan& plan, const Task& task) {
   const double top = ymax > 0.0 ? 1.18 * ymax : 1.0;
   s << d.str() << "set grid lc rgb '#dddddd'\nset xlabel '{/Symbol f} (deg)'\nset ylabel '{/Symbol m}_T'\n"
     << "set xrange [0:" << fmt(std::abs(task.motion.rotate) * 180.0 / kPi) << "]\nset yrange [0:" << fmt(top) << "]\n"
-    << "set key top right\nset title 'Task-oriented measure during the twirl'\n";
+    << "set key outside bottom center horizontal\nset title 'Task-oriented measure during the twirl'\n";
   int tag = 1;
   for (const PlanEvent& ev : plan.events) {
     s << "set arrow " << tag << " from " << fmt(ev.phi_deg) << ", graph 0 to " << fmt(ev.phi_deg)
@@ -258,6 +258,69 @@ std::string mu_script(const Plan& plan, const Task& task) {
       "plot $mu with lines lw 2.2 lc rgb '#1f4e9c' title '{/Symbol m}_T', "
       "$limits with points pt 7 ps 0.9 lc rgb '#1f4e9c' title 'just before / after a regrasp', "
       "NaN with lines dt (6,4) lw 1.5 lc rgb '#c0392b' title 'regrasp (switch)'\n";
+  for (std::size_t pos; (pos = t.find("replot_me")) != std::string::npos;) t.replace(pos, 9, p);
+  return s.str() + t;
+}
+
+// Fig. 7 style: one row per finger over phi, a bar while it holds the object (labelled with the
+// phase's grasp), a thin line while it is in transit, the switches marked.
+std::string schedule_script(const Plan& plan, const Task& task) {
+  std::ostringstream d, s;
+  const int nf = static_cast<int>(task.scene.fingers.size());
+  auto row = [&](const std::string& name) {
+    for (int f = 0; f < nf; ++f)
+      if (task.scene.fingers[static_cast<std::size_t>(f)].name == name) return nf - f;
+    return 0;
+  };
+  d << "$hold << EOD\n";
+  for (const PlanPhase& ph : plan.phases) {
+    const double a = sample_phi_deg(plan, task, 0) + 0.0, from = [&] {
+      for (const PlanEvent& e : plan.events)
+        if (std::abs(e.t - ph.t_start) < 1e-9) return e.phi_deg;
+      return a;
+    }();
+    double to = std::abs(task.motion.rotate) * 180.0 / kPi;
+    for (const PlanEvent& e : plan.events)
+      if (std::abs(e.t - ph.t_end) < 1e-9) to = e.phi_deg;
+    for (const std::string& f : ph.fingers) d << fmt(from) << " " << fmt(to) << " " << row(f) << "\n";
+  }
+  d << "EOD\n$transit << EOD\n";
+  for (int f = 0; f < nf; ++f) {
+    const std::string& name = task.scene.fingers[static_cast<std::size_t>(f)].name;
+    bool open = false;
+    for (std::size_t k = 0; k < plan.samples.size(); ++k) {
+      const auto& tr = plan.samples[k].transit;
+      const bool moving = tr && std::find(tr->begin(), tr->end(), name) != tr->end();
+      if (moving) {
+        d << fmt(sample_phi_deg(plan, task, static_cast<int>(k))) << " " << row(name) << "\n";
+        open = true;
+      } else if (open) {
+        d << "\n";
+        open = false;
+      }
+    }
+    if (open) d << "\n";
+  }
+  d << "NaN NaN\nEOD\n";
+  s << d.str() << "set xlabel '{/Symbol f} (deg)'\nset yrange [0.3:" << nf + 0.7 << "]\n"
+    << "set xrange [0:" << fmt(std::abs(task.motion.rotate) * 180.0 / kPi) << "]\nset ytics (";
+  for (int f = 0; f < nf; ++f)
+    s << (f ? ", " : "") << "'" << task.scene.fingers[static_cast<std::size_t>(f)].name << "' " << nf - f;
+  s << ")\nset grid xtics lc rgb '#dddddd'\nset key outside bottom center horizontal\n"
+    << "set title 'Switching sequence of the regrasps'\n";
+  int tag = 1;
+  for (const PlanEvent& ev : plan.events) {
+    s << "set arrow " << tag << " from " << fmt(ev.phi_deg) << ", graph 0 to " << fmt(ev.phi_deg)
+      << ", graph 1 nohead dt (6,4) lw 1.5 lc rgb '#c0392b'\n";
+    s << "set label " << tag << " '" << fmt(ev.phi_deg) << "' at " << fmt(ev.phi_deg)
+      << ", graph 1 offset 0,0.6 center tc rgb '#c0392b' font ',10'\n";
+    ++tag;
+  }
+  std::string t = terminals("schedule", 900, 320);
+  const std::string p =
+      "plot $hold using 1:3:2:1:($3-0.28):($3+0.28) with boxxyerror fs solid 0.85 lc rgb '#1f4e9c' title 'holds the object', "
+      "$transit using 1:2 with lines lw 2 dt (2,2) lc rgb '#7f8c8d' title 'in transit', "
+      "NaN with lines dt (6,4) lw 1.5 lc rgb '#c0392b' title 'switch'\n";
   for (std::size_t pos; (pos = t.find("replot_me")) != std::string::npos;) t.replace(pos, 9, p);
   return s.str() + t;
 }
@@ -288,15 +351,17 @@ std::vector<std::string> write_plan_figures(const Plan& plan, const std::string&
   {
     std::ofstream(w.path / "strobe.gp") << strobe_script(plan, task);
     std::ofstream(w.path / "mu_T.gp") << mu_script(plan, task);
+    std::ofstream(w.path / "schedule.gp") << schedule_script(plan, task);
   }
   run_gnuplot(w, "strobe.gp");
   run_gnuplot(w, "mu_T.gp");
+  run_gnuplot(w, "schedule.gp");
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw io::OutputError(dir + ": cannot create the figure directory: " + ec.message());
   std::vector<std::pair<std::string, std::string>> files;
   std::vector<std::string> names;
-  for (const char* f : {"strobe.png", "strobe.svg", "mu_T.png", "mu_T.svg"}) {
+  for (const char* f : {"strobe.png", "strobe.svg", "mu_T.png", "mu_T.svg", "schedule.png", "schedule.svg"}) {
     const std::string contents = slurp(w.path / f);
     if (contents.empty()) throw FigureError(std::string("gnuplot wrote no ") + f);
     names.push_back((fs::path(dir) / f).string());

@@ -5,6 +5,8 @@
 //                             darker; at each switch the regrasping finger is drawn dashed
 //   mu_T.png / mu_T.svg       Fig. 8(b)-style: mu_T against the object angle phi (deg) with the
 //                             switch angles marked by vertical lines
+//   schedule.png / .svg       Fig. 7-style: per finger, when it holds the object and when it is
+//                             in transit, against phi, with the switches marked
 //
 // gnuplot is run as `gnuplot` (REGRASP_GNUPLOT overrides the command) on a generated script in a
 // temporary directory; the outputs are then moved into DIR atomically (io::write_files_atomic),
@@ -24,7 +26,7 @@ struct FigureError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Writes the four files into `dir` (created when missing); returns their paths.
+// Writes the six files into `dir` (created when missing); returns their paths.
 std::vector<std::string> write_plan_figures(const Plan& plan, const std::string& dir);
 
 }  // namespace regrasp

@@ -228,7 +228,7 @@ TEST(Replay, FailedVerificationStillWritesOutputs) {
 namespace {
 
 void expect_figures(const std::string& dir) {
-  for (const char* name : {"strobe", "mu_T"}) {
+  for (const char* name : {"strobe", "mu_T", "schedule"}) {
     const std::string png = read_text(dir + "/" + name + ".png");
     const std::string svg = read_text(dir + "/" + name + ".svg");
     ASSERT_GT(png.size(), 1000u) << name;
@@ -256,7 +256,7 @@ TEST(Replay, HtmlFiguresAndReportInOneRun) {
   // Kept for inspection: <build>/tests/figures/peg_regrasp/.
   const fs::path keep = fs::path(REGRASP_BINARY_DIR) / "tests" / "figures" / "peg_regrasp";
   fs::create_directories(keep);
-  for (const char* f : {"strobe.png", "strobe.svg", "mu_T.png", "mu_T.svg"})
+  for (const char* f : {"strobe.png", "strobe.svg", "mu_T.png", "mu_T.svg", "schedule.png", "schedule.svg"})
     fs::copy_file(fs::path(figs) / f, keep / f, fs::copy_options::overwrite_existing);
 }
 
@@ -270,7 +270,7 @@ TEST(Replay, BatonPlanPassesAndTamperedCopiesFail) {
   expect_figures(figs);
   const fs::path keep = fs::path(REGRASP_BINARY_DIR) / "tests" / "figures" / "baton_twirl";
   fs::create_directories(keep);
-  for (const char* f : {"strobe.png", "strobe.svg", "mu_T.png", "mu_T.svg"})
+  for (const char* f : {"strobe.png", "strobe.svg", "mu_T.png", "mu_T.svg", "schedule.png", "schedule.svg"})
     fs::copy_file(fs::path(figs) / f, keep / f, fs::copy_options::overwrite_existing);
 
   const Json good = regrasp::io::read_file_strict(plan);
