@@ -166,8 +166,35 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
     error = "holding: no finite internal force";
     return false;
   }
-  out.lambda = h.lambda;
-  out.holding_margin = h.margin;
+  // The squeeze. The LP maximises the margin, which for a force-closure grasp keeps growing with
+  // the squeeze up to its box |lambda| <= 10 x load: hundreds of newtons on the baton, a squeeze
+  // that a joint-space PD hand cannot hold stiffly (the MuJoCo replay diverged). The plan takes
+  // the smallest multiple s lambda* (s in [0, 1]) whose margin reaches kPlanHoldingMargin (or the
+  // LP's margin when that is lower): the margin is a minimum of affine functions of lambda, so
+  // concave in s, and bisection finds the smallest such s.
+  Eigen::VectorXd lambda = h.lambda;
+  Eigen::VectorXd f_C = h.f_C;
+  double margin = h.margin;
+  if (lambda.size() > 0) {
+    const double target = std::min(kPlanHoldingMargin, h.margin);
+    auto margin_at = [&](double sc) {
+      return grasp_margin(f_m + E * (sc * h.lambda), normals, hold.cone).margin;
+    };
+    double lo = 0.0, hi = 1.0;
+    if (margin_at(0.0) >= target) {
+      hi = 0.0;
+    } else {
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (margin_at(mid) >= target ? hi : lo) = mid;
+      }
+    }
+    lambda = hi * h.lambda;
+    f_C = f_m + E * lambda;
+    margin = margin_at(hi);
+  }
+  out.lambda = lambda;
+  out.holding_margin = margin;
 
   std::vector<bool> in_contact(static_cast<std::size_t>(nf), false);
   for (int i = 0; i < k; ++i) {
@@ -181,7 +208,7 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
     }
     FingerKinematics fk;
     forward_kinematics(f, js.q, fk);
-    const Eigen::Vector2d fk_force = h.f_C.segment<2>(2 * i);
+    const Eigen::Vector2d fk_force = f_C.segment<2>(2 * i);
     Vec3 force3(fk_force.x(), fk_force.y(), 0.0);
     // (2): M_H q'' + h_H + g_H = tau - J^T f_C.
     const FingerVec tau = finger_inertia(f, fk) * js.qdd + finger_coriolis(f, js.q, js.qd) +

@@ -95,6 +95,11 @@ struct FreeMotion {
   std::function<bool(double t)> moving;       // true when in transit (not idle)
 };
 
+// Cone margin (N) the plan's contact forces keep: the internal force is the smallest squeeze
+// along the LP's best direction that reaches it (schedule.cpp). 5 N is about 10 % of the baton's
+// weight; the grasps were placed with 2 N of static margin and checked with the acceleration.
+inline constexpr double kPlanHoldingMargin = 5.0;
+
 // Result of one sample of the inverse dynamics.
 struct SampleDynamics {
   Eigen::VectorXd q, qd, qdd, tau;        // every joint of the hand (joint_names order)
