@@ -79,6 +79,22 @@ fcl::Transform3d capsule_pose(const Vec3& a, const Vec3& b) {
   return X;
 }
 
+// FCL's GJK and EPA (libccd) work to absolute tolerances: on a capsule many decades longer than
+// it is thick, or on coordinates whose squares overflow, they fail an internal assertion (abort),
+// throw std::logic_error or do not terminate (found by fuzzing verify_plan; a 1e-6 m capsule
+// through the object failed from 5e4 m of length on). Geometry beyond these bounds is refused with
+// std::invalid_argument instead of being passed to FCL.
+constexpr double kMaxFclCoordinate = 1e6;  // m, any coordinate in U and the object's size
+constexpr double kMaxFclAspect = 1e8;      // capsule length / radius
+
+bool within_fcl_range(const Vec3& p) { return p.cwiseAbs().maxCoeff() <= kMaxFclCoordinate; }  // false for NaN
+
+void check_fcl_capsule(const Vec3& a, const Vec3& b, double radius) {
+  if (!within_fcl_range(a) || !within_fcl_range(b) || !((b - a).norm() <= kMaxFclAspect * radius))
+    throw std::invalid_argument("clearance: a link capsule is beyond what the collision checker handles "
+                                "(coordinates up to 1e6 m, length up to 1e8 times the radius)");
+}
+
 double fcl_signed_distance(const fcl::CollisionObjectd& o1, const fcl::CollisionObjectd& o2) {
   fcl::DistanceRequestd req;
   req.enable_signed_distance = true;
@@ -176,12 +192,16 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
   }
   if (scene.dimension != 3) throw std::invalid_argument("clearance: expected dimension 2 or 3");
   const SpatialShape shape(scene.object.shape);
+  if (!within_fcl_range(pose.position) || !(shape.bounding_radius() <= kMaxFclCoordinate) || !pose.R.allFinite())
+    throw std::invalid_argument("clearance: the object's pose or size is beyond what the collision checker "
+                                "handles (coordinates up to 1e6 m)");
   fcl::Transform3d X_UO = fcl::Transform3d::Identity();
   X_UO.linear() = pose.R;
   X_UO.translation() = pose.position;
   const fcl::CollisionObjectd object(fcl_object_geometry(shape), X_UO);
   auto capsule = [](const Vec3& a, const Vec3& b, double radius) {
     const double r = std::max(radius, kMinFclRadius);
+    check_fcl_capsule(a, b, r);
     return fcl::CollisionObjectd(std::make_shared<fcl::Capsuled>(r, (b - a).norm()), capsule_pose(a, b));
   };
   for (std::size_t i = 0; i < links.size() && options.with_object; ++i)

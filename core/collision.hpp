@@ -67,7 +67,8 @@ struct [[nodiscard]] ClearanceResult {
 
 // Smallest clearance over every link vs the object (at `pose`) and, when enabled, every pair of
 // links of different fingers. Throws std::invalid_argument for a bad finger index or a shape
-// of the wrong dimension.
+// of the wrong dimension, and, spatial only, for geometry beyond what FCL handles: coordinates or
+// an object size above 1e6 m, a capsule longer than 1e8 times its radius (kMinFclRadius for 0).
 ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vector<FingerState>& fingers,
                           const CollisionOptions& options = {});
 

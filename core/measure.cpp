@@ -75,7 +75,10 @@ EvalStatus measure_sized(const Eigen::Ref<const Eigen::VectorXd>& weights, Measu
   }
   qr.compute(NT_t);
   const typename Z::MatNN R_t = qr.matrixQR().template topRows<N>(n).template triangularView<Eigen::Upper>().transpose();
-  svd.compute(R_t, Eigen::ComputeFullU);
+  // The powers P^k can overflow, and so can the QR's column norms of an N_T near 1e308: the SVD
+  // of a non-finite R gives meaningless singular values, so none is computed.
+  const bool finite = R_t.allFinite();
+  if (finite) svd.compute(R_t, Eigen::ComputeFullU);
 
   ws.P = P;
   ws.TS = TS;
@@ -83,9 +86,10 @@ EvalStatus measure_sized(const Eigen::Ref<const Eigen::VectorXd>& weights, Measu
   ws.next = next;
   ws.NT_t = NT_t;
   ws.R_t = R_t;
+  if (!finite) return {EvalCode::SingularSystem, -1};
   ws.sigma = svd.singularValues();
   ws.U = svd.matrixU();
-  if (!(ws.sigma[0] > 0.0) || !std::isfinite(ws.sigma[0])) return {EvalCode::SingularSystem, -1};
+  if (!(ws.sigma[0] > 0.0) || !ws.sigma.allFinite() || !ws.U.allFinite()) return {EvalCode::SingularSystem, -1};
   ws.mu_T = ws.sigma[n - 1] / ws.sigma[0];
   for (int i = 0; i < n; ++i) canonical_sign(ws.U.col(i));
   if (!std::isfinite(ws.mu_T)) return {EvalCode::SingularSystem, -1};

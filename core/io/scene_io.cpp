@@ -298,8 +298,10 @@ Task parse_task(const Json& doc) {
   if (auto ax = motion.find("axis")) {
     if (dim == 2) ax->fail("a planar motion rotates about z; remove \"axis\"");
     t.motion.axis = vec3_of(*ax, 3);
-    if (!(t.motion.axis.norm() > 0.0)) ax->fail("expected a non-zero axis");
-    t.motion.axis.normalize();
+    // stableNorm: the plain norm of an axis near 1e308 overflows, and normalising by it left a
+    // zero axis; that of one near 1e-200 underflows to 0.
+    if (!(t.motion.axis.stableNorm() > 0.0)) ax->fail("expected a non-zero axis");
+    t.motion.axis.stableNormalize();
   }
   if (t.motion.rotate == 0.0) motion.get("rotate_deg").fail("expected a non-zero rotation");
 
