@@ -32,6 +32,18 @@ find_package(fcl REQUIRED)
 find_package(CLI11 QUIET)
 find_package(Threads REQUIRED)
 
+# libFuzzer build (tests/fuzz, tools/fuzz): everything, the core and planner included, carries the
+# coverage instrumentation and ASan + UBSan; only the fuzz targets link libFuzzer's main. Asserts
+# stay on (Eigen's size checks catch writes past a bounded matrix that ASan cannot see).
+if(REGRASP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "REGRASP_FUZZ needs clang: configure with CC=clang CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer -UNDEBUG)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(core)
 add_subdirectory(planner)
 add_subdirectory(tools)
@@ -39,6 +51,9 @@ add_subdirectory(tools)
 if(REGRASP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(REGRASP_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 include(CMakePackageConfigHelpers)
