@@ -53,7 +53,8 @@ std::vector<fs::path> seed_files() {
   std::vector<fs::path> out;
   for (const auto& e : fs::directory_iterator(kSource + "/tasks"))
     if (e.is_regular_file() && e.path().extension() == ".json") out.push_back(e.path());
-  for (const auto& f : files_in(kSource + "/tests/data", true, kSource + "/tests/data/fuzz_regressions")) out.push_back(f);
+  for (const auto& f : files_in(kSource + "/tests/data", true, kSource + "/tests/data/fuzz_regressions"))
+    out.push_back(f);
   for (const auto& f : files_in(kSource + "/tests/fuzz/seeds", false)) out.push_back(f);
   std::sort(out.begin(), out.end());
   return out;

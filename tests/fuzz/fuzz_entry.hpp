@@ -270,7 +270,8 @@ inline Json finger_json(const Finger& f, int dimension) {
   } else {
     out["base"] = {{"position", vec_json(f.base_position)}, {"quaternion", quat_json(f.base_rotation)}};
     Json joints = Json::array();
-    for (const SpatialJoint& j : f.joints) joints.push_back({{"origin", vec_json(j.origin)}, {"axis", vec_json(j.axis)}});
+    for (const SpatialJoint& j : f.joints)
+      joints.push_back({{"origin", vec_json(j.origin)}, {"axis", vec_json(j.axis)}});
     out["joints"] = joints;
     Json links = Json::array();
     for (const SpatialLink& l : f.links)
@@ -346,7 +347,8 @@ inline Json task_json(const Task& t, const Json& source) {
   out["motion"] = motion;
   Json phases = Json::array();
   for (std::size_t i = 0; i < t.phases.size(); ++i)
-    phases.push_back({{"from_deg", source.at("phases").at(i).at("from_deg")}, {"weights", vec_json(t.phases[i].weights)}});
+    phases.push_back({{"from_deg", source.at("phases").at(i).at("from_deg")},
+                      {"weights", vec_json(t.phases[i].weights)}});
   out["phases"] = phases;
   out["grasp_size"] = t.grasp_size;
   if (!t.initial_fingers.empty()) {
@@ -417,7 +419,8 @@ std::optional<std::string> json_round_trip(const Json& doc, Read&& read, Cmp&& c
   if (e1) return e1;
   Compare c;
   compare(c, value, value2);
-  require(!c.mismatch(), std::string(kind) + ": the dumped document reads to a different value: " + c.mismatch().value_or(""));
+  require(!c.mismatch(),
+          std::string(kind) + ": the dumped document reads to a different value: " + c.mismatch().value_or(""));
   return std::nullopt;
 }
 
@@ -435,7 +438,8 @@ inline Outcome grasp_one(const std::string& text) {
   // The grasp written back as a grasp file reads back to itself.
   const Json written = grasp_json(g);
   io::GraspFile g2;
-  const std::optional<std::string> e = read_or_error<io::GraspFile>(io::parse_grasp, reparse(dump(written, "grasp_json"), "grasp_json"), g2);
+  const Json written_doc = reparse(dump(written, "grasp_json"), "grasp_json");
+  const std::optional<std::string> e = read_or_error<io::GraspFile>(io::parse_grasp, written_doc, g2);
   require(!e, "grasp written back is rejected: " + e.value_or("") + "\n" + written.dump().substr(0, 2000));
   Compare c(1e-12);
   compare_grasp(c, g, g2);
@@ -451,7 +455,8 @@ inline Outcome task_one(const std::string& text) {
   if (json_round_trip(*doc, io::parse_task, compare_task, t, "task")) return Outcome::Rejected;
   const Json written = task_json(t, *doc);
   Task t2;
-  const std::optional<std::string> e = read_or_error<Task>(io::parse_task, reparse(dump(written, "task_json"), "task_json"), t2);
+  const Json written_doc = reparse(dump(written, "task_json"), "task_json");
+  const std::optional<std::string> e = read_or_error<Task>(io::parse_task, written_doc, t2);
   require(!e, "task written back is rejected: " + e.value_or("") + "\n" + written.dump().substr(0, 2000));
   Compare c(1e-12);
   compare_task(c, t, t2);
@@ -464,7 +469,8 @@ inline Outcome plan_one(const std::string& text) {
   const std::optional<Json> doc = parse_or_reject(text);
   if (!doc) return Outcome::Rejected;
   Plan p;
-  if (read_or_error<Plan>([](const Json& d) { return io::plan_from_json(d); }, *doc, p)) return Outcome::Rejected;
+  const auto read_plan = [](const Json& d) { return io::plan_from_json(d); };
+  if (read_or_error<Plan>(read_plan, *doc, p)) return Outcome::Rejected;
   Json written;
   try {
     io::validate_plan(p);
@@ -482,7 +488,7 @@ inline Outcome plan_one(const std::string& text) {
   }
   const Json doc2 = reparse(text2, "written plan");
   Plan p2;
-  const std::optional<std::string> e = read_or_error<Plan>([](const Json& d) { return io::plan_from_json(d); }, doc2, p2);
+  const std::optional<std::string> e = read_or_error<Plan>(read_plan, doc2, p2);
   require(!e, "written plan is rejected: " + e.value_or(""));
   require(p2 == p, "written plan reads to a different Plan");
   require(io::plan_to_json(p2) == written, "written plan writes to a different document");
@@ -520,12 +526,15 @@ inline void check_measure(const MeasureWorkspace& ws, const Grasp& grasp, const 
   require(ws.U.rows() >= n && ws.U.cols() >= n, what + ": U too small");
   for (int i = 0; i < n; ++i) {
     require(ws.U.col(i).head(n).allFinite(), what + ": singular vector " + std::to_string(i) + " is not finite");
-    require(std::abs(ws.U.col(i).head(n).norm() - 1.0) < 1e-6, what + ": singular vector " + std::to_string(i) + " is not a unit vector");
+    require(std::abs(ws.U.col(i).head(n).norm() - 1.0) < 1e-6,
+            what + ": singular vector " + std::to_string(i) + " is not a unit vector");
   }
   const MeasureResult r = result_of(ws);
-  require(r.joint_angles.rows() == static_cast<Eigen::Index>(grasp.contacts.size()), what + ": joint angles per contact");
+  require(r.joint_angles.rows() == static_cast<Eigen::Index>(grasp.contacts.size()),
+          what + ": joint angles per contact");
   require(finite(r.joint_angles), what + ": joint angles are not finite");
-  require(finite(r.singular_values) && finite(r.most_accurate) && finite(r.least_accurate), what + ": result is not finite");
+  require(finite(r.singular_values) && finite(r.most_accurate) && finite(r.least_accurate),
+          what + ": result is not finite");
 }
 
 // What `regrasp measure` prints, through the checked writer (refuses NaN and infinity).

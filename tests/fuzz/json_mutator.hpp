@@ -73,7 +73,7 @@ class JsonMutator {
       case 0: return extremes[pick(static_cast<int>(sizeof extremes / sizeof extremes[0]))];
       case 1: return x * (1.0 + 1e-6 * (pick(2) ? 1 : -1));
       case 2: return x * (1.0 + 1e-12 * (pick(2) ? 1 : -1));
-      case 3: return std::nextafter(x, pick(2) ? std::numeric_limits<double>::infinity() : -std::numeric_limits<double>::infinity());
+      case 3: return std::nextafter(x, (pick(2) ? 1.0 : -1.0) * std::numeric_limits<double>::infinity());
       case 4: return x + (pick(2) ? 1.0 : -1.0);
       case 5: return -x;
       case 6: return x * 2.0;
