@@ -41,46 +41,51 @@ std::string one_line(std::string s) {
 
 Json parse_strict(const std::string& text) {
   if (text.empty()) throw InputError("", "empty file: expected a JSON object");
-  // Duplicate keys and depth are checked in the parser callback: one set of keys per open object.
-  std::vector<std::set<std::string>> keys;
-  std::vector<std::string> where;  // object/array path for the messages
+  // Duplicate keys and depth are checked in the parser callback, which also tracks the path of
+  // every open object and array (with the index of the current element in an array) for the
+  // messages.
+  struct Frame {
+    bool array = false;
+    std::size_t next_index = 0;  // arrays: index of the next element
+    std::string path;
+    std::set<std::string> keys;  // objects: keys seen so far
+  };
+  std::vector<Frame> open;
   std::string pending_key;
-  auto current_path = [&]() {
-    std::string p;
-    for (const auto& w : where) p += w;
-    return p;
+  auto child = [&]() {  // path of the value that starts now
+    if (open.empty()) return std::string();
+    const Frame& f = open.back();
+    return f.array ? child_path(f.path, f.next_index) : child_path(f.path, pending_key.c_str());
+  };
+  auto element_done = [&]() {
+    if (!open.empty() && open.back().array) ++open.back().next_index;
   };
   auto callback = [&](int depth, Json::parse_event_t event, Json& parsed) -> bool {
     if (depth > kMaxJsonDepth)
-      throw InputError(current_path(), "nesting deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      throw InputError(open.empty() ? std::string() : open.back().path,
+                       "nesting deeper than " + std::to_string(kMaxJsonDepth) + " levels");
     switch (event) {
       case Json::parse_event_t::object_start:
-        keys.emplace_back();
-        where.push_back(pending_key);
-        pending_key.clear();
+      case Json::parse_event_t::array_start: {
+        Frame f;
+        f.array = event == Json::parse_event_t::array_start;
+        f.path = child();
+        open.push_back(std::move(f));
         break;
-      case Json::parse_event_t::array_start:
-        where.push_back(pending_key);
-        pending_key.clear();
-        break;
+      }
       case Json::parse_event_t::object_end:
-        if (!keys.empty()) keys.pop_back();
-        if (!where.empty()) where.pop_back();
-        break;
       case Json::parse_event_t::array_end:
-        if (!where.empty()) where.pop_back();
+        if (!open.empty()) open.pop_back();
+        element_done();
         break;
       case Json::parse_event_t::key: {
-        const std::string k = parsed.get<std::string>();
-        if (!keys.empty() && !keys.back().insert(k).second) {
-          std::string p = current_path();
-          throw InputError(p.empty() ? k : p + "." + k, "duplicate key \"" + k + "\"");
-        }
-        pending_key = (where.size() > 1 || !current_path().empty()) ? "." + k : k;
+        pending_key = parsed.get<std::string>();
+        if (!open.empty() && !open.back().keys.insert(pending_key).second)
+          throw InputError(child(), "duplicate key \"" + pending_key + "\"");
         break;
       }
       case Json::parse_event_t::value:
-        pending_key.clear();
+        element_done();
         break;
     }
     return true;
