@@ -21,7 +21,7 @@
 //                fingers `fingers` (names) hold the object at the body-fixed `contacts` (one per
 //                finger), with task weights `weights` (diagonal of T, one per component of x_O).
 //                t_start < t_end; phases do not overlap and come in time order. The last phase
-//                is closed: [t_start, t_end].
+//                is closed: [t_start, t_end]. Every sample's t lies in a phase (to 1e-9 s).
 //   samples      [{t, pose, q, qd, qdd, tau, contact_forces, mu_T, transit?}] at a fixed rate,
 //                strictly increasing t >= 0:
 //                  pose            planar [x, y, phi]; spatial {position [x, y, z],

@@ -272,6 +272,27 @@ Plan plan_from_json(const Json& doc, const std::string& root_path) {
     }
   }
 
+  // During [t_start, t_end) a phase's fingers hold the object (the last phase is closed): a
+  // sample no phase covers (within the sample-rate tolerance) has no holding fingers. Phases and
+  // samples are both in time order here, so one pass suffices.
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.samples.size(); ++i) {
+    const double t = p.samples[i].t;
+    while (k + 1 < p.phases.size() && t >= p.phases[k].t_end) ++k;
+    const PlanPhase& ph = p.phases[k];
+    const bool last = k + 1 == p.phases.size();
+    if (t >= ph.t_start - kSampleRateTolerance && (last ? t <= ph.t_end + kSampleRateTolerance : t < ph.t_end))
+      continue;
+    const Node tn = samples.at(i).get("t");
+    const auto at = [&](std::size_t j, const char* key) { return brief(phases.at(j).get(key).value()); };
+    const std::string label = "phases[" + std::to_string(k) + "]";
+    std::string why;
+    if (t < ph.t_start && k == 0) why = label + " starts at " + at(k, "t_start");
+    else if (t < ph.t_start) why = "phases[" + std::to_string(k - 1) + "] ends at " + at(k - 1, "t_end") + ", " + label + " starts at " + at(k, "t_start");
+    else why = "the last phase, " + label + ", ends at " + at(k, "t_end");
+    tn.fail("no phase covers t = " + brief(tn.value()) + " (" + why + ")");
+  }
+
   p.summary = read_summary(n.get("summary"));
   return p;
 }

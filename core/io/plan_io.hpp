@@ -3,7 +3,8 @@
 //
 // The reader is strict: unknown fields, wrong types, non-finite numbers, times that do not
 // strictly increase, arrays whose length does not match joint_names (or the dimension), unknown
-// finger names and a non-fixed sample rate are io::InputError with the JSON path, e.g.
+// finger names, a non-fixed sample rate and a sample that no phase covers are io::InputError
+// with the JSON path, e.g.
 //   samples[12].tau: expected an array of 4 elements, found 3
 // The writer refuses any NaN or infinity (io::OutputError naming the path) and writes atomically.
 #pragma once
