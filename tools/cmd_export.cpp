@@ -9,7 +9,8 @@
 //   one point per plan sample: positions = q, velocities = qd, accelerations = qdd, effort = tau;
 //   time_from_start = the sample's t (plan time starts at 0 with the motion) rounded to the
 //   nanosecond, nanosec in [0, 1e9). Times strictly increase and every array has
-//   joint_names' length, as ros2_control's joint_trajectory_controller requires.
+//   joint_names' length, as ros2_control's joint_trajectory_controller requires. A sample at or
+//   beyond 2147483647 s (a ROS Duration's int32 sec) is refused with its path.
 // csv: a header row `t,<j>...,<j velocity>...,<j acceleration>...,<j effort>...`, then one row per
 //   sample. For a joint named `<finger>/q<k>` the columns are `<finger>/q<k>`, `<finger>/qd<k>`,
 //   `<finger>/qdd<k>`, `<finger>/tau<k>` (other names get `/qd`, `/qdd`, `/tau` appended).
@@ -90,9 +91,15 @@ std::string column(const std::string& joint, const std::string& quantity) {
   return joint + "/" + quantity;
 }
 
+// ROS's builtin_interfaces/Duration holds `sec` as an int32.
+constexpr double kMaxStampSeconds = 2147483647.0;
+
 std::vector<Stamp> sample_stamps(const Plan& plan) {
   std::vector<Stamp> stamps;
   for (std::size_t i = 0; i < plan.samples.size(); ++i) {
+    if (!(plan.samples[i].t < kMaxStampSeconds))  // also keeps t * 1e9 inside llround's range
+      throw Failure("samples[" + std::to_string(i) + "].t: expected a time below 2147483647 s (a ROS " +
+                    "Duration's int32 sec), found " + num(plan.samples[i].t));
     stamps.push_back(to_stamp(plan.samples[i].t));
     if (i > 0 && stamps[i].total() <= stamps[i - 1].total())
       throw Failure("samples[" + std::to_string(i) +
