@@ -4,7 +4,11 @@ substring the one-line error must contain. Generated files: do not edit them; to
     python3 tests/data/bad/make_catalogue.py
 Each case derives from a shipped, valid file (tasks/*.json) by one mutation, so a case tests
 exactly one cause. tests/cli/test_bad_input.cpp runs every case through the command named by its
-folder (grasp/: `regrasp measure`, task/: `regrasp plan`)."""
+folder (grasp/: `regrasp measure`, task/: `regrasp plan`, plan/: `regrasp replay --report` and
+`regrasp export` in both formats). plan/ cases derive from plan_base.json, the fixture
+tests/data/plans/peg_regrasp.plan.json cut to every 50th sample (3 samples, 1 s apart, still a
+plan the reader accepts: the test checks that first). A plan/ case whose cause only one command
+sees has CASE.commands naming the ones to run (replay, joint-trajectory, csv)."""
 import copy, json, os, shutil
 
 here = os.path.dirname(os.path.abspath(__file__))
@@ -12,6 +16,7 @@ root = os.path.abspath(os.path.join(here, "..", "..", ".."))
 grasp = json.load(open(os.path.join(root, "tasks", "peg_in_hole_grasp.json")))
 spatial = json.load(open(os.path.join(root, "tasks", "nda_box_grasp.json")))
 task = json.load(open(os.path.join(root, "tasks", "baton_twirl.json")))
+fixture = json.load(open(os.path.join(root, "tests", "data", "plans", "peg_regrasp.plan.json")))
 
 def out_dir(kind):
     d = os.path.join(here, kind)
@@ -25,15 +30,18 @@ def write_raw(kind, name, data, expect):
     with open(os.path.join(d, name + ".expect"), "w") as f:
         f.write(expect + "\n")
 
-def write(kind, name, doc, expect):
-    write_raw(kind, name, json.dumps(doc, indent=1), expect)
+def write(kind, name, doc, expect, commands=None):
+    write_raw(kind, name, json.dumps(doc, indent=1, allow_nan=False), expect)
+    if commands:
+        with open(os.path.join(out_dir(kind), name + ".commands"), "w") as f:
+            f.write(commands + "\n")
 
 def mutate(base, fn):
     d = copy.deepcopy(base)
     fn(d)
     return d
 
-for kind in ("grasp", "task"):
+for kind in ("grasp", "task", "plan"):
     shutil.rmtree(os.path.join(here, kind), ignore_errors=True)
 
 G = "grasp"
@@ -94,4 +102,94 @@ write(T, "phase_weight_zero", mutate(task, lambda d: d["phases"][1].__setitem__(
 write(T, "no_free_finger", mutate(task, lambda d: d.__setitem__("grasp_size", 3)), "hand.fingers: a regrasp needs a free finger")
 write(T, "initial_unknown_finger", mutate(task, lambda d: d.__setitem__("initial_fingers", ["f1", "f9"])), 'initial_fingers[1]: unknown finger "f9"')
 write(T, "unreachable_baton", mutate(task, lambda d: d["motion"].__setitem__("start", [0, 6.0, 0])), "infeasible")
+
+# ---- plan files -----------------------------------------------------------------------------
+plan = copy.deepcopy(fixture)
+plan["samples"] = plan["samples"][::50]  # t = 0, 1, 2: both phases, the event at t = 1
+assert [s["t"] for s in plan["samples"]] == [0.0, 1.0, 2.0]
+plan["summary"]["sample_rate"] = 1.0
+with open(os.path.join(here, "plan_base.json"), "w") as f:
+    f.write(json.dumps(plan, indent=1, allow_nan=False))
+
+def sample_edit(i, key, value):
+    return lambda d: d["samples"][i].__setitem__(key, value)
+
+P = "plan"
+ptext = json.dumps(plan, indent=1)
+def ptext_replace(old, new):
+    assert old in ptext, old
+    return ptext.replace(old, new, 1)
+mu2 = json.dumps(plan["samples"][2]["mu_T"])
+tau2 = json.dumps(plan["samples"][2]["tau"][1])
+write_raw(P, "empty_file", b"", "empty file")
+write_raw(P, "truncated", ptext[: len(ptext) // 2], "malformed JSON")
+write_raw(P, "non_utf8", ptext_replace('"status": "fixture"', '"status": "fixt\xfcre"').encode("latin-1"), "malformed JSON")
+write_raw(P, "deep_nesting", '{"format": "regrasp-plan/1", "task": ' + "[" * 10000 + "]" * 10000 + "}", "nesting deeper than 64")
+write_raw(P, "duplicate_key", ptext_replace('"mu_T": ' + mu2, '"mu_T": ' + mu2 + ', "mu_T": 0.5'), 'samples[2].mu_T: duplicate key "mu_T"')
+write_raw(P, "duplicate_top_level_key", ptext_replace('"format": "regrasp-plan/1"', '"format": "regrasp-plan/1", "format": "regrasp-plan/1"'), 'format: duplicate key "format"')
+write_raw(P, "nan_literal", ptext_replace('"mu_T": ' + mu2, '"mu_T": NaN'), "malformed JSON")
+write_raw(P, "infinity_literal", ptext_replace(tau2, "-Infinity"), "malformed JSON")
+write_raw(P, "number_overflow", ptext_replace(tau2, "1e400"), "number overflow")
+write_raw(P, "number_overflow_negative", ptext_replace(tau2, "-1e400"), "number overflow")
+write(P, "top_level_array", [plan], "(root): expected an object")
+write(P, "wrong_format", mutate(plan, lambda d: d.__setitem__("format", "regrasp-plan/2")), 'format: expected "regrasp-plan/1", found "regrasp-plan/2"')
+write(P, "format_not_a_string", mutate(plan, lambda d: d.__setitem__("format", 1)), "format: expected a string, found a number")
+write(P, "missing_format", mutate(plan, lambda d: d.pop("format")), "format: missing required field")
+write(P, "missing_samples", mutate(plan, lambda d: d.pop("samples")), "samples: missing required field")
+write(P, "missing_summary", mutate(plan, lambda d: d.pop("summary")), "summary: missing required field")
+write(P, "missing_sample_tau", mutate(plan, lambda d: d["samples"][2].pop("tau")), "samples[2].tau: missing required field")
+write(P, "missing_event_contact", mutate(plan, lambda d: d["events"][0].pop("contact")), "events[0].contact: missing required field")
+write(P, "unknown_top_level_field", mutate(plan, lambda d: d.__setitem__("sampels", [])), 'sampels: unknown field "sampels"')
+write(P, "unknown_sample_field", mutate(plan, sample_edit(1, "tau_ext", [0] * 6)), 'samples[1].tau_ext: unknown field "tau_ext"')
+write(P, "unknown_summary_field", mutate(plan, lambda d: d["summary"].__setitem__("max_mu_T", 0.1)), 'summary.max_mu_T: unknown field "max_mu_T"')
+write(P, "wrong_type_t", mutate(plan, sample_edit(2, "t", "1.0")), "samples[2].t: expected a number, found a string")
+write(P, "wrong_type_q", mutate(plan, sample_edit(1, "q", {})), "samples[1].q: expected an array, found an object")
+write(P, "wrong_type_sample", mutate(plan, lambda d: d["samples"].__setitem__(0, 5)), "samples[0]: expected an object, found a number")
+write(P, "wrong_type_events", mutate(plan, lambda d: d.__setitem__("events", {})), "events: expected an array, found an object")
+write(P, "wrong_type_joint_name", mutate(plan, lambda d: d["joint_names"].__setitem__(2, 3)), "joint_names[2]: expected a string, found a number")
+write(P, "wrong_type_contact_forces", mutate(plan, sample_edit(2, "contact_forces", "f2")), "samples[2].contact_forces: expected an array, found a string")
+write(P, "no_samples", mutate(plan, lambda d: d.__setitem__("samples", [])), "samples: expected at least one sample")
+write(P, "no_phases", mutate(plan, lambda d: d.__setitem__("phases", [])), "phases: expected at least one phase")
+write(P, "samples_out_of_time_order", mutate(plan, sample_edit(2, "t", 0.5)), "samples[2].t: expected a time > the previous sample's (1.0), found 0.5")
+write(P, "samples_not_fixed_rate", mutate(plan, sample_edit(2, "t", 1.5)), "samples[2].t: expected a fixed sample rate")
+write(P, "sample_time_negative", mutate(plan, sample_edit(0, "t", -0.5)), "samples[0].t: expected a number >= 0, found -0.5")
+write(P, "joint_names_shorter_than_q", mutate(plan, lambda d: d["joint_names"].pop()), "joint_names: expected the hand's joints in hand order")
+write(P, "joint_names_duplicate", mutate(plan, lambda d: d["joint_names"].__setitem__(1, "f1/q1")), 'joint_names[1]: joint name "f1/q1" listed twice')
+write(P, "joint_names_empty", mutate(plan, lambda d: d.__setitem__("joint_names", [])), "joint_names: expected at least one joint name")
+write(P, "q_shorter_than_joint_names", mutate(plan, lambda d: d["samples"][1]["q"].pop()), "samples[1].q: expected an array of 6 elements, found 5")
+write(P, "tau_longer_than_joint_names", mutate(plan, lambda d: d["samples"][2]["tau"].append(0.0)), "samples[2].tau: expected an array of 6 elements, found 7")
+write(P, "pose_wrong_length", mutate(plan, sample_edit(0, "pose", [0.0, 1.0])), "samples[0].pose: expected an array of 3 elements, found 2")
+write(P, "force_wrong_length", mutate(plan, lambda d: d["samples"][1]["contact_forces"][0].__setitem__("force", [1.0, 2.0, 3.0])), "samples[1].contact_forces[0].force: expected an array of 2 elements, found 3")
+write(P, "normal_not_unit", mutate(plan, lambda d: d["samples"][1]["contact_forces"][1].__setitem__("normal", [-2.0, 0.0])), "samples[1].contact_forces[1].normal: expected a unit vector")
+write(P, "mu_T_above_one", mutate(plan, sample_edit(2, "mu_T", 1.5)), "samples[2].mu_T: expected a number in [0, 1], found 1.5")
+write(P, "summary_mu_T_negative", mutate(plan, lambda d: d["summary"].__setitem__("min_mu_T", -0.1)), "summary.min_mu_T: expected a number in [0, 1], found -0.1")
+write(P, "summary_regrasps_fraction", mutate(plan, lambda d: d["summary"].__setitem__("regrasps", 1.5)), "summary.regrasps: expected an integer, found 1.5")
+write(P, "phases_end_before_last_sample", mutate(plan, lambda d: d["phases"][1].__setitem__("t_end", 1.5)), "samples[2].t: no phase covers t = 2.0 (the last phase, phases[1], ends at 1.5)")
+write(P, "phases_start_after_first_sample", mutate(plan, lambda d: d["phases"][0].__setitem__("t_start", 0.2)), "samples[0].t: no phase covers t = 0.0 (phases[0] starts at 0.2)")
+write(P, "phases_gap_over_a_sample", mutate(plan, lambda d: d["phases"][1].__setitem__("t_start", 1.2)), "samples[1].t: no phase covers t = 1.0 (phases[0] ends at 1.0, phases[1] starts at 1.2)")
+write(P, "phases_overlap", mutate(plan, lambda d: d["phases"][1].__setitem__("t_start", 0.8)), "phases[1].t_start: expected a time >= the previous phase's t_end (1.0), found 0.8")
+write(P, "phase_ends_before_start", mutate(plan, lambda d: d["phases"][0].__setitem__("t_end", 0.0)), "phases[0].t_end: expected a time > t_start (0.0), found 0.0")
+write(P, "phase_contacts_count", mutate(plan, lambda d: d["phases"][0]["contacts"].pop()), "phases[0].contacts: expected an array of 2 elements, found 1")
+write(P, "phase_weights_count", mutate(plan, lambda d: d["phases"][1].__setitem__("weights", [1.0, 20.0])), "phases[1].weights: expected an array of 3 elements, found 2")
+write(P, "phase_weight_zero", mutate(plan, lambda d: d["phases"][1]["weights"].__setitem__(0, 0)), "phases[1].weights[0]: expected a number > 0, found 0")
+write(P, "phase_unknown_finger", mutate(plan, lambda d: d["phases"][0]["fingers"].__setitem__(1, "thumb")), 'phases[0].fingers[1]: expected a finger of joint_names (f1, f2, f3), found "thumb"')
+write(P, "phase_finger_twice", mutate(plan, lambda d: d["phases"][0]["fingers"].__setitem__(1, "f1")), 'phases[0].fingers[1]: finger "f1" listed twice')
+write(P, "event_unknown_finger", mutate(plan, lambda d: d["events"][0].__setitem__("regrasp", "f4")), 'events[0].regrasp: expected a finger of joint_names (f1, f2, f3), found "f4"')
+write(P, "event_release_is_regrasp", mutate(plan, lambda d: d["events"][0].__setitem__("regrasp", "f1")), 'events[0].regrasp: expected a finger other than the released one, found "f1"')
+write(P, "events_not_in_time_order", mutate(plan, lambda d: d["events"].append(dict(d["events"][0], t=0.5))), "events[1].t: expected a time > the previous event's (1.0), found 0.5")
+write(P, "contact_force_unknown_finger", mutate(plan, lambda d: d["samples"][0]["contact_forces"][0].__setitem__("finger", "f7")), 'samples[0].contact_forces[0].finger: expected a finger of joint_names (f1, f2, f3), found "f7"')
+write(P, "transit_finger_in_contact", mutate(plan, sample_edit(0, "transit", ["f1"])), 'samples[0].transit[0]: finger "f1" is in contact_forces, so it cannot be in transit')
+write(P, "task_not_an_object", mutate(plan, lambda d: d.__setitem__("task", [])), "task: expected an object, found an array")
+write(P, "task_bad_dimension", mutate(plan, lambda d: d["task"].__setitem__("dimension", 4)), "task.dimension: expected 2 or 3, found 4")
+write(P, "task_finger_renamed", mutate(plan, lambda d: d["task"]["hand"]["fingers"][2].__setitem__("name", "thumb")), "joint_names: expected the hand's joints in hand order [f1/q1, f1/q2, f2/q1, f2/q2, thumb/q1, thumb/q2]")
+write(P, "task_mass_negative", mutate(plan, lambda d: d["task"]["object"].__setitem__("mass", -1)), "cannot verify: task.object.mass: expected a number > 0, found -1", commands="replay")
+def shift_times(d, by):
+    for s in d["samples"]:
+        s["t"] += by
+    for ph in d["phases"]:
+        ph["t_start"] += by
+        ph["t_end"] += by
+    for e in d["events"]:
+        e["t"] += by
+write(P, "time_beyond_ros_duration", mutate(plan, lambda d: shift_times(d, 1e10)), "samples[0].t: expected a time below 2147483647 s", commands="joint-trajectory")
 print("catalogue written under", here)
