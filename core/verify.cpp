@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -66,7 +67,18 @@ class Recorder {
   void value(Check c, int sample, double t, double v, double limit, const std::string& what) {
     CheckResult& r = report_.checks[c];
     ++r.evaluated;
-    if (!std::isfinite(v)) return;  // e.g. an infinite margin: no limits to check
+    const double inf = std::numeric_limits<double>::infinity();
+    if (std::isnan(v) || v == (r.margin ? -inf : inf)) {
+      // A residual that overflowed or is undefined (e.g. from a force of 1e308) is not within any
+      // tolerance. Recorded as the largest finite value so that the report stays finite.
+      const double worst = r.margin ? -std::numeric_limits<double>::max() : std::numeric_limits<double>::max();
+      r.worst = worst;
+      r.worst_sample = sample;
+      r.worst_t = t;
+      violation(c, sample, t, worst, what + " is not a finite number");
+      return;
+    }
+    if (!std::isfinite(v)) return;  // an infinite margin (e.g. no limits): nothing to check
     const bool worse = !r.worst || (r.margin ? v < *r.worst : v > *r.worst);
     if (worse) {
       r.worst = v;
