@@ -448,4 +448,24 @@ double characteristic_length(const ShapeSpec& shape, int dimension) {
   throw std::invalid_argument("characteristic_length: expected dimension 2 or 3");
 }
 
+double smallest_squeeze(const Eigen::Ref<const Eigen::VectorXd>& f_m,
+                        const Eigen::Ref<const Eigen::MatrixXd>& E,
+                        const Eigen::Ref<const Eigen::VectorXd>& lambda,
+                        const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& cone,
+                        double target) {
+  if (lambda.size() == 0) return 0.0;
+  auto margin_at = [&](double sc) {
+    const Eigen::VectorXd f = f_m + E * (sc * lambda);
+    return grasp_margin(f, normals, cone).margin;
+  };
+  target = std::min(target, margin_at(1.0));
+  if (margin_at(0.0) >= target) return 0.0;
+  double lo = 0.0, hi = 1.0;
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (margin_at(mid) >= target ? hi : lo) = mid;
+  }
+  return hi;
+}
+
 }  // namespace regrasp

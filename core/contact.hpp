@@ -120,6 +120,15 @@ HoldingResult solve_holding(const Eigen::Ref<const Eigen::VectorXd>& f_m,
                             const Eigen::Ref<const Eigen::MatrixXd>& normals,
                             const HoldingOptions& options);
 
+// The smallest multiple s lambda (s in [0, 1]) of the internal force lambda whose grasp margin
+// m(f_m + E s lambda) reaches min(target, m(f_m + E lambda)). The margin is a minimum of concave
+// functions of s, so bisection (60 halvings) finds it. Returns s.
+double smallest_squeeze(const Eigen::Ref<const Eigen::VectorXd>& f_m,
+                        const Eigen::Ref<const Eigen::MatrixXd>& E,
+                        const Eigen::Ref<const Eigen::VectorXd>& lambda,
+                        const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& cone,
+                        double target);
+
 // Dense LP:  maximise c.x  subject to  A x <= b,  x >= 0, with b >= 0 (x = 0 feasible).
 // Bland's rule. Returns false when the LP is unbounded. Exposed for tests.
 bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A,

@@ -163,6 +163,15 @@ struct PlannerSettings {
   int cells_per_face = 12;
   // Every regrasp must raise mu_T (after, under the new phase's T, above before, under the old).
   bool require_improvement = true;
+  // Joint servos the plan will be executed with (rad/s, 0: not modelled): every grasp must stay
+  // statically stable under joint PD of this natural frequency (core/stiffness.hpp), keeping at
+  // least min_stiffness_ratio of the servos' own stiffness. The physics replay uses it as its
+  // default tracking frequency.
+  double servo_frequency = 0.0;
+  double min_stiffness_ratio = 0.25;
+  // Cone margin (N) of the plan's contact forces: the internal force is the smallest squeeze that
+  // reaches it (planner/schedule.hpp).
+  double squeeze_margin = 5.0;
 };
 
 struct Task {

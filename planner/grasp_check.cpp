@@ -5,6 +5,8 @@
 // failing one in that order. Touching (clearance 0) passes with the default min_clearance 0.
 #include "planner/grasp_check.hpp"
 
+#include "core/stiffness.hpp"
+
 #include "core/collision.hpp"
 #include "core/contact.hpp"
 #include "core/shape.hpp"
@@ -27,6 +29,7 @@ const char* failure_name(GraspFailure failure) {
     case GraspFailure::NotForceClosure: return "not_force_closure";
     case GraspFailure::Collision: return "collision";
     case GraspFailure::TorqueLimit: return "torque_limit";
+    case GraspFailure::Unstable: return "unstable";
   }
   return "unknown";
 }
@@ -47,6 +50,8 @@ std::string GraspCheck::message() const {
     case GraspFailure::Collision:
       return "finger links collide (clearance " + std::to_string(clearance) + " m)" + where;
     case GraspFailure::TorqueLimit: return "joint torque limit exceeded" + where;
+    case GraspFailure::Unstable:
+      return "grasp not stiff enough under the joint servos (stiffness ratio " + std::to_string(stiffness_ratio) + ")";
   }
   return "unknown failure";
 }
@@ -106,6 +111,9 @@ ContactConditions contact_conditions(const Scene& scene, const Workspace& sys,
   cc.holding_margin = h.margin;
   cc.lambda = h.lambda;
   cc.contact_forces = h.f_C;
+  if (options.servo_frequency > 0.0 && h.lambda.size() > 0 && h.f_C.allFinite())
+    cc.squeeze_forces = f_m + sys.E * (smallest_squeeze(f_m, sys.E, h.lambda, normals_U, ho.cone,
+                                                        options.squeeze_margin) * h.lambda);
   if (!(h.margin >= options.holding_margin)) {
     cc.failure = GraspFailure::NotHolding;
     cc.contact = h.limiting_contact;
@@ -216,6 +224,16 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
       }
     r.clearance += options.min_clearance;
     if (r.clearance < options.min_clearance) first(GraspFailure::Collision, worst);
+  }
+
+  // Stability under the joint servos, with the forces a plan would use.
+  if (options.servo_frequency > 0.0 && scene.dimension == 2) {
+    const GraspStiffness gs =
+        cc->squeeze_forces.size() == c * k
+            ? grasp_stiffness(scene, pose, contacts, cc->squeeze_forces, options.servo_frequency)
+            : GraspStiffness{};
+    r.stiffness_ratio = gs.evaluable ? gs.ratio : 0.0;
+    if (!gs.evaluable || !(gs.ratio >= options.min_stiffness_ratio)) first(GraspFailure::Unstable, -1);
   }
 
   // Torques: tau = M_sys [xdd; lambda] + g_sys (eq. 6 at rest).

@@ -33,6 +33,13 @@ struct FeasibilityOptions {
   // m: clearance between the grasp's fingers and the obstacles. The releasing finger retreats
   // 0.05 m along its contact normal (planner/transit.hpp), so twice that leaves it room.
   double obstacle_clearance = 0.1;
+  // Static stability under joint-space PD servos of this natural frequency (rad/s; 0: not
+  // checked; planar only): the grasp stiffness (core/stiffness.hpp) with the contact forces a plan
+  // uses (the smallest squeeze reaching squeeze_margin, schedule.hpp) must keep at least
+  // min_stiffness_ratio of the servos' own stiffness.
+  double servo_frequency = 0.0;
+  double min_stiffness_ratio = 0.25;
+  double squeeze_margin = 5.0;  // N (kPlanHoldingMargin)
 };
 
 enum class GraspFailure {
@@ -45,6 +52,7 @@ enum class GraspFailure {
   NotForceClosure,
   Collision,
   TorqueLimit,
+  Unstable,        // the servoed grasp's stiffness is below options.min_stiffness_ratio
 };
 
 struct GraspCheck {
@@ -56,6 +64,7 @@ struct GraspCheck {
   Eigen::VectorXd contact_forces;  // f_C = W# (M_O xdd + g_O) + E lambda, stacked per contact
   double epsilon = 0.0;          // Ferrari-Canny epsilon (torque over the characteristic length)
   double clearance = 0.0;        // smallest clearance (m)
+  double stiffness_ratio = 0.0;  // with options.servo_frequency > 0 (GraspStiffness::ratio)
   Eigen::MatrixXd q;             // contacts x dofs joint angles
   Eigen::VectorXd tau;           // joint torques holding the grasp: M_sys [xdd; lambda] + g_sys
                                  // (eq. 6), stacked per contact; empty when not evaluable
@@ -76,6 +85,7 @@ struct ContactConditions {
   double holding_margin = 0.0;
   Eigen::VectorXd lambda;
   Eigen::VectorXd contact_forces;
+  Eigen::VectorXd squeeze_forces;  // with the smallest squeeze reaching options.squeeze_margin
   double epsilon = 0.0;
 };
 

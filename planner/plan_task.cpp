@@ -28,6 +28,9 @@ SequenceOptions sequence_options(const Task& task) {
   opt.objective = task.planner.objective == "min_mu" ? SequenceObjectiveKind::MinMu : SequenceObjectiveKind::Paper;
   opt.face_windows = task.planner.cells_per_face;
   opt.require_improvement = task.planner.require_improvement;
+  opt.feasibility.servo_frequency = task.planner.servo_frequency;
+  opt.feasibility.min_stiffness_ratio = task.planner.min_stiffness_ratio;
+  opt.feasibility.squeeze_margin = task.planner.squeeze_margin;
   return opt;
 }
 
@@ -106,6 +109,7 @@ nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r) {
                         {"grasp_checks", r.sequence.checks},
                         {"time_capped", r.sequence.time_capped},
                         {"cells_per_face", task.planner.cells_per_face},
+                        {"servo_frequency", task.planner.servo_frequency},
                         {"optimised_contacts", r.polish.accepted},
                         {"optimiser_calls", r.polish.attempted},
                         {"transit_repairs", r.transit_repairs}};

@@ -125,7 +125,8 @@ bool contact_joint_state(const Scene& scene, const RotationProfile& profile, con
 
 bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const GraspPhase& phase,
                      double t, const std::vector<const FreeMotion*>& free,
-                     const std::vector<FingerVec>& rest, SampleDynamics& out, std::string& error) {
+                     const std::vector<FingerVec>& rest, SampleDynamics& out, std::string& error,
+                     double squeeze_margin) {
   const int nf = static_cast<int>(scene.fingers.size());
   std::vector<int> offset(static_cast<std::size_t>(nf) + 1, 0);
   for (int i = 0; i < nf; ++i) offset[i + 1] = offset[i] + scene.fingers[i].dofs();
@@ -170,28 +171,14 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
   // the squeeze up to its box |lambda| <= 10 x load: hundreds of newtons on the baton, a squeeze
   // that a joint-space PD hand cannot hold stiffly (the MuJoCo replay diverged). The plan takes
   // the smallest multiple s lambda* (s in [0, 1]) whose margin reaches kPlanHoldingMargin (or the
-  // LP's margin when that is lower): the margin is a minimum of affine functions of lambda, so
-  // concave in s, and bisection finds the smallest such s.
+  // LP's margin when that is lower): smallest_squeeze.
   Eigen::VectorXd lambda = h.lambda;
   Eigen::VectorXd f_C = h.f_C;
   double margin = h.margin;
   if (lambda.size() > 0) {
-    const double target = std::min(kPlanHoldingMargin, h.margin);
-    auto margin_at = [&](double sc) {
-      return grasp_margin(f_m + E * (sc * h.lambda), normals, hold.cone).margin;
-    };
-    double lo = 0.0, hi = 1.0;
-    if (margin_at(0.0) >= target) {
-      hi = 0.0;
-    } else {
-      for (int it = 0; it < 60; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        (margin_at(mid) >= target ? hi : lo) = mid;
-      }
-    }
-    lambda = hi * h.lambda;
+    lambda = smallest_squeeze(f_m, E, h.lambda, normals, hold.cone, squeeze_margin) * h.lambda;
     f_C = f_m + E * lambda;
-    margin = margin_at(hi);
+    margin = grasp_margin(f_C, normals, hold.cone).margin;
   }
   out.lambda = lambda;
   out.holding_margin = margin;
@@ -351,7 +338,7 @@ ScheduleResult build_schedule(const ScheduleInput& in) {
   for (double t : times) {
     while (p + 1 < in.phases.size() && t >= t_start[p + 1]) ++p;
     std::string err;
-    if (!sample_dynamics(scene, profile, in.phases[p], t, free, in.rest, sd, err)) {
+    if (!sample_dynamics(scene, profile, in.phases[p], t, free, in.rest, sd, err, in.feasibility.squeeze_margin)) {
       result.error = "plan: at t = " + std::to_string(t) + " s: " + err;
       return result;
     }

@@ -116,7 +116,7 @@ struct SampleDynamics {
                                    const GraspPhase& phase, double t,
                                    const std::vector<const FreeMotion*>& free,
                                    const std::vector<FingerVec>& rest, SampleDynamics& out,
-                                   std::string& error);
+                                   std::string& error, double squeeze_margin = kPlanHoldingMargin);
 
 struct ScheduleInput {
   const Task* task = nullptr;

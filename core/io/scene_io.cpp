@@ -352,7 +352,17 @@ Task parse_task(const Json& doc) {
   }
   if (auto pl = root.find("planner")) {
     pl->allow_only({"seed", "time_limit", "iterations", "sample_rate", "objective", "cells_per_face",
-                    "require_improvement"});
+                    "require_improvement", "servo_frequency", "min_stiffness_ratio", "squeeze_margin"});
+    if (auto s = pl->find("squeeze_margin")) t.planner.squeeze_margin = s->positive();
+    if (auto s = pl->find("servo_frequency")) {
+      if (t.scene.dimension != 2) s->fail("the servo stability check is planar only");
+      t.planner.servo_frequency = s->positive();
+    }
+    if (auto s = pl->find("min_stiffness_ratio")) {
+      const double v = s->number();
+      if (!(v >= 0.0 && v <= 1.0)) s->fail("expected a number from 0 to 1, found " + brief(s->value()));
+      t.planner.min_stiffness_ratio = v;
+    }
     if (auto s = pl->find("seed")) t.planner.seed = s->count();
     if (auto s = pl->find("time_limit")) t.planner.time_limit = s->positive();
     if (auto s = pl->find("iterations")) t.planner.iterations = static_cast<int>(s->count());

@@ -225,6 +225,9 @@ inline void compare_task(Compare& c, const Task& a, const Task& b) {
   c.str("planner.objective", a.planner.objective, b.planner.objective);
   c.integer("planner.cells_per_face", a.planner.cells_per_face, b.planner.cells_per_face);
   c.integer("planner.require_improvement", a.planner.require_improvement, b.planner.require_improvement);
+  c.num("planner.servo_frequency", a.planner.servo_frequency, b.planner.servo_frequency);
+  c.num("planner.min_stiffness_ratio", a.planner.min_stiffness_ratio, b.planner.min_stiffness_ratio);
+  c.num("planner.squeeze_margin", a.planner.squeeze_margin, b.planner.squeeze_margin);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -362,7 +365,10 @@ inline Json task_json(const Task& t, const Json& source) {
                     {"sample_rate", t.planner.sample_rate},
                     {"objective", t.planner.objective},
                     {"cells_per_face", t.planner.cells_per_face},
-                    {"require_improvement", t.planner.require_improvement}};
+                    {"require_improvement", t.planner.require_improvement},
+                    {"min_stiffness_ratio", t.planner.min_stiffness_ratio},
+                    {"squeeze_margin", t.planner.squeeze_margin}};
+  if (t.planner.servo_frequency > 0.0) out["planner"]["servo_frequency"] = t.planner.servo_frequency;
   return out;
 }
 

@@ -1,5 +1,8 @@
-// check_grasp (planner/grasp_check.hpp) on the peg-in-hole pinch of MODEL.md's reference.
+// check_grasp (planner/grasp_check.hpp) on the peg-in-hole pinch of MODEL.md's reference, and its servo
+// stability check on the baton.
 #include "planner/grasp_check.hpp"
+#include "core/io/scene_io.hpp"
+#include "fixtures.hpp"
 #include "planner/map_sweep.hpp"
 #include "planner/optimizer_io.hpp"
 
@@ -134,3 +137,26 @@ TEST(GraspCheck, CachedContactConditionsGiveTheSameAnswer) {
 
 }  // namespace
 }  // namespace regrasp::planner
+
+// The servo stability check (FeasibilityOptions::servo_frequency): the baton grasp that holds the
+// baton by two contacts near one end (the last grasp of the twirl planned with the 5 N margin,
+// whose MuJoCo replay diverged under 20 rad/s servos) is unstable at 20 rad/s and stable at
+// 100 rad/s; the forces it is judged with are the plan's (smallest squeeze reaching the margin).
+TEST(GraspCheckServo, SqueezedEndGraspNeedsStiffServos) {
+  const regrasp::Task task = regrasp::io::read_task_file(regrasp::test::source_path("tasks/baton_twirl.json"));
+  const std::vector<regrasp::Contact> c = {{0, regrasp::Vec3(-0.3428, 0.15, 0)}, {1, regrasp::Vec3(-0.6, -0.0918, 0)}};
+  const regrasp::Pose pose = regrasp::Pose::planar(0.0, 1.5, 2.5);
+  regrasp::planner::FeasibilityOptions o;
+  o.squeeze_margin = 5.0;
+  o.servo_frequency = 20.0;
+  const auto slow = regrasp::planner::check_grasp(task.scene, pose, c, Eigen::VectorXd(), o);
+  EXPECT_EQ(slow.failure, regrasp::planner::GraspFailure::Unstable) << slow.message();
+  EXPECT_LT(slow.stiffness_ratio, 0.0);
+  EXPECT_NE(slow.message().find("stiffness ratio"), std::string::npos);
+  o.servo_frequency = 100.0;
+  const auto stiff = regrasp::planner::check_grasp(task.scene, pose, c, Eigen::VectorXd(), o);
+  EXPECT_TRUE(stiff.ok()) << stiff.message();
+  EXPECT_GT(stiff.stiffness_ratio, 0.25);
+  o.servo_frequency = 0.0;  // not asked: not checked
+  EXPECT_TRUE(regrasp::planner::check_grasp(task.scene, pose, c, Eigen::VectorXd(), o).ok());
+}
