@@ -1,6 +1,7 @@
 // Physics replay of a plan in MuJoCo; see physics.hpp for the model, the run and the criteria.
 #include "planner/physics.hpp"
 
+#include "core/contact.hpp"
 #include "core/io/atomic_write.hpp"
 #include "core/io/json_reader.hpp"
 #include "core/io/scene_io.hpp"
@@ -494,7 +495,10 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
   r.slip_tolerance = o.slip_tolerance * spec.length;
   r.contact_loss_time = o.contact_loss_time;
   r.joint_names = plan.joint_names;
-  r.tracking_frequency = o.tracking_frequency;
+  // The servos: the options' frequency, else the one the plan was planned for, else the default.
+  r.tracking_frequency = o.tracking_frequency > 0.0                   ? o.tracking_frequency
+                         : spec.task.planner.servo_frequency > 0.0 ? spec.task.planner.servo_frequency
+                                                                     : kDefaultTrackingFrequency;
   for (const HoldingPeriod& hp : periods) {  // r.contacts[i] reports periods[i]
     PhysicsContact c;
     c.finger = scene.fingers[hp.finger].name;
@@ -504,13 +508,41 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     r.contacts.push_back(c);
   }
 
-  // Gains from the diagonal of the hand's joint-space inertia at the first sample.
+  // The plan's cone margins and force sizes per period.
   {
+    ConeParams cone;
+    cone.mu = scene.object.friction;
+    for (std::size_t pi = 0; pi < periods.size(); ++pi) {
+      const HoldingPeriod& hp = periods[pi];
+      PhysicsContact& pc = r.contacts[pi];
+      bool any = false;
+      for (int k = 0; k < ns; ++k) {
+        const PlanSample& ps = plan.samples[k];
+        const bool last = hp.t_end >= plan.samples.back().t - kTimeEps;
+        if (ps.t + kTimeEps < hp.t_start || (last ? ps.t > hp.t_end + kTimeEps : ps.t + kTimeEps >= hp.t_end)) continue;
+        for (const PlanContactForce& c : ps.contact_forces) {
+          if (scene.finger_index(c.finger) != hp.finger || !c.normal) continue;
+          const Eigen::Vector2d f = c.force.head<2>(), n = c.normal->head<2>();
+          const double m = cone_margin(f, n.normalized(), cone);
+          pc.plan_min_margin = any ? std::min(pc.plan_min_margin, m) : m;
+          pc.plan_max_force = std::max(pc.plan_max_force, f.norm());
+          any = true;
+        }
+      }
+    }
+  }
+
+  // Gains from the diagonal of the hand's joint-space inertia with every joint at zero (the
+  // stretched fingers: configuration-independent, and what the planner's servo stability check
+  // assumes, core/stiffness.hpp).
+  {
+    DataPtr zero(mj_makeData(m));  // qpos0: every hinge at 0
+    mj_forward(m, zero.get());
     std::vector<mjtNum> M(static_cast<std::size_t>(m->nv) * m->nv);
-    mj_fullM(m, M.data(), d->qM);
+    mj_fullM(m, M.data(), zero->qM);
     r.kp.resize(nj);
     r.kd.resize(nj);
-    const double w = o.tracking_frequency;
+    const double w = r.tracking_frequency;
     for (int a = 0; a < nj; ++a) {
       const double mii = M[static_cast<std::size_t>(dadr[a]) * m->nv + dadr[a]];
       r.kp[a] = w * w * mii;
@@ -834,6 +866,8 @@ nlohmann::json physics_report_to_json(const PhysicsReport& r) {
                         {"force_rms_error", c.force_rms_error},
                         {"force_max_error", c.force_max_error},
                         {"plan_force_rms", c.plan_force_rms},
+                        {"plan_min_margin", c.plan_min_margin},
+                        {"plan_max_force", c.plan_max_force},
                         {"force_samples", c.force_samples},
                         {"slip_ok", c.slip_ok},
                         {"contact_ok", c.contact_ok}});
@@ -849,6 +883,21 @@ nlohmann::json physics_report_to_json(const PhysicsReport& r) {
   for (const PhysicsWarning& w : r.warnings) warnings.push_back({{"name", w.name}, {"count", w.count}, {"fatal", w.fatal}});
   j["warnings"] = warnings;
   if (!r.stopped.empty()) j["stopped"] = r.stopped;
+  // Per plan sample: simulated and planned pose, and per finger (hand order) the contact force on
+  // the object, simulated and planned.
+  json trace = json::array();
+  auto forces = [](const std::vector<Eigen::Vector2d>& f) {
+    json a = json::array();
+    for (const Eigen::Vector2d& x : f) a.push_back({x.x(), x.y()});
+    return a;
+  };
+  for (const PhysicsTraceSample& s : r.trace)
+    trace.push_back({{"t", s.t},
+                     {"pose", vec(s.pose)},
+                     {"plan_pose", vec(s.plan_pose)},
+                     {"force", forces(s.force)},
+                     {"plan_force", forces(s.plan_force)}});
+  j["trace"] = trace;
   io::check_finite(j);
   return j;
 }
@@ -862,13 +911,16 @@ std::string format_physics_report(const PhysicsReport& r) {
   o << "                     max   " << mm(r.max_position_error) << " at t = " << fmt("%.3g", r.max_position_error_t)
     << " s, " << deg(r.max_angle_error) << " at t = " << fmt("%.3g", r.max_angle_error_t) << " s\n";
   o << "  contact  finger  t [s]          slip max (final)     threshold  losses  rolling  "
-       "penetration  force err rms / plan rms\n";
+       "penetration  force err rms / plan rms  plan margin min / force max\n";
   for (const PhysicsContact& c : r.contacts) {
     char line[256];
-    std::snprintf(line, sizeof line, "           %-6s  %5.3g - %-5.3g  %9s (%9s)  %9s  %6d  %8s  %11s  %.3g / %.3g N%s\n",
+    char forces[64], margins[64];
+    std::snprintf(forces, sizeof forces, "%.3g / %.3g N", c.force_rms_error, c.plan_force_rms);
+    std::snprintf(margins, sizeof margins, "%.3g / %.3g N", c.plan_min_margin, c.plan_max_force);
+    std::snprintf(line, sizeof line, "           %-6s  %5.3g - %-5.3g  %9s (%9s)  %9s  %6d  %8s  %11s  %-24s %s%s\n",
                   c.finger.c_str(), c.t_start, c.t_end, mm(c.max_slip).c_str(), mm(c.final_slip).c_str(),
                   mm(r.slip_tolerance).c_str(), c.losses, mm(c.rolling_bound).c_str(), mm(c.max_penetration).c_str(),
-                  c.force_rms_error, c.plan_force_rms, c.slip_ok && c.contact_ok ? "" : "  FAIL");
+                  forces, margins, c.slip_ok && c.contact_ok ? "" : "  FAIL");
     o << line;
   }
   o << "  joint tracking  max |q - q_plan| " << fmt("%.3g", r.max_tracking_error) << " rad";

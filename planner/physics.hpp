@@ -33,16 +33,19 @@
 // of an event each side keeps the torque of its own sample, because every holding finger's force
 // jumps when the grasp changes (so a regrasping finger does not push before it holds, nor a
 // releasing one let go early). Kp = w^2 M_ii, Kd = 2 zeta w M_ii per joint, M_ii the joint's
-// diagonal of the hand's inertia at the first sample: every joint tracks like a critically damped
-// oscillator of natural frequency w (default 20 rad/s, ~3 Hz). Why that value: the feedforward is
-// the plan's exact inverse dynamics, so the PD only corrects deviations (on the example plan the
-// joints stay within ~3e-4 rad of the plan); a stiffer PD fights the contacts instead: a finite
-// fingertip rolls by rho d_theta where the plan's point does not move, and the PD turns that
-// mismatch into torques that grow with w (on the example plan the applied-minus-feedforward peak
-// is 0.6 / 1.0 / 1.8 / 3.3 N m at w = 10 / 20 / 40 / 80 rad/s); and w dt = 0.01 is far inside the explicit integrator's
-// stability limit. A grasp whose large internal force is only stable under a much stiffer servo
-// (compression between two contacts a distance d apart acts as a negative stiffness ~ |f_I| / d,
-// which MODEL.md's G leaves out) fails here; tracking_frequency makes that explorable.
+// diagonal of the hand's inertia with every joint at zero (the stretched finger, configuration-
+// independent, core/stiffness.hpp): every joint tracks like a critically damped oscillator of
+// natural frequency w. w is the task's planner.servo_frequency when it names one (the servos the
+// planner checked every grasp's stability against), else 20 rad/s (~3 Hz), and
+// tracking_frequency overrides both. Why 20 by default: the feedforward is the plan's exact
+// inverse dynamics, so the PD only corrects deviations (on the example plan the joints stay
+// within ~3e-4 rad of the plan); a stiffer PD fights the contacts instead: a finite fingertip
+// rolls by rho d_theta where the plan's point does not move, and the PD turns that mismatch into
+// torques that grow with w. A grasp that squeezes hard is only stable under stiff servos
+// (compression between contacts on either side of the mass centre is a negative rotational
+// stiffness of about the squeeze times their distance from it, which MODEL.md's G leaves out):
+// the baton twirl is planned for, and passes at, w = 100 rad/s (w dt = 0.05, inside the explicit
+// integrator's stability limit; halving dt changes its final angle error by 0.06 deg).
 //
 // Reported (PhysicsReport): object pose error against the plan (max over the run, final at the
 // last sample), per holding period the fingertip's slip (tangential displacement of the fingertip
@@ -70,6 +73,8 @@ struct PhysicsError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+inline constexpr double kDefaultTrackingFrequency = 20.0;  // rad/s
+
 struct PhysicsOptions {
   // Integration. 0.5 ms: the contact time constant (below) spans 8 steps, well above MuJoCo's
   // minimum of 2, and one sample interval of a 100 Hz plan spans 20 steps; halving it changes the
@@ -77,7 +82,9 @@ struct PhysicsOptions {
   double timestep = 5e-4;  // s
 
   // Joint tracking (PD about the planned path, on top of the plan's feedforward torque).
-  double tracking_frequency = 20.0;  // rad/s: w
+  // w in rad/s; 0: the task's planner.servo_frequency (the servos the plan was checked against),
+  // or kDefaultTrackingFrequency when the task names none.
+  double tracking_frequency = 0.0;
   double tracking_damping = 1.0;     // zeta
 
   // Contact softness (MuJoCo solref = (timeconst, dampratio), solimp = (dmin, dmax, width)).
@@ -143,6 +150,12 @@ struct PhysicsContact {
   double force_rms_error = 0.0;
   double force_max_error = 0.0;   // N
   double plan_force_rms = 0.0;    // N: RMS |f_plan| at those samples (scale for the two above)
+  // The plan's own view of the period, next to the measured slip: the smallest cone margin of its
+  // contact forces (N, MODEL.md's m_k against the plan's normals and the task's friction) and the
+  // largest force (N), over the samples of the period. A small margin on a large force is what
+  // slips: MuJoCo's forces differ from the plan's by the force error above.
+  double plan_min_margin = 0.0;
+  double plan_max_force = 0.0;
   int force_samples = 0;
   bool slip_ok = true;
   bool contact_ok = true;   // no loss

@@ -18,7 +18,8 @@
 //                      0.02 of the object's length) of the planned final pose, no contact may slip
 //                      more than --slip-tol (default 0.01 of the length) or be lost, MuJoCo must not
 //                      warn. --timestep overrides the integration step (default 0.5 ms),
-//                      --tracking-frequency the PD gains' natural frequency (default 20 rad/s). The
+//                      --tracking-frequency the PD gains' natural frequency (default: the task's
+//                      planner.servo_frequency, else 20 rad/s). The
 //                      summary is printed after the verification's; with --report the JSON report
 //                      gets a "physics" member (the whole report is {"physics": ...} with
 //                      --no-verify). Planar plans only.
@@ -200,8 +201,9 @@ void setup_replay(CLI::App& sub) {
   sub.add_option("--slip-tol", po.slip_tolerance, "physics: slip threshold per contact (fraction of the object length)")
       ->capture_default_str()->check(CLI::PositiveNumber)->needs(ph);
   sub.add_option("--timestep", po.timestep, "physics: integration timestep (s)")->capture_default_str()->check(CLI::PositiveNumber);
-  sub.add_option("--tracking-frequency", po.tracking_frequency, "physics: natural frequency of the joints' PD tracking (rad/s)")
-      ->capture_default_str()->check(CLI::PositiveNumber)->needs(ph);
+  sub.add_option("--tracking-frequency", po.tracking_frequency,
+                 "physics: natural frequency of the joints' PD tracking (rad/s; default: the task's planner.servo_frequency, else 20)")
+      ->check(CLI::PositiveNumber)->needs(ph);
   sub.callback([o]() {
     // The verification report needs the verification; the physics one can stand alone.
     if (o->no_verify && !o->report.empty() && !o->physics)

@@ -179,14 +179,14 @@ TEST(PhysicsCli, SpatialPlanIsRefusedInOneLine) {
   EXPECT_NE(r.out.find("physics: physics replay supports planar plans only"), std::string::npos) << r.out;
 }
 
-// The baton twirl, when the planner plans it. Its verdict is printed and must agree with the exit
-// code and the report; the run itself must be clean (no MuJoCo warning, not stopped). Whether it
-// passes is the plan's property, not this test's: see the physics summary in the output.
+// The baton twirl: planned, verified and replayed in physics; the run is clean (no MuJoCo warning,
+// not stopped) and passes.
 TEST(PhysicsCli, BatonPlanIsReplayed) {
   ScratchDir dir;
   const std::string plan = dir.file("baton.plan.json"), report = dir.file("report.json");
   const CommandResult p = run_regrasp("plan " + q(kBatonTask) + " -o " + q(plan));
-  if (p.code != 0 || !fs::exists(plan)) GTEST_SKIP() << "the baton twirl does not plan: " << p.err;
+  ASSERT_EQ(p.code, 0) << p.err;
+  ASSERT_TRUE(fs::exists(plan));
   const CommandResult r = run_regrasp("replay " + q(plan) + " --physics --report " + q(report));
   std::cout << r.out << r.err;
   const Json rep = regrasp::io::read_file_strict(report);
@@ -195,7 +195,10 @@ TEST(PhysicsCli, BatonPlanIsReplayed) {
   EXPECT_FALSE(ph.contains("stopped"));
   EXPECT_EQ(ph.at("steps").get<long>(), 6000);
   EXPECT_LT(ph.at("wall_seconds").get<double>(), 2.0);  // a 3 s plan
-  const bool ok = rep.at("ok").get<bool>() && ph.at("ok").get<bool>();
-  EXPECT_EQ(r.code, ok ? 0 : 1);
-  if (!ph.at("ok").get<bool>()) EXPECT_NE(r.err.find("fails the physics check"), std::string::npos);
+  // Planned against its servos (planner.servo_frequency), the plan passes.
+  EXPECT_TRUE(rep.at("ok").get<bool>());
+  EXPECT_TRUE(ph.at("ok").get<bool>()) << ph.at("failures").dump();
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ph.at("gains").at("tracking_frequency").get<double>(), 100.0);
+  EXPECT_EQ(ph.at("trace").size(), 300u);  // every sample but the last, where the run ends
 }

@@ -8,10 +8,13 @@
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
 #include "planner/physics.hpp"
+#include "planner/plan_task.hpp"
+#include "planner/sequence_planner.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <string>
 #include <utility>
@@ -219,4 +222,91 @@ TEST(Physics, SpatialPlansAreRefused) {
   } catch (const PhysicsError& e) {
     EXPECT_STREQ(e.what(), "physics replay supports planar plans only");
   }
+}
+
+// ---- The baton twirl (tasks/baton_twirl.json), planned in-process as `regrasp plan` does. ------
+
+namespace {
+
+const Plan& baton_plan() {
+  static const Plan plan = [] {
+    (void)seed_ompl(1);
+    std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
+    const Json doc = Json::parse(in);
+    const Task task = io::parse_task(doc);
+    const PlanTaskResult r = plan_task(task, doc);
+    if (!r.ok) throw std::runtime_error("the baton twirl does not plan: " + r.error);
+    return r.plan;
+  }();
+  return plan;
+}
+
+const PhysicsReport& baton_report() {
+  static const PhysicsReport r = simulate_plan(baton_plan());
+  return r;
+}
+
+}  // namespace
+
+// The plan passes under the servos it was planned for (planner.servo_frequency, the default
+// tracking frequency when the task names one), with every contact held.
+TEST(PhysicsBaton, PlanPasses) {
+  const PhysicsReport& r = baton_report();
+  std::cout << format_physics_report(r);
+  EXPECT_DOUBLE_EQ(r.tracking_frequency, io::parse_task(baton_plan().task).planner.servo_frequency);
+  EXPECT_TRUE(r.ok());
+  EXPECT_TRUE(r.warnings.empty());
+  for (const PhysicsContact& c : r.contacts) {
+    EXPECT_EQ(c.losses, 0) << c.finger;
+    EXPECT_GT(c.plan_min_margin, 0.0) << c.finger;
+    EXPECT_GE(c.plan_max_force, c.plan_min_margin) << c.finger;
+  }
+}
+
+// The same plan under the default 20 rad/s servos, against which its squeezed grasps are not
+// stable (core/stiffness.hpp): it fails. This is what planner.servo_frequency guards against.
+TEST(PhysicsBaton, SofterServosFail) {
+  PhysicsOptions o;
+  o.tracking_frequency = 20.0;
+  const PhysicsReport r = simulate_plan(baton_plan(), o);
+  std::cout << format_physics_report(r);
+  EXPECT_FALSE(r.ok());
+  EXPECT_GT(r.final_angle_error, r.angle_tolerance);
+}
+
+TEST(PhysicsBaton, ZeroFeedforwardFails) {
+  Plan plan = baton_plan();
+  for (PlanSample& s : plan.samples) s.tau.setZero();
+  const PhysicsReport r = simulate_plan(plan);
+  std::cout << format_physics_report(r);
+  EXPECT_FALSE(r.ok());
+  EXPECT_GT(r.final_position_error, r.position_tolerance);
+}
+
+TEST(PhysicsBaton, HalvedFrictionFails) {
+  Plan plan = baton_plan();
+  const double mu = plan.task["object"]["friction"].get<double>();
+  ASSERT_LT(0.5 * mu, needed_friction(plan));
+  plan.task["object"]["friction"] = 0.5 * mu;
+  const PhysicsReport r = simulate_plan(plan);
+  std::cout << format_physics_report(r);
+  EXPECT_FALSE(r.ok());
+  bool slipped = false;
+  for (const PhysicsContact& c : r.contacts) slipped = slipped || !c.slip_ok || c.losses > 0;
+  EXPECT_TRUE(slipped);
+}
+
+// 0.5 ms is small enough for the baton too: halving it moves the final errors by a few percent of
+// their tolerances.
+TEST(PhysicsBaton, HalvingTheTimestepChangesLittle) {
+  const PhysicsReport& a = baton_report();
+  PhysicsOptions o;
+  o.timestep = 0.5 * a.timestep;
+  const PhysicsReport b = simulate_plan(baton_plan(), o);
+  std::cout << "final position error " << a.final_position_error * 1e3 << " -> " << b.final_position_error * 1e3
+            << " mm, final angle error " << a.final_angle_error * 180 / M_PI << " -> "
+            << b.final_angle_error * 180 / M_PI << " deg\n";
+  EXPECT_TRUE(b.ok());
+  EXPECT_LT(std::abs(a.final_position_error - b.final_position_error), 0.05 * a.position_tolerance);
+  EXPECT_LT(std::abs(a.final_angle_error - b.final_angle_error), 0.05 * a.angle_tolerance);
 }
