@@ -14,6 +14,7 @@
 #include <ompl/util/Console.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -50,15 +51,25 @@ void finish(SequenceModel& model, SequenceResult& r) {
   r.checks = model.checks();
 }
 
+std::string degrees_text(double rad) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", rad * 180.0 / 3.14159265358979323846);
+  return b;
+}
+
 std::string infeasible_message(const SequenceModel& model) {
   const int next = model.deepest_phase() + 1;
   std::string m = model.deepest_phase() < 0 ? "infeasible: no valid initial grasp"
                   : next >= model.phase_count()
                       ? "infeasible: no complete sequence"
                       : "infeasible: no valid grasp for phase " + std::to_string(model.deepest_phase() + 1) +
-                            " (from " + std::to_string(model.task().phases[model.deepest_phase() + 1].from * 180.0 /
-                                                       3.14159265358979323846) + " deg)";
-  if (!model.last_failure().empty()) m += "; last failure: " + model.last_failure();
+                            " (from " + degrees_text(model.task().phases[model.deepest_phase() + 1].from) + " deg)";
+  // Why the phase that could not be reached rejected its candidates (for "no complete
+  // sequence": the last phase's).
+  const int failing = std::min(next, model.phase_count() - 1);
+  const std::string why = model.rejection_summary(failing);
+  if (!why.empty()) m += "; phase " + std::to_string(failing) + " candidates rejected: " + why;
+  else if (!model.last_failure().empty()) m += "; last failure: " + model.last_failure();
   return m;
 }
 

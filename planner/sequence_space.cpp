@@ -188,9 +188,9 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
     }
     sort_node(node);
     ok = info(node).valid;
-    if (!ok) last_failure_ = "phase " + std::to_string(phase) + ": " + info(node).why;
+    if (!ok) reject(phase, info(node).why, info(node).why);
   } else {
-    last_failure_ = "phase " + std::to_string(phase) + ": " + r.message;
+    reject(phase, r.message, r.message);
   }
   if (ok) deepest_ = std::max(deepest_, phase);
   placement_cache_.emplace(key, std::make_pair(ok, node));
@@ -226,18 +226,20 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
   }
   if (!place(from.phase + 1, fixed, fixed_cells, {regrasp}, out, releasing, candidate)) return false;
   if (forbidden(from, out)) {
-    last_failure_ = "phase " + std::to_string(out.phase) + ": no collision-free transit for this regrasp";
+    reject(out.phase, "no collision-free transit", "no collision-free transit for this regrasp");
     return false;
   }
   if (!switch_clear(from, out)) {
-    last_failure_ = "phase " + std::to_string(out.phase) + ": at the switch the regrasping finger \"" +
-                    task_.scene.fingers[static_cast<std::size_t>(regrasp)].name + "\" collides with the releasing finger \"" +
-                    task_.scene.fingers[static_cast<std::size_t>(release)].name + "\"";
+    reject(out.phase, "regrasping finger too close to the releasing one",
+           "at the switch the regrasping finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
+               "\" collides with the releasing finger \"" +
+               task_.scene.fingers[static_cast<std::size_t>(release)].name + "\"");
     return false;
   }
   if (!improves(from, out)) {
-    last_failure_ = "phase " + std::to_string(out.phase) + ": the regrasp does not raise mu_T (" +
-                    std::to_string(info(from).mu_end) + " before, " + std::to_string(info(out).mu_start) + " after)";
+    reject(out.phase, "mu_T does not rise",
+           "the regrasp does not raise mu_T (" + std::to_string(info(from).mu_end) + " before, " +
+               std::to_string(info(out).mu_start) + " after)");
     return false;
   }
   return true;
@@ -788,6 +790,36 @@ bool SequenceGoal::isSatisfied(const ob::State* st, double* distance) const {
   if (distance) *distance = n.phase < -1 ? std::numeric_limits<double>::infinity()
                                          : static_cast<double>(model_->phase_count() - 1 - n.phase);
   return n.phase == model_->phase_count() - 1 && model_->info(n).valid;
+}
+
+void SequenceModel::reject(int phase, const std::string& cause, const std::string& detail) {
+  last_failure_ = "phase " + std::to_string(phase) + ": " + detail;
+  // The cause without where it happened ("at 35.000000 deg: ", "at pose: ") or its numbers in
+  // parentheses, so that equal causes count together.
+  std::string c = cause;
+  if (c.rfind("at ", 0) == 0) {
+    const std::size_t colon = c.find(": ");
+    if (colon != std::string::npos) c = c.substr(colon + 2);
+  }
+  for (std::size_t open; (open = c.find(" (")) != std::string::npos;) {
+    const std::size_t close = c.find(')', open);
+    if (close == std::string::npos) break;
+    c.erase(open, close - open + 1);
+  }
+  ++rejections_[phase][c];
+}
+
+std::string SequenceModel::rejection_summary(int phase, int causes) const {
+  const auto it = rejections_.find(phase);
+  if (it == rejections_.end()) return {};
+  std::vector<std::pair<int, std::string>> v;
+  for (const auto& [cause, n] : it->second) v.emplace_back(-n, cause);
+  std::sort(v.begin(), v.end());
+  std::string out;
+  for (int i = 0; i < static_cast<int>(v.size()) && i < causes; ++i)
+    out += (i ? ", " : "") + std::to_string(-v[static_cast<std::size_t>(i)].first) + " " + v[static_cast<std::size_t>(i)].second;
+  if (static_cast<int>(v.size()) > causes) out += ", ...";
+  return out;
 }
 
 }  // namespace regrasp::planner

@@ -178,6 +178,10 @@ class SequenceModel {
   int placements() const { return placements_; }
   int checks() const { return checks_; }
   const std::string& last_failure() const { return last_failure_; }
+  // Why candidates of `phase` were rejected, most common cause first ("812 not force closure,
+  // 230 grasp not stiff enough under the joint servos, ..."; at most `causes` of them); empty
+  // when none was.
+  std::string rejection_summary(int phase, int causes = 4) const;
   int deepest_phase() const { return deepest_; }
 
  private:
@@ -204,6 +208,8 @@ class SequenceModel {
   int checks_ = 0;
   int deepest_ = -1;
   std::string last_failure_;
+  std::map<int, std::map<std::string, int>> rejections_;  // phase -> cause -> count
+  void reject(int phase, const std::string& cause, const std::string& detail);
 };
 
 // The lattice placer: every free contact at the centre of its cell (the request's single face

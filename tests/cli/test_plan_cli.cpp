@@ -102,6 +102,23 @@ TEST(PlanCli, UnreachableTaskFailsWithOneLineAndNoFile) {
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
+// The baton under servos too soft for its squeezed grasps (planner.servo_frequency 20 rad/s):
+// infeasible, and the one line says which causes rejected the candidates, instability among them.
+TEST(PlanCli, SoftServosMakeTheBatonInfeasibleAndSayWhy) {
+  ScratchDir dir;
+  nlohmann::json task = nlohmann::json::parse(read_text(kBatonTask));
+  task["planner"]["servo_frequency"] = 20;
+  const std::string file = dir.file("soft.json"), out = dir.file("soft.plan.json");
+  std::ofstream(file) << task.dump(1);
+  const CommandResult r = run_regrasp("plan '" + file + "' -o '" + out + "'");
+  EXPECT_NE(r.code, 0);
+  EXPECT_FALSE(exists(out));
+  EXPECT_EQ(r.err.rfind("regrasp: plan: infeasible", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("candidates rejected"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("unstable"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
 TEST(PlanCli, BadTaskNamesTheJsonPath) {
   const std::string task = std::string(::testing::TempDir()) + "bad_task.json";
   {
