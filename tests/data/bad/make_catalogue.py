@@ -102,6 +102,10 @@ write(T, "phase_weight_zero", mutate(task, lambda d: d["phases"][1].__setitem__(
 write(T, "no_free_finger", mutate(task, lambda d: d.__setitem__("grasp_size", 3)), "hand.fingers: a regrasp needs a free finger")
 write(T, "initial_unknown_finger", mutate(task, lambda d: d.__setitem__("initial_fingers", ["f1", "f9"])), 'initial_fingers[1]: unknown finger "f9"')
 write(T, "unreachable_baton", mutate(task, lambda d: d["motion"].__setitem__("start", [0, 6.0, 0])), "infeasible")
+write(T, "servo_frequency_negative", mutate(task, lambda d: d["planner"].__setitem__("servo_frequency", -20)), "planner.servo_frequency: expected a number > 0")
+write(T, "stiffness_ratio_above_one", mutate(task, lambda d: d["planner"].__setitem__("min_stiffness_ratio", 1.5)), "planner.min_stiffness_ratio: expected a number from 0 to 1")
+write(T, "squeeze_margin_zero", mutate(task, lambda d: d["planner"].__setitem__("squeeze_margin", 0)), "planner.squeeze_margin: expected a number > 0")
+write(T, "servos_too_soft", mutate(task, lambda d: d["planner"].__setitem__("servo_frequency", 20)), "unstable")
 
 # ---- plan files -----------------------------------------------------------------------------
 plan = copy.deepcopy(fixture)
