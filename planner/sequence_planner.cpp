@@ -1,5 +1,6 @@
 // The sequence search (RRT* on SequenceStateSpace), the exhaustive reference and fixed sequences.
 #include "planner/sequence_planner.hpp"
+#include "core/build_info.hpp"
 
 #include "planner/sequence_space_ompl.hpp"
 
@@ -164,7 +165,7 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   }
   ob::IterationTerminationCondition iter(iterations);
   bool capped = false;
-  const auto deadline = t0 + std::chrono::duration<double>(settings.time_limit);
+  const auto deadline = t0 + std::chrono::duration<double>(settings.time_limit * kWallClockScale);
   ob::PlannerTerminationCondition ptc([&iter, &capped, deadline] {
     if (iter.eval()) return true;
     if (std::chrono::steady_clock::now() > deadline) {

@@ -1,5 +1,6 @@
 // The free finger's transit (see transit.hpp).
 #include "planner/transit.hpp"
+#include "core/build_info.hpp"
 
 #include "core/collision.hpp"
 #include "core/shape.hpp"
@@ -333,7 +334,8 @@ TransitResult plan_transit(const TransitRequest& req) {
     rrt->setProblemDefinition(pdef);
     rrt->setup();
     ob::IterationTerminationCondition iter(req.max_iterations);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(req.time_limit);
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(req.time_limit * kWallClockScale);
     ob::PlannerTerminationCondition ptc(
         [&iter, deadline] { return iter.eval() || std::chrono::steady_clock::now() > deadline; });
     const ob::PlannerStatus st = rrt->solve(ptc);
