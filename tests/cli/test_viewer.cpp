@@ -123,9 +123,12 @@ TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
   const std::string page = render(kFixture, dir);
   const regrasp::Plan plan = regrasp::io::read_plan_file(kFixture);
 
-  // Real playback (requestAnimationFrame) at 20x: the page marks the end itself.
+  // Real playback (requestAnimationFrame): the page marks the end itself. At 1000x two frames
+  // cover the 2 s plan, so the end does not depend on how many frames a loaded machine delivers
+  // before the DOM is dumped (at 20x it stopped at sample 66 of 100 under the sanitizer suite);
+  // the frame-by-frame path is ?step below.
   const std::string dom = dir.file("autoplay.html");
-  ASSERT_EQ(run_chromium("file://" + page + "?autoplay&speed=20", "--dump-dom", dom, dir), 0)
+  ASSERT_EQ(run_chromium("file://" + page + "?autoplay&speed=1000", "--dump-dom", dom, dir), 0)
       << regrasp::test::read_text(dir.file("chromium.log"));
   const std::string a = regrasp::test::read_text(dom);
   EXPECT_EQ(attr(a, "data-state"), "ended");
