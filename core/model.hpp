@@ -152,6 +152,9 @@ struct Phase {
   Eigen::VectorXd weights;   // T for the phase
 };
 
+// Cone margin (N) a plan's contact forces keep by default (PlannerSettings::squeeze_margin).
+inline constexpr double kDefaultSqueezeMargin = 5.0;
+
 struct PlannerSettings {
   unsigned seed = 1;
   double time_limit = 10.0;  // s
@@ -171,7 +174,7 @@ struct PlannerSettings {
   double min_stiffness_ratio = 0.25;
   // Cone margin (N) of the plan's contact forces: the internal force is the smallest squeeze that
   // reaches it (planner/schedule.hpp).
-  double squeeze_margin = 5.0;
+  double squeeze_margin = kDefaultSqueezeMargin;
 };
 
 struct Task {

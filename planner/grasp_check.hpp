@@ -39,7 +39,7 @@ struct FeasibilityOptions {
   // min_stiffness_ratio of the servos' own stiffness.
   double servo_frequency = 0.0;
   double min_stiffness_ratio = 0.25;
-  double squeeze_margin = 5.0;  // N (kPlanHoldingMargin)
+  double squeeze_margin = kDefaultSqueezeMargin;  // N
 };
 
 enum class GraspFailure {

@@ -332,6 +332,12 @@ struct HoldingPeriod {
   double force_sq = 0.0, plan_force_sq = 0.0;
 };
 
+// t lies in [t_start, t_end), or in [t_start, t_end] for the period that ends the plan.
+bool covers(const HoldingPeriod& hp, double t, double t_final) {
+  const bool last = hp.t_end >= t_final - kTimeEps;
+  return !(t + kTimeEps < hp.t_start || (last ? t > hp.t_end + kTimeEps : t + kTimeEps >= hp.t_end));
+}
+
 // ---- report text -------------------------------------------------------------------------------
 
 std::string fmt(const char* f, double v) {
@@ -518,8 +524,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       bool any = false;
       for (int k = 0; k < ns; ++k) {
         const PlanSample& ps = plan.samples[k];
-        const bool last = hp.t_end >= plan.samples.back().t - kTimeEps;
-        if (ps.t + kTimeEps < hp.t_start || (last ? ps.t > hp.t_end + kTimeEps : ps.t + kTimeEps >= hp.t_end)) continue;
+        if (!covers(hp, ps.t, plan.samples.back().t)) continue;
         for (const PlanContactForce& c : ps.contact_forces) {
           if (scene.finger_index(c.finger) != hp.finger || !c.normal) continue;
           const Eigen::Vector2d f = c.force.head<2>(), n = c.normal->head<2>();
@@ -596,8 +601,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     for (std::size_t pi = 0; pi < periods.size(); ++pi) {
       HoldingPeriod& hp = periods[pi];
       PhysicsContact& pc = r.contacts[pi];
-      const bool last = hp.t_end >= t_final - kTimeEps;
-      if (t + kTimeEps < hp.t_start || (last ? t > hp.t_end + kTimeEps : t + kTimeEps >= hp.t_end)) continue;
+      if (!covers(hp, t, t_final)) continue;
       const int j = hp.finger;
       const mjtNum* tip = d->site_xpos + 3 * tip_site[j];
       const Vec2 rel(tip[0] - sim_pose.x(), tip[1] - sim_pose.y());

@@ -98,7 +98,7 @@ struct FreeMotion {
 // Cone margin (N) the plan's contact forces keep: the internal force is the smallest squeeze
 // along the LP's best direction that reaches it (schedule.cpp). 5 N is about 10 % of the baton's
 // weight; the grasps were placed with 2 N of static margin and checked with the acceleration.
-inline constexpr double kPlanHoldingMargin = 5.0;
+inline constexpr double kPlanHoldingMargin = kDefaultSqueezeMargin;
 
 // Result of one sample of the inverse dynamics.
 struct SampleDynamics {

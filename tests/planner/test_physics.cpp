@@ -49,6 +49,32 @@ double needed_friction(const Plan& plan) {
   return worst;
 }
 
+// The sanity contrasts: the plan with its feedforward torques zeroed, and with the friction
+// coefficient halved (asserting first that half is below what the plan's forces need).
+PhysicsReport simulate_without_feedforward(Plan plan) {
+  for (PlanSample& s : plan.samples) s.tau.setZero();
+  const PhysicsReport r = simulate_plan(plan);
+  std::cout << format_physics_report(r);
+  return r;
+}
+
+PhysicsReport simulate_with_friction_halved(Plan plan) {
+  const double mu = plan.task["object"]["friction"].get<double>();
+  const double needed = needed_friction(plan);
+  std::cout << "friction " << mu << " -> " << 0.5 * mu << ", the plan needs " << needed << "\n";
+  EXPECT_LT(0.5 * mu, needed);
+  plan.task["object"]["friction"] = 0.5 * mu;
+  const PhysicsReport r = simulate_plan(plan);
+  std::cout << format_physics_report(r);
+  return r;
+}
+
+bool some_contact_slipped(const PhysicsReport& r) {
+  for (const PhysicsContact& c : r.contacts)
+    if (!c.slip_ok || c.losses > 0) return true;
+  return false;
+}
+
 }  // namespace
 
 // MuJoCo's joint-space inertia, bias forces and fingertips equal the core's (MODEL.md's link
@@ -160,24 +186,14 @@ TEST(Physics, ExamplePlanPasses) {
 // The check can fail: without the feedforward torques the fingers track their path but do not
 // squeeze, and the object falls out of the grasp.
 TEST(Physics, ZeroFeedforwardFails) {
-  Plan plan = fixture();
-  for (PlanSample& s : plan.samples) s.tau.setZero();
-  const PhysicsReport r = simulate_plan(plan);
-  std::cout << format_physics_report(r);
+  const PhysicsReport r = simulate_without_feedforward(fixture());
   EXPECT_FALSE(r.ok());
   EXPECT_GT(r.final_position_error, r.position_tolerance);
 }
 
 // Friction halved below what the plan's forces need (their largest |f_t| / f_n): the contacts slip.
 TEST(Physics, HalvedFrictionFails) {
-  Plan plan = fixture();
-  const double mu = plan.task["object"]["friction"].get<double>();
-  const double needed = needed_friction(plan);
-  plan.task["object"]["friction"] = 0.5 * mu;
-  std::cout << "friction " << mu << " -> " << 0.5 * mu << ", the plan needs " << needed << "\n";
-  ASSERT_LT(0.5 * mu, needed);
-  const PhysicsReport r = simulate_plan(plan);
-  std::cout << format_physics_report(r);
+  const PhysicsReport r = simulate_with_friction_halved(fixture());
   EXPECT_FALSE(r.ok());
   bool slipped = false;
   for (const PhysicsContact& c : r.contacts) slipped = slipped || !c.slip_ok;
@@ -275,25 +291,15 @@ TEST(PhysicsBaton, SofterServosFail) {
 }
 
 TEST(PhysicsBaton, ZeroFeedforwardFails) {
-  Plan plan = baton_plan();
-  for (PlanSample& s : plan.samples) s.tau.setZero();
-  const PhysicsReport r = simulate_plan(plan);
-  std::cout << format_physics_report(r);
+  const PhysicsReport r = simulate_without_feedforward(baton_plan());
   EXPECT_FALSE(r.ok());
   EXPECT_GT(r.final_position_error, r.position_tolerance);
 }
 
 TEST(PhysicsBaton, HalvedFrictionFails) {
-  Plan plan = baton_plan();
-  const double mu = plan.task["object"]["friction"].get<double>();
-  ASSERT_LT(0.5 * mu, needed_friction(plan));
-  plan.task["object"]["friction"] = 0.5 * mu;
-  const PhysicsReport r = simulate_plan(plan);
-  std::cout << format_physics_report(r);
+  const PhysicsReport r = simulate_with_friction_halved(baton_plan());
   EXPECT_FALSE(r.ok());
-  bool slipped = false;
-  for (const PhysicsContact& c : r.contacts) slipped = slipped || !c.slip_ok || c.losses > 0;
-  EXPECT_TRUE(slipped);
+  EXPECT_TRUE(some_contact_slipped(r));
 }
 
 // 0.5 ms is small enough for the baton too: halving it moves the final errors by a few percent of
