@@ -148,12 +148,20 @@ struct Motion {
 };
 
 struct Phase {
-  double from = 0.0;         // object angle at which the phase starts (rad); file: from_deg
+  double from = 0.0;         // object angle at which the phase starts (rad, unsigned: rotated
+                             // since the start); file: from_deg
+  // Movable switch: from_deg given as a range [lo, hi]; the planner chooses `from` in it. Equal
+  // to `from` when the switch is fixed.
+  double from_lo = 0.0;
+  double from_hi = 0.0;
+  bool movable() const { return from_hi > from_lo; }
   Eigen::VectorXd weights;   // T for the phase
 };
 
 // Cone margin (N) a plan's contact forces keep by default (PlannerSettings::squeeze_margin).
 inline constexpr double kDefaultSqueezeMargin = 5.0;
+// Handover window length (s) by default (PlannerSettings::handover_time).
+inline constexpr double kDefaultHandoverTime = 0.2;
 
 struct PlannerSettings {
   unsigned seed = 1;
@@ -165,7 +173,16 @@ struct PlannerSettings {
   // search picks cells, the contact optimiser places each contact within its cell.
   int cells_per_face = 12;
   // Every regrasp must raise mu_T (after, under the new phase's T, above before, under the old).
-  bool require_improvement = true;
+  // Off by default: the paper observes it on the baton, it is not a physical requirement.
+  bool require_improvement = false;
+  // Handover window (s): a regrasp is an interval of about this length centred on the switch, in
+  // which the regrasping finger arrives and loads, the internal force moves from the outgoing
+  // grasp's to the incoming grasp's and the releasing finger unloads and leaves
+  // (planner/handover.hpp). 0: instantaneous regrasps.
+  double handover_time = kDefaultHandoverTime;
+  // Regrasps the planner may insert inside a phase (same T) when the given switches admit no
+  // sequence.
+  int max_extra_regrasps = 2;
   // Joint servos the plan will be executed with (rad/s, 0: not modelled): every grasp must stay
   // statically stable under joint PD of this natural frequency (core/stiffness.hpp), keeping at
   // least min_stiffness_ratio of the servos' own stiffness. The physics replay uses it as its

@@ -308,21 +308,55 @@ Task parse_task(const Json& doc) {
   const Node phases = root.get("phases");
   if (phases.size() == 0) phases.fail("expected at least one phase");
   const double total_deg = std::abs(motion.get("rotate_deg").number());
-  double previous = -1.0;
+  // Switch angles: magnitudes rotated since the start (0, 30, 80, ...) or, for a clockwise motion
+  // (rotate_deg < 0), signed angles (0, -30, -80, ...); not a mix. A switch is a number (fixed)
+  // or a range [lo, hi] (the planner chooses it).
+  int sign_seen = 0;  // +1 magnitudes, -1 signed negative, 0 none yet
+  std::size_t sign_phase = 0;
+  double previous_hi = -1.0;
   for (std::size_t i = 0; i < phases.size(); ++i) {
     const Node ph = phases.at(i);
     ph.allow_only({"from_deg", "weights"});
     const Node from = ph.get("from_deg");
-    const double deg = from.number();
-    if (i == 0 && deg != 0.0) from.fail("the first phase must start at 0, found " + brief(from.value()));
-    if (i > 0 && !(deg > previous))
-      from.fail("phases must have increasing from_deg: " + brief(from.value()) + " after " + std::to_string(previous));
-    if (i > 0 && !(deg < total_deg))
+    double lo = 0.0, hi = 0.0;
+    if (from.value().is_array()) {
+      if (i == 0) from.fail("the first phase starts at 0; a range is for a switch");
+      if (from.size() != 2) from.fail("expected a switch angle or a range [lo, hi] of two numbers");
+      lo = from.at(0).number();
+      hi = from.at(1).number();
+    } else {
+      lo = hi = from.number();
+    }
+    if (i == 0 && lo != 0.0) from.fail("the first phase must start at 0, found " + brief(from.value()));
+    // The sign form of this phase: both ends of a range share it.
+    for (const double v : {lo, hi}) {
+      if (v == 0.0) continue;
+      const int sg = v > 0.0 ? 1 : -1;
+      if (sg < 0 && t.motion.rotate > 0.0)
+        from.fail("a negative switch angle needs a clockwise motion (rotate_deg < 0)");
+      if (sign_seen != 0 && sg != sign_seen)
+        from.fail("phases[" + std::to_string(sign_phase) + "] gives switch angles as " +
+                  (sign_seen > 0 ? "magnitudes" : "signed angles") + ", this phase as " +
+                  (sg > 0 ? "magnitudes" : "signed angles") + ": use one form");
+      if (sign_seen == 0) sign_phase = i;
+      sign_seen = sg;
+    }
+    double mlo = std::abs(lo), mhi = std::abs(hi);
+    if (mlo > mhi) std::swap(mlo, mhi);
+    if (from.value().is_array() && !(mhi > mlo))
+      from.fail("expected a range [lo, hi] with lo != hi, found " + brief(from.value()));
+    if (i > 0 && !(mlo > previous_hi))
+      from.fail("phases must have " + std::string(sign_seen < 0 ? "decreasing" : "increasing") +
+                " from_deg, and ranges must not overlap: " + brief(from.value()) + " after " +
+                std::to_string(sign_seen < 0 ? -previous_hi : previous_hi));
+    if (i > 0 && !(mhi < total_deg))
       from.fail("switch angle " + brief(from.value()) + " is not inside the motion (|rotate_deg| = " +
                 std::to_string(total_deg) + ")");
-    previous = deg;
+    previous_hi = mhi;
     Phase p;
-    p.from = deg * kPi / 180.0;
+    p.from_lo = mlo * kPi / 180.0;
+    p.from_hi = mhi * kPi / 180.0;
+    p.from = 0.5 * (p.from_lo + p.from_hi);
     p.weights = read_weights(ph.get("weights"), dim);
     t.phases.push_back(p);
   }
@@ -352,7 +386,18 @@ Task parse_task(const Json& doc) {
   }
   if (auto pl = root.find("planner")) {
     pl->allow_only({"seed", "time_limit", "iterations", "sample_rate", "objective", "cells_per_face",
-                    "require_improvement", "servo_frequency", "min_stiffness_ratio", "squeeze_margin"});
+                    "require_improvement", "servo_frequency", "min_stiffness_ratio", "squeeze_margin",
+                    "handover_time", "max_extra_regrasps"});
+    if (auto s = pl->find("handover_time")) {
+      const double v = s->number();
+      if (!(v >= 0.0 && v <= 10.0)) s->fail("expected a time from 0 to 10 s, found " + brief(s->value()));
+      t.planner.handover_time = v;
+    }
+    if (auto s = pl->find("max_extra_regrasps")) {
+      const unsigned n = s->count();
+      if (n > 8) s->fail("expected a count from 0 to 8, found " + std::to_string(n));
+      t.planner.max_extra_regrasps = static_cast<int>(n);
+    }
     if (auto s = pl->find("squeeze_margin")) t.planner.squeeze_margin = s->positive();
     if (auto s = pl->find("servo_frequency")) {
       if (t.scene.dimension != 2) s->fail("the servo stability check is planar only");
