@@ -5,17 +5,24 @@
 
 namespace regrasp::planner {
 
+std::vector<double> handover_half_widths(const std::vector<double>& lo_times, const std::vector<double>& hi_times,
+                                         double duration, double handover_time) {
+  std::vector<double> out;
+  const std::size_t n = lo_times.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double before = lo_times[i] - (i == 0 ? 0.0 : hi_times[i - 1]);
+    const double after = (i + 1 < n ? lo_times[i + 1] : duration) - hi_times[i];
+    out.push_back(std::max(0.0, std::min({0.5 * handover_time, before / 3.0, after / 3.0})));
+  }
+  return out;
+}
+
 std::vector<HandoverWindow> handover_windows(const std::vector<double>& switch_times, double duration,
                                              double handover_time) {
+  const std::vector<double> h = handover_half_widths(switch_times, switch_times, duration, handover_time);
   std::vector<HandoverWindow> out;
-  const std::size_t n = switch_times.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const double t = switch_times[i];
-    const double before = t - (i == 0 ? 0.0 : switch_times[i - 1]);
-    const double after = (i + 1 < n ? switch_times[i + 1] : duration) - t;
-    const double h = std::max(0.0, std::min({0.5 * handover_time, before / 3.0, after / 3.0}));
-    out.push_back(HandoverWindow{t, t - h, t + h});
-  }
+  for (std::size_t i = 0; i < switch_times.size(); ++i)
+    out.push_back(HandoverWindow{switch_times[i], switch_times[i] - h[i], switch_times[i] + h[i]});
   return out;
 }
 

@@ -35,6 +35,12 @@ struct HandoverWindow {
 std::vector<HandoverWindow> handover_windows(const std::vector<double>& switch_times, double duration,
                                              double handover_time);
 
+// Half-widths h_s of switches that may move: switch s (index 0 .. n-1) is taken somewhere in the
+// times [lo_times[s], hi_times[s]]; the rule above is applied to the narrowest gaps, so the
+// windows are the same for every choice of the switch times and still never overlap.
+std::vector<double> handover_half_widths(const std::vector<double>& lo_times, const std::vector<double>& hi_times,
+                                         double duration, double handover_time);
+
 // The blend a(t) of a window: 0 up to t_contact, 1 from t_release, the quintic in between.
 double handover_blend(const HandoverWindow& w, double t);
 

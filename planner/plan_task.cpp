@@ -1,8 +1,15 @@
 // The planning pipeline (planner/plan_task.hpp).
 #include "planner/plan_task.hpp"
 
+#include "core/io/plan_io.hpp"
+#include "core/verify.hpp"
 #include "planner/schedule.hpp"
 #include "planner/transit.hpp"
+
+#include <algorithm>
+#include <functional>
+#include <limits>
+#include <memory>
 
 namespace regrasp::planner {
 
@@ -12,12 +19,121 @@ std::vector<GraspPhase> grasp_phases(const Task& task, const SequenceModel& mode
   std::vector<GraspPhase> out;
   for (std::size_t p = 0; p < r.grasps.size(); ++p) {
     GraspPhase g;
-    g.from = model.phase_from(static_cast<int>(p));
-    g.to = model.phase_to(static_cast<int>(p));
+    g.from = model.node_from(r.grasps[p]);
+    g.to = model.node_to(r.grasps[p]);
     g.weights = task.phases[p].weights;
     g.contacts = r.grasps[p].contacts();
     out.push_back(g);
   }
+  return out;
+}
+
+// One attempt: the search on `task` (the user's task, or one with inserted regrasps), lazy
+// transit repair, the schedule.
+struct Attempt {
+  Task task;
+  std::vector<bool> inserted;  // per phase of `task`: its switch was inserted by the planner
+  PlanTaskResult result;
+  std::vector<GraspPhase> phases;
+  TransitPlan transits;
+  SequenceStatus status = SequenceStatus::InvalidTask;
+};
+
+void search_attempt(Attempt& at) {
+  PlanTaskResult& out = at.result;
+  const Task& task = at.task;
+  const SequenceOptions opt = sequence_options(task);
+  out.model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+  out.refine = std::make_shared<SequenceModel>(task, opt, PlaceContacts());
+  SearchSettings settings;
+  settings.iterations = static_cast<unsigned>(task.planner.iterations);
+  settings.time_limit = task.planner.time_limit;
+  settings.informed = true;
+  auto search = [&] {
+    out.polish = PolishStats();
+    out.lattice = plan_sequence(out.model, settings);
+    out.sequence = polish_sequence(out.model, out.refine, out.lattice, &out.polish);
+    out.sequence.iterations = out.lattice.iterations;
+    out.sequence.tree_states = out.lattice.tree_states;
+    out.sequence.time_capped = out.lattice.time_capped;
+    out.sequence.seconds = out.lattice.seconds;
+  };
+  search();
+  // Lazy transits: a regrasp whose transit fails is removed from the lattice and the search runs
+  // again, until a sequence's transits all succeed, the lattice has no sequence left, or the
+  // repair budget is spent.
+  while (out.sequence.ok()) {
+    at.phases = grasp_phases(task, *out.model, out.sequence);
+    at.transits = plan_transits(task, at.phases, opt.feasibility.min_clearance);
+    if (at.transits.ok) break;
+    if (at.transits.blame_phase <= 0 || out.transit_repairs >= kMaxTransitRepairs) {
+      at.status = SequenceStatus::BudgetExhausted;
+      out.error = "plan: " + std::to_string(out.transit_repairs) + " regrasps removed for failed transits, " +
+                  "budget exhausted; last: " + at.transits.error;
+      return;
+    }
+    const auto b = static_cast<std::size_t>(at.transits.blame_phase);
+    out.model->forbid(out.lattice.grasps[b - 1], out.lattice.grasps[b]);
+    ++out.transit_repairs;
+    search();
+    if (!out.sequence.ok()) {
+      out.sequence.message += " (after removing " + std::to_string(out.transit_repairs) +
+                              " regrasps whose transit failed; last: " + at.transits.error + ")";
+    }
+  }
+  at.status = out.sequence.status;
+  if (!out.sequence.ok()) out.error = "plan: " + out.sequence.message;
+}
+
+// The task with `splits[j]` regrasps inserted inside phase j, at i / (m + 1) of the phase
+// (i = 1 .. m), with phase j's weights. Fixed angles: a movable inserted switch would multiply the
+// lattice by its grid, and every placement of the insertions is searched anyway.
+Task with_inserted(const Task& task, const std::vector<int>& splits, std::vector<bool>& inserted) {
+  Task t = task;
+  t.phases.clear();
+  inserted.clear();
+  const double total = std::abs(task.motion.rotate);
+  for (std::size_t j = 0; j < task.phases.size(); ++j) {
+    t.phases.push_back(task.phases[j]);
+    inserted.push_back(false);
+    const double a = task.phases[j].from_hi;
+    const double b = j + 1 < task.phases.size() ? task.phases[j + 1].from_lo : total;
+    const int m = splits[j];
+    for (int i = 1; i <= m; ++i) {
+      Phase ph = task.phases[j];
+      ph.from = ph.from_lo = ph.from_hi = a + (b - a) * i / (m + 1);
+      t.phases.push_back(ph);
+      inserted.push_back(true);
+    }
+  }
+  return t;
+}
+
+// Every way to insert `extra` regrasps into `phases` phases (multisets), those nearest to the
+// phase `failing` (where the sequences without insertions die out) first: the distance of a way
+// is the sum over its insertions of |phase - failing|, ties in lexicographic order.
+std::vector<std::vector<int>> splits_of(int phases, int extra, int failing) {
+  std::vector<std::vector<int>> out;
+  std::vector<int> s(static_cast<std::size_t>(phases), 0);
+  std::function<void(int, int)> rec = [&](int j, int left) {
+    if (j == phases - 1) {
+      s[static_cast<std::size_t>(j)] = left;
+      out.push_back(s);
+      return;
+    }
+    for (int k = left; k >= 0; --k) {
+      s[static_cast<std::size_t>(j)] = k;
+      rec(j + 1, left - k);
+    }
+  };
+  rec(0, extra);
+  auto distance = [&](const std::vector<int>& v) {
+    int d = 0;
+    for (int j = 0; j < phases; ++j) d += v[static_cast<std::size_t>(j)] * std::abs(j - failing);
+    return d;
+  };
+  std::stable_sort(out.begin(), out.end(),
+                   [&](const std::vector<int>& a, const std::vector<int>& b) { return distance(a) < distance(b); });
   return out;
 }
 
@@ -35,54 +151,64 @@ SequenceOptions sequence_options(const Task& task) {
 }
 
 PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
-  PlanTaskResult out;
-  const SequenceOptions opt = sequence_options(task);
-  // The search runs on the contact lattice (cell centres, cheap to check); the contact
-  // optimiser then places every contact of the found sequence within its cell.
-  out.model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
-  out.refine = std::make_shared<SequenceModel>(task, opt, PlaceContacts());
-  SearchSettings settings;
-  settings.iterations = static_cast<unsigned>(task.planner.iterations);
-  settings.time_limit = task.planner.time_limit;
-  settings.informed = true;
-  auto search = [&] {
-    out.polish = PolishStats();
-    out.lattice = plan_sequence(out.model, settings);
-    out.sequence = polish_sequence(out.model, out.refine, out.lattice, &out.polish);
-    out.sequence.iterations = out.lattice.iterations;
-    out.sequence.tree_states = out.lattice.tree_states;
-    out.sequence.time_capped = out.lattice.time_capped;
-    out.sequence.seconds = out.lattice.seconds;
-  };
-  search();
-  if (!out.sequence.ok()) {
-    out.error = "plan: " + out.sequence.message;
-    return out;
-  }
-  std::vector<GraspPhase> phases = grasp_phases(task, *out.model, out.sequence);
-  TransitPlan transits = plan_transits(task, phases, opt.feasibility.min_clearance);
-  for (; !transits.ok && transits.blame_phase > 0 && out.transit_repairs < kMaxTransitRepairs; ++out.transit_repairs) {
-    const auto b = static_cast<std::size_t>(transits.blame_phase);
-    out.model->forbid(out.lattice.grasps[b - 1], out.lattice.grasps[b]);
-    search();
-    if (!out.sequence.ok()) {
-      out.error = "plan: " + out.sequence.message + " (after removing " + std::to_string(out.transit_repairs + 1) +
-                  " regrasps whose transit failed; last: " + transits.error + ")";
-      return out;
+  // The task's own switches first; only when they admit no sequence (proved on the lattice), the
+  // same with 1, 2, ... max_extra_regrasps regrasps inserted inside phases, in the order of
+  // splits_of() (nearest to the phase where the sequences died out first); the first way that
+  // plans is taken.
+  // Attempts stay where they are built: the transits' trajectories refer to their task's scene.
+  auto best_ptr = std::make_unique<Attempt>();
+  best_ptr->task = task;
+  best_ptr->inserted.assign(task.phases.size(), false);
+  search_attempt(*best_ptr);
+  const int failing = std::clamp(best_ptr->result.model ? best_ptr->result.model->deepest_phase() : 0, 0,
+                                 static_cast<int>(task.phases.size()) - 1);
+  int tried = 0;
+  for (int extra = 1; !best_ptr->result.sequence.ok() && best_ptr->status == SequenceStatus::Infeasible &&
+                      extra <= task.planner.max_extra_regrasps;
+       ++extra) {
+    tried = extra;
+    for (const auto& splits : splits_of(static_cast<int>(task.phases.size()), extra, failing)) {
+      auto at = std::make_unique<Attempt>();
+      at->task = with_inserted(task, splits, at->inserted);
+      search_attempt(*at);
+      if (at->result.sequence.ok() || at->status == SequenceStatus::TimeLimit ||
+          at->status == SequenceStatus::BudgetExhausted) {
+        best_ptr = std::move(at);
+        break;
+      }
     }
-    phases = grasp_phases(task, *out.model, out.sequence);
-    transits = plan_transits(task, phases, opt.feasibility.min_clearance);
   }
-  if (!transits.ok) {
-    out.error = "plan: " + transits.error;
+  Attempt& best = *best_ptr;
+  PlanTaskResult out = std::move(best.result);
+  const Task& planned = best.task;
+  if (!out.sequence.ok()) {
+    if (out.error.empty()) out.error = "plan: " + out.sequence.message;
+    if (best.status == SequenceStatus::Infeasible) {
+      out.error += "; with " + std::to_string(task.planner.cells_per_face) + " cells per face";
+      if (tried > 0) out.error += " and up to " + std::to_string(tried) + " inserted regrasps";
+      // What would widen the search.
+      std::vector<std::string> widen;
+      if (task.planner.require_improvement) widen.push_back("planner.require_improvement false");
+      if (task.planner.max_extra_regrasps < 8) widen.push_back("a larger planner.max_extra_regrasps");
+      bool movable = false;
+      for (const Phase& p : task.phases) movable = movable || p.movable();
+      if (!movable && task.phases.size() > 1) widen.push_back("switch ranges from_deg [lo, hi]");
+      if (task.planner.cells_per_face < 24) widen.push_back("more planner.cells_per_face");
+      if (task.planner.servo_frequency > 0.0) widen.push_back("stiffer servos (planner.servo_frequency)");
+      if (!widen.empty()) {
+        out.error += "; might widen it: ";
+        for (std::size_t i = 0; i < widen.size(); ++i) out.error += (i ? ", " : "") + widen[i];
+      }
+    }
     return out;
   }
+  const SequenceOptions opt = sequence_options(planned);
   ScheduleInput in;
-  in.task = &task;
+  in.task = &planned;
   in.task_json = task_json;
-  in.phases = phases;
-  in.free_motions = transits.motions;
-  in.rest = transits.rest;
+  in.phases = best.phases;
+  in.free_motions = best.transits.motions;
+  in.rest = best.transits.rest;
   in.feasibility = opt.feasibility;
   ScheduleResult sched = build_schedule(in);
   if (!sched.ok) {
@@ -91,12 +217,33 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
   }
   out.plan = std::move(sched.plan);
   out.plan.summary.status = "solved";
-  out.plan.summary.planner = planner_statistics(task, out);
+  out.inserted = best.inserted;
+  out.plan.summary.planner = planner_statistics(planned, out);
+  // The planner never hands out a plan its own reader or verifier refuses.
+  try {
+    io::plan_from_json(io::plan_to_json(out.plan));
+  } catch (const std::exception& e) {
+    out.error = std::string("plan: internal error: the planned schedule does not read back: ") + e.what();
+    out.plan = Plan();
+    return out;
+  }
+  const VerifyReport report = verify_plan(out.plan);
+  if (!report.ok()) {
+    std::string first;
+    for (const CheckResult& c : report.checks)
+      if (c.violations > 0 && first.empty())
+        first = c.name + (c.listed.empty() ? std::string() : ": " + c.listed.front().message);
+    out.error = "plan: internal error: the planned schedule fails verification (" + first + ")";
+    out.plan = Plan();
+    return out;
+  }
   out.ok = true;
   return out;
 }
 
 nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r) {
+  int inserted = 0;
+  for (bool b : r.inserted) inserted += b ? 1 : 0;
   return nlohmann::json{{"sequence", "RRTstar"},
                         {"transit", "RRTConnect"},
                         {"objective", task.planner.objective},
@@ -112,7 +259,8 @@ nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r) {
                         {"servo_frequency", task.planner.servo_frequency},
                         {"optimised_contacts", r.polish.accepted},
                         {"optimiser_calls", r.polish.attempted},
-                        {"transit_repairs", r.transit_repairs}};
+                        {"transit_repairs", r.transit_repairs},
+                        {"inserted_regrasps", inserted}};
 }
 
 }  // namespace regrasp::planner

@@ -6,6 +6,13 @@
 // Lazy validation of the transits (as in LazyPRM): when a free finger cannot make its transit,
 // the regrasp to blame (TransitPlan::blame_phase) is removed from the search and the search runs
 // again, up to kMaxTransitRepairs times.
+//
+// Completeness on the lattice: when the task's switches admit no sequence (the continuation
+// analysis is exhaustive), the planner tries again with 1 .. planner.max_extra_regrasps regrasps
+// inserted inside phases (each a movable switch with the phase's weights), over every way to
+// place them, and keeps the best. "Infeasible" then means no such sequence on the lattice with
+// working transits; the error names the rejection causes and what would widen the search. A plan
+// is returned only when the project's plan reader and verifier accept it.
 #pragma once
 
 #include "core/model.hpp"
@@ -19,7 +26,9 @@
 
 namespace regrasp::planner {
 
-inline constexpr int kMaxTransitRepairs = 8;
+// Work budget of the lazy transit repair: regrasps removed before the planner gives up with
+// "budget exhausted" (never "infeasible": the lattice may still hold a sequence).
+inline constexpr int kMaxTransitRepairs = 200;
 
 // The sequence options a task asks for (objective, cells per face, require_improvement).
 SequenceOptions sequence_options(const Task& task);
@@ -34,6 +43,9 @@ struct PlanTaskResult {
   int transit_repairs = 0;
   std::shared_ptr<SequenceModel> model;   // the lattice model (for evaluate_sequence)
   std::shared_ptr<SequenceModel> refine;  // the optimiser model
+  // Per phase of the planned sequence: whether its switch was inserted by the planner inside a
+  // task phase (planner.max_extra_regrasps); the model's task then has those extra phases.
+  std::vector<bool> inserted;
 };
 
 // Plans `task` (planar). `task_json` is embedded in the plan verbatim. Needs seed_ompl().

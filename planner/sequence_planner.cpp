@@ -52,6 +52,12 @@ void finish(SequenceModel& model, SequenceResult& r) {
   r.checks = model.checks();
 }
 
+std::string degrees_free(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
 std::string degrees_text(double rad) {
   char b[32];
   std::snprintf(b, sizeof b, "%.6g", rad * 180.0 / 3.14159265358979323846);
@@ -59,6 +65,10 @@ std::string degrees_text(double rad) {
 }
 
 std::string infeasible_message(const SequenceModel& model) {
+  if (model.budget_exhausted())
+    return "work budget exhausted: " + std::to_string(model.placements()) +
+           " placements on the contact lattice without settling whether a sequence exists (fewer "
+           "planner.cells_per_face, or fewer fingers or switches, make the lattice smaller)";
   const int next = model.deepest_phase() + 1;
   std::string m = model.deepest_phase() < 0 ? "infeasible: no valid initial grasp"
                   : next >= model.phase_count()
@@ -117,7 +127,7 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   if (settings.informed && !model->analysed()) model->analyse();
   if (model->analysed() && model->continuable_nodes(0).empty()) {
     // No initial grasp starts a complete sequence: nothing to search.
-    result.status = SequenceStatus::Infeasible;
+    result.status = model->budget_exhausted() ? SequenceStatus::BudgetExhausted : SequenceStatus::Infeasible;
     result.message = infeasible_message(*model);
     result.placements = model->placements();
     result.checks = model->checks();
@@ -181,7 +191,15 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   planner->getPlannerData(data);
   result.tree_states = data.numVertices();
 
-  if (status == ob::PlannerStatus::EXACT_SOLUTION && pdef->hasExactSolution()) {
+  if (capped) {
+    result.status = SequenceStatus::TimeLimit;
+    result.message = "the wall-clock limit planner.time_limit = " + degrees_free(settings.time_limit) +
+                     " s stopped the search after " + std::to_string(result.iterations) + " of its " +
+                     std::to_string(iterations) +
+                     " iterations; raise planner.time_limit (the result does not depend on it otherwise)";
+    result.placements = model->placements();
+    result.checks = model->checks();
+  } else if (status == ob::PlannerStatus::EXACT_SOLUTION && pdef->hasExactSolution()) {
     const auto path = pdef->getSolutionPath()->as<og::PathGeometric>();
     for (std::size_t i = 0; i < path->getStateCount(); ++i) {
       const GraspNode& n = SequenceStateSpace::node(path->getState(i));
@@ -195,9 +213,13 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
       result.message = "the planner returned an incomplete sequence";
     }
   } else {
-    result.status = SequenceStatus::Infeasible;
-    result.message = infeasible_message(*model);
-    if (capped) result.message += " (time limit reached)";
+    // The analysis found complete sequences, so the sampler draws grasps on them; a search that
+    // ends without one ran out of iterations.
+    result.status = model->budget_exhausted() ? SequenceStatus::BudgetExhausted : SequenceStatus::Infeasible;
+    result.message = model->analysed() ? "the search's " + std::to_string(iterations) +
+                                             " iterations found no sequence although the lattice has one "
+                                             "(raise planner.iterations)"
+                                       : infeasible_message(*model);
     result.placements = model->placements();
     result.checks = model->checks();
   }
@@ -232,10 +254,8 @@ SequenceResult enumerate_sequences(const std::shared_ptr<SequenceModel>& model, 
     }
     for (int i = 0; i < node.count; ++i)
       for (int g = 0; g < m.finger_count(); ++g) {
-        bool held = false;
-        for (int j = 0; j < node.count; ++j) held = held || node.finger[j] == g;
-        if (held) continue;
-        for (int cand = 0; cand < m.candidate_count(); ++cand) {
+        if (node.holds(g)) continue;
+        for (int cand : m.successor_candidates(node, node.finger[i], g)) {
           GraspNode next;
           // continuable() is exact (exhaustive and memoised), so pruning with it drops only
           // grasps that no complete sequence goes through.
@@ -247,32 +267,19 @@ SequenceResult enumerate_sequences(const std::shared_ptr<SequenceModel>& model, 
       }
   };
 
-  std::vector<std::vector<int>> initials;
-  if (!m.task().initial_fingers.empty()) {
-    initials.push_back(m.task().initial_fingers);
-  } else {
-    // Every grasp_size-subset, in lexicographic order.
-    std::vector<int> pick(static_cast<std::size_t>(m.grasp_size()));
-    std::function<void(int, int)> rec = [&](int start, int depth) {
-      if (depth == m.grasp_size()) {
-        initials.push_back(pick);
-        return;
-      }
-      for (int f = start; f < m.finger_count(); ++f) {
-        pick[depth] = f;
-        rec(f + 1, depth + 1);
-      }
-    };
-    rec(0, 0);
-  }
+  const std::vector<std::vector<int>> initials = m.initial_finger_sets();
   for (const auto& fingers : initials)
-    for (int cand = 0; cand < m.initial_candidate_count(); ++cand) {
+    for (int cand : m.initial_candidates(fingers)) {
       GraspNode first;
       if (!m.initial(fingers, first, cand)) continue;
       path.assign(1, first);
       visit(first, m.edge_cost(first));
     }
-  if (exceeded) {
+  if (m.budget_exhausted()) {
+    best = SequenceResult();
+    best.status = SequenceStatus::BudgetExhausted;
+    best.message = infeasible_message(m);
+  } else if (exceeded) {
     best = SequenceResult();
     best.status = SequenceStatus::InvalidTask;
     best.message = "enumeration exceeds " + std::to_string(max_leaves) + " sequences";
@@ -312,7 +319,7 @@ SequenceResult evaluate_sequence(const std::shared_ptr<SequenceModel>& model, co
       return;
     }
     const auto& swap = seq.swaps[static_cast<std::size_t>(node.phase)];
-    for (int cand = 0; cand < m.candidate_count(); ++cand) {
+    for (int cand : m.successor_candidates(node, swap.first, swap.second)) {
       GraspNode next;
       if (!m.successor(node, swap.first, swap.second, next, cand) || !m.continuable(next)) continue;
       path.push_back(next);
@@ -320,7 +327,7 @@ SequenceResult evaluate_sequence(const std::shared_ptr<SequenceModel>& model, co
       path.pop_back();
     }
   };
-  for (int cand = 0; cand < m.initial_candidate_count(); ++cand) {
+  for (int cand : m.initial_candidates(seq.initial)) {
     GraspNode first;
     if (!m.initial(seq.initial, first, cand) || !m.info(first).valid) continue;
     path.assign(1, first);
@@ -386,21 +393,13 @@ SequenceResult polish_sequence(const std::shared_ptr<SequenceModel>& lattice,
       std::vector<int> fingers(chain[0].finger.begin(), chain[0].finger.begin() + chain[0].count);
       ok = cand >= 0 && refine->initial(fingers, placed, cand);
     } else {
-      int release = -1, regrasp = -1, cell = -1;
-      for (int i = 0; i < chain[p - 1].count; ++i) {
-        bool kept = false;
-        for (int j = 0; j < chain[p].count; ++j) kept = kept || chain[p].finger[j] == chain[p - 1].finger[i];
-        if (!kept) release = chain[p - 1].finger[i];
-      }
-      for (int j = 0; j < chain[p].count; ++j) {
-        bool had = false;
-        for (int i = 0; i < chain[p - 1].count; ++i) had = had || chain[p - 1].finger[i] == chain[p].finger[j];
-        if (!had) {
-          regrasp = chain[p].finger[j];
-          cell = chain[p].cell[j];
-        }
-      }
-      ok = release >= 0 && regrasp >= 0 && cell >= 0 && refine->successor(chain[p - 1], release, regrasp, placed, cell);
+      int release = -1, regrasp = -1;
+      for (int i = 0; i < chain[p - 1].count; ++i)
+        if (!chain[p].holds(chain[p - 1].finger[i])) release = chain[p - 1].finger[i];
+      for (int j = 0; j < chain[p].count; ++j)
+        if (!chain[p - 1].holds(chain[p].finger[j])) regrasp = chain[p].finger[j];
+      const int cand = regrasp >= 0 ? m.successor_candidate_of(chain[p], regrasp) : -1;
+      ok = release >= 0 && cand >= 0 && refine->successor(chain[p - 1], release, regrasp, placed, cand);
     }
     if (stats) ++stats->attempted;
     if (!ok) continue;

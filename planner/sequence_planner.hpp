@@ -23,7 +23,9 @@
 // OMPL 1.5 pitfalls handled here: the seed is set once per process before any OMPL RNG exists
 // (seed_ompl()); only PlannerStatus::EXACT_SOLUTION counts as success; termination is an
 // iteration count (ompl::base::IterationTerminationCondition) or'ed with the wall-clock cap
-// (time_limit), and a run stopped by the cap says so; OMPL's console output is silenced.
+// (time_limit); a run stopped by the cap fails with status TimeLimit instead of returning the
+// best sequence so far, so the result never depends on the machine's load; OMPL's console output
+// is silenced.
 #pragma once
 
 #include "planner/sequence_space.hpp"
@@ -39,7 +41,11 @@ bool seed_ompl(unsigned seed);
 // Silences OMPL's console output (warnings and information).
 void silence_ompl();
 
-enum class SequenceStatus { Solved, Infeasible, InvalidTask };
+// Infeasible: the lattice has no sequence (proved by the exhaustive continuation analysis).
+// BudgetExhausted: the work budget (placements) ran out first; TimeLimit: the wall-clock cap
+// stopped the search before its iterations, so the result would depend on the machine's load:
+// neither returns a sequence.
+enum class SequenceStatus { Solved, Infeasible, BudgetExhausted, TimeLimit, InvalidTask };
 
 struct SequenceResult {
   SequenceStatus status = SequenceStatus::InvalidTask;
@@ -55,7 +61,8 @@ struct SequenceResult {
   unsigned tree_states = 0;
   int placements = 0;             // contact optimiser calls (distinct placements)
   int checks = 0;                 // check_grasp calls
-  bool time_capped = false;       // stopped by time_limit before the iteration count
+  bool time_capped = false;       // stopped by time_limit before the iteration count (then
+                                  // status TimeLimit: a capped search never returns a sequence)
   double seconds = 0.0;
   bool ok() const { return status == SequenceStatus::Solved; }
 };

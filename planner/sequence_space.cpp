@@ -1,9 +1,12 @@
-// The sequence state space, its sampler, validity checker, motion validator, objective and goal.
-#include "planner/sequence_space_ompl.hpp"
+// The sequence model: phases, switch angles, samples, placements, checks and the continuation
+// analysis (planner/sequence_space.hpp).
+#include "planner/sequence_space.hpp"
 
 #include "core/collision.hpp"
+#include "core/dynamics.hpp"
 #include "core/measure.hpp"
 #include "core/shape.hpp"
+#include "planner/handover.hpp"
 #include "planner/schedule.hpp"
 
 #include <algorithm>
@@ -13,9 +16,10 @@
 #include <limits>
 
 namespace regrasp::planner {
-namespace ob = ompl::base;
 
 namespace {
+
+constexpr double kPi = 3.14159265358979323846;
 
 void append_bits(std::string& key, double v) {
   char buf[sizeof(double)];
@@ -27,24 +31,18 @@ void append_int(std::string& key, int v) {
   std::memcpy(buf, &v, sizeof(int));
   key.append(buf, sizeof(int));
 }
-
-void sort_node(GraspNode& n) {
-  std::array<int, kMaxContacts> order{};
-  for (int i = 0; i < n.count; ++i) order[i] = i;
-  std::sort(order.begin(), order.begin() + n.count, [&](int a, int b) { return n.finger[a] < n.finger[b]; });
-  GraspNode s = n;
-  for (int i = 0; i < n.count; ++i) {
-    s.finger[i] = n.finger[order[i]];
-    s.point[i] = n.point[order[i]];
-    s.cell[i] = n.cell[order[i]];
+void append_contacts(std::string& key, const std::vector<Contact>& cs) {
+  for (const Contact& c : cs) {
+    append_int(key, c.finger);
+    for (int d = 0; d < 3; ++d) append_bits(key, c.p_OC[d]);
   }
-  n = s;
 }
 
-bool holds(const GraspNode& n, int finger) {
-  for (int i = 0; i < n.count; ++i)
-    if (n.finger[i] == finger) return true;
-  return false;
+// The centre of part [window_lo, window_hi] of a planar face.
+Vec3 window_centre(const PlanarShape& shape, const std::string& face, double window_lo, double window_hi) {
+  const PlanarFace& f = shape.face(face);
+  const Vec2 p = shape.eval(f.s_lo + 0.5 * (window_lo + window_hi) * (f.s_hi - f.s_lo)).p;
+  return Vec3(p.x(), p.y(), 0.0);
 }
 
 }  // namespace
@@ -59,44 +57,103 @@ std::vector<Contact> GraspNode::contacts() const {
 }
 
 bool GraspNode::same_as(const GraspNode& o) const {
-  if (phase != o.phase || count != o.count) return false;
+  if (phase != o.phase || count != o.count || sw_in != o.sw_in || sw_out != o.sw_out) return false;
   for (int i = 0; i < count; ++i)
     if (finger[i] != o.finger[i] || point[i] != o.point[i]) return false;
   return true;
+}
+
+bool GraspNode::holds(int f) const {
+  for (int i = 0; i < count; ++i)
+    if (finger[i] == f) return true;
+  return false;
+}
+
+void GraspNode::sort() {
+  std::array<int, kMaxContacts> order{};
+  for (int i = 0; i < count; ++i) order[i] = i;
+  std::sort(order.begin(), order.begin() + count, [&](int a, int b) { return finger[a] < finger[b]; });
+  GraspNode s = *this;
+  for (int i = 0; i < count; ++i) {
+    s.finger[i] = finger[order[i]];
+    s.point[i] = point[order[i]];
+    s.cell[i] = cell[order[i]];
+  }
+  *this = s;
 }
 
 // ---------------------------------------------------------------------------------------------
 SequenceModel::SequenceModel(const Task& task, SequenceOptions options, PlaceContacts place)
     : task_(task), options_(std::move(options)), place_(std::move(place)) {
   if (!place_) place_ = [](const OptimizeRequest& r) { return optimize_contacts(r); };
+  using Placer = OptimizeResult (*)(const OptimizeRequest&);
+  const Placer* target = place_.target<Placer>();
+  lattice_ = target && *target == &place_at_cell_centres && task_.scene.dimension == 2;
   if (task_.scene.dimension == 2) {
     face_names_ = face_names(task_.scene.object.shape, 2);
     face_count_ = std::max<int>(1, static_cast<int>(face_names_.size()));
   }
+  // Switch angles: the start, every switch (its grid when movable), the end.
+  const int P = phase_count();
+  const double total = std::abs(task_.motion.rotate);
+  switch_angles_.assign(static_cast<std::size_t>(P) + 1, {});
+  switch_angles_[0] = {0.0};
+  switch_angles_[static_cast<std::size_t>(P)] = {total};
   const RotationProfile profile(task_.motion);
-  for (int p = 0; p < phase_count(); ++p) {
-    const double a = phase_from(p), b = phase_to(p);
-    const int n = std::max(1, static_cast<int>(std::ceil((b - a) / options_.check_step - 1e-9)));
-    std::vector<Pose> poses;
-    std::vector<Eigen::Vector3d> acc;
-    for (int i = 0; i <= n; ++i) {
-      const double ang = a + (b - a) * static_cast<double>(i) / n;
-      poses.push_back(profile.pose_at_angle(ang));
-      acc.push_back(profile.acceleration_vector(profile.time_at(ang)));
+  std::vector<double> lo_t, hi_t;
+  for (int s = 1; s < P; ++s) {
+    const Phase& ph = task_.phases[static_cast<std::size_t>(s)];
+    std::vector<double>& a = switch_angles_[static_cast<std::size_t>(s)];
+    if (!ph.movable()) {
+      a = {ph.from};
+    } else {
+      const int n = std::clamp(static_cast<int>(std::ceil((ph.from_hi - ph.from_lo) / options_.switch_step - 1e-9)) + 1,
+                               2, std::max(2, options_.max_switch_choices));
+      for (int i = 0; i < n; ++i) a.push_back(ph.from_lo + (ph.from_hi - ph.from_lo) * i / (n - 1));
     }
-    poses_.push_back(poses);
-    accels_.push_back(acc);
+    lo_t.push_back(profile.time_at(a.front()));
+    hi_t.push_back(profile.time_at(a.back()));
   }
+  const std::vector<double> h = handover_half_widths(lo_t, hi_t, profile.duration(), task_.planner.handover_time);
+  half_.assign(static_cast<std::size_t>(P) + 1, 0.0);
+  for (int s = 1; s < P; ++s) half_[static_cast<std::size_t>(s)] = h[static_cast<std::size_t>(s - 1)];
 }
 
-double SequenceModel::phase_from(int p) const { return task_.phases[p].from; }
-double SequenceModel::phase_to(int p) const {
-  return p + 1 < phase_count() ? task_.phases[p + 1].from : std::abs(task_.motion.rotate);
+const PhaseSamples& SequenceModel::samples(int phase, int sw_in, int sw_out) {
+  const std::array<int, 3> key{phase, sw_in, sw_out};
+  auto it = samples_.find(key);
+  if (it != samples_.end()) return it->second;
+  const RotationProfile profile(task_.motion);
+  PhaseSamples ps;
+  ps.from = switch_angles(phase)[static_cast<std::size_t>(sw_in)];
+  ps.to = switch_angles(phase + 1)[static_cast<std::size_t>(sw_out)];
+  // The grasp holds alone from the start of the window into its phase to the end of the window
+  // out of it (planner/handover.hpp).
+  const double t_a = profile.time_at(ps.from), t_b = profile.time_at(ps.to);
+  const double lead = std::abs(profile.angle(std::max(0.0, t_a - half_[static_cast<std::size_t>(phase)])));
+  const double tail =
+      std::abs(profile.angle(std::min(profile.duration(), t_b + half_[static_cast<std::size_t>(phase) + 1])));
+  auto add = [&](double a, double b, bool include_first) {
+    const int n = std::max(1, static_cast<int>(std::ceil((b - a) / options_.check_step - 1e-9)));
+    for (int i = include_first ? 0 : 1; i <= n; ++i) {
+      const double ang = a + (b - a) * static_cast<double>(i) / n;
+      ps.poses.push_back(profile.pose_at_angle(ang));
+      ps.accels.push_back(profile.acceleration_vector(profile.time_at(ang)));
+    }
+  };
+  if (lead < ps.from) add(lead, ps.from, true);
+  ps.i_start = static_cast<int>(ps.poses.size()) - (ps.poses.empty() ? 0 : 1);
+  add(ps.from, ps.to, ps.poses.empty());
+  ps.i_end = static_cast<int>(ps.poses.size()) - 1;
+  if (tail > ps.to) add(ps.to, tail, false);
+  return samples_.emplace(key, std::move(ps)).first->second;
 }
 
 std::string SequenceModel::node_key(const GraspNode& n) const {
   std::string key;
   append_int(key, n.phase);
+  append_int(key, n.sw_in);
+  append_int(key, n.sw_out);
   for (int i = 0; i < n.count; ++i) {
     append_int(key, n.finger[i]);
     for (int d = 0; d < 3; ++d) append_bits(key, n.point[i][d]);
@@ -104,44 +161,212 @@ std::string SequenceModel::node_key(const GraspNode& n) const {
   return key;
 }
 
-bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& fixed_cells,
-                          const std::vector<int>& free, GraspNode& out, const std::vector<Contact>& releasing,
-                          int candidate) {
+Vec3 SequenceModel::cell_point(int cell) const {
+  const PlanarShape shape(task_.scene.object.shape);
+  const int w = options_.face_windows;
+  return window_centre(shape, face_names_[static_cast<std::size_t>(cell / w)], static_cast<double>(cell % w) / w,
+                       static_cast<double>(cell % w + 1) / w);
+}
+
+bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int cell) {
+  const std::array<int, 5> key{phase, sw_in, sw_out, finger, cell};
+  auto it = cell_cache_.find(key);
+  if (it != cell_cache_.end()) return it->second;
+  // What check_grasp asks of this one contact alone, at every sample: reachable on the finger's
+  // branch, within its joint limits, its links clear of the object.
+  const Finger& f = task_.scene.fingers[static_cast<std::size_t>(finger)];
+  const Vec3 p = cell_point(cell);
+  CollisionOptions alone;
+  alone.finger_finger = false;
+  bool ok = true;
+  std::string cause;
+  for (const Pose& pose : samples(phase, sw_in, sw_out).poses) {
+    FingerState st;
+    st.finger = finger;
+    st.in_contact = true;
+    if (inverse_kinematics(f, 2, pose.position + contact_offset(task_.scene, pose, p), st.q) != IkStatus::Ok) {
+      ok = false;
+      cause = "contact point unreachable by its finger";
+      break;
+    }
+    if (!within_joint_limits(f, st.q)) {
+      ok = false;
+      cause = "joint limit violated";
+      break;
+    }
+    if (options_.feasibility.check_collisions &&
+        !(clearance(task_.scene, pose, {st}, alone).clearance >= options_.feasibility.min_clearance)) {
+      ok = false;
+      cause = "links collide";
+      break;
+    }
+  }
+  if (!ok) reject(phase, cause, "finger \"" + f.name + "\" at cell " + std::to_string(cell) + ": " + cause);
+  return cell_cache_.emplace(key, ok).first->second;
+}
+
+bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb) {
+  if (!options_.feasibility.check_collisions) return true;
+  if (fa > fb) {
+    std::swap(fa, fb);
+    std::swap(ca, cb);
+  }
+  const std::array<int, 7> key{phase, sw_in, sw_out, fa, ca, fb, cb};
+  auto it = pair_cache_.find(key);
+  if (it != pair_cache_.end()) return it->second;
+  // The two fingers' links clear each other at every sample (both reachable: cell_ok).
+  CollisionOptions pair_only;
+  pair_only.with_object = false;
+  const Vec3 pa = cell_point(ca), pb = cell_point(cb);
+  bool ok = true;
+  for (const Pose& pose : samples(phase, sw_in, sw_out).poses) {
+    FingerState a, b;
+    a.finger = fa;
+    b.finger = fb;
+    if (inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(fa)], 2,
+                           pose.position + contact_offset(task_.scene, pose, pa), a.q) != IkStatus::Ok ||
+        inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(fb)], 2,
+                           pose.position + contact_offset(task_.scene, pose, pb), b.q) != IkStatus::Ok ||
+        !(clearance(task_.scene, pose, {a, b}, pair_only).clearance >= options_.feasibility.min_clearance)) {
+      ok = false;
+      break;
+    }
+  }
+  if (!ok) reject(phase, "links collide", "two fingers' links collide");
+  return pair_cache_.emplace(key, ok).first->second;
+}
+
+int SequenceModel::initial_candidate_count() const {
+  int n = 1;
+  for (int i = 0; i < grasp_size(); ++i) n *= cell_count();
+  return n * exit_choices(0);
+}
+
+std::vector<int> SequenceModel::initial_candidates(const std::vector<int>& fingers_in) {
+  std::vector<int> fingers = fingers_in;
+  std::sort(fingers.begin(), fingers.end());
+  const int cells = cell_count();
+  int per_choice = 1;
+  for (std::size_t i = 0; i < fingers.size(); ++i) per_choice *= cells;
+  std::vector<int> out;
+  if (!lattice_) {
+    for (int c = 0; c < initial_candidate_count(); ++c) out.push_back(c);
+    return out;
+  }
+  const int k = static_cast<int>(fingers.size());
+  for (int choice = 0; choice < exit_choices(0); ++choice) {
+    // Cells each finger can hold alone, then every combination whose pairs clear.
+    std::vector<std::vector<int>> ok_cells(static_cast<std::size_t>(k));
+    bool any = true;
+    for (int i = 0; i < k && any; ++i) {
+      for (int c = 0; c < cells; ++c)
+        if (cell_ok(0, 0, choice, fingers[static_cast<std::size_t>(i)], c)) ok_cells[static_cast<std::size_t>(i)].push_back(c);
+      any = !ok_cells[static_cast<std::size_t>(i)].empty();
+    }
+    if (!any) continue;
+    std::vector<int> pick(static_cast<std::size_t>(k));
+    std::function<void(int)> rec = [&](int i) {
+      if (i == k) {
+        int code = 0, base = 1;
+        for (int j = 0; j < k; ++j) {
+          code += pick[static_cast<std::size_t>(j)] * base;
+          base *= cells;
+        }
+        out.push_back(code + per_choice * choice);
+        return;
+      }
+      for (int c : ok_cells[static_cast<std::size_t>(i)]) {
+        bool clear = true;
+        for (int j = 0; j < i && clear; ++j)
+          clear = pair_ok(0, 0, choice, fingers[static_cast<std::size_t>(j)], pick[static_cast<std::size_t>(j)],
+                          fingers[static_cast<std::size_t>(i)], c);
+        if (!clear) continue;
+        pick[static_cast<std::size_t>(i)] = c;
+        rec(i + 1);
+      }
+    };
+    rec(0);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int release, int regrasp) {
+  std::vector<int> out;
+  const int phase = from.phase + 1;
+  if (from.phase < 0 || phase >= phase_count()) return out;
+  const int cells = cell_count();
+  for (int choice = 0; choice < exit_choices(phase); ++choice)
+    for (int c = 0; c < cells; ++c) {
+      if (lattice_) {
+        if (!cell_ok(phase, from.sw_out, choice, regrasp, c)) continue;
+        bool clear = true;
+        for (int i = 0; i < from.count && clear; ++i)
+          if (from.finger[i] != release && from.cell[i] >= 0)
+            clear = pair_ok(phase, from.sw_out, choice, from.finger[i], from.cell[i], regrasp, c);
+        if (!clear) continue;
+      }
+      out.push_back(c + cells * choice);
+    }
+  return out;
+}
+
+bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
+                          const std::vector<int>& fixed_cells, const std::vector<int>& free,
+                          const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing) {
   std::string key;
   append_int(key, phase);
-  for (const Contact& c : fixed) {
-    append_int(key, c.finger);
-    for (int d = 0; d < 3; ++d) append_bits(key, c.p_OC[d]);
-  }
+  append_int(key, sw_in);
+  append_int(key, sw_out);
+  append_contacts(key, fixed);
   append_int(key, -1);
-  for (int f : free) append_int(key, f);
-  append_int(key, -2);
-  append_int(key, candidate);
-  for (const Contact& c : releasing) {
-    append_int(key, c.finger);
-    for (int d = 0; d < 3; ++d) append_bits(key, c.p_OC[d]);
+  for (std::size_t i = 0; i < free.size(); ++i) {
+    append_int(key, free[i]);
+    append_int(key, free_cells[i]);
   }
+  append_int(key, -2);
+  append_contacts(key, releasing);
   auto it = placement_cache_.find(key);
   if (it != placement_cache_.end()) {
     out = it->second.second;
     return it->second.first;
   }
+  if (placements_ >= options_.max_placements) {
+    budget_exhausted_ = true;
+    out = GraspNode();
+    out.phase = -2;
+    return false;  // not cached: the budget, not the grasp, failed
+  }
+  // On the lattice, the exact prefilter first (see successor_candidates()).
+  bool pre = true;
+  if (lattice_)
+    for (std::size_t i = 0; i < free.size() && pre; ++i) {
+      if (free_cells[i] < 0) continue;
+      pre = cell_ok(phase, sw_in, sw_out, free[i], free_cells[i]);
+      for (std::size_t k = 0; k < fixed.size() && pre; ++k)
+        if (k < fixed_cells.size() && fixed_cells[k] >= 0)
+          pre = pair_ok(phase, sw_in, sw_out, fixed[k].finger, fixed_cells[k], free[i], free_cells[i]);
+      for (std::size_t j = 0; j < i && pre; ++j)
+        if (free_cells[j] >= 0) pre = pair_ok(phase, sw_in, sw_out, free[j], free_cells[j], free[i], free_cells[i]);
+    }
+  if (!pre) {
+    out = GraspNode();
+    out.phase = -2;
+    placement_cache_.emplace(key, std::make_pair(false, out));
+    return false;
+  }
+  const PhaseSamples& ps = samples(phase, sw_in, sw_out);
   OptimizeRequest req;
   req.scene = &task_.scene;
-  const std::vector<Pose>& poses = poses_[phase];
-  req.pose = poses.front();
-  req.weights = task_.phases[phase].weights;
+  req.pose = ps.poses[static_cast<std::size_t>(ps.i_start)];
+  req.weights = task_.phases[static_cast<std::size_t>(phase)].weights;
   req.fixed = fixed;
-  // candidate: one cell per free finger, in base candidate_count() (the first free finger is
-  // the lowest digit); a cell is part candidate % w of face candidate / w.
-  int digits = candidate;
-  for (int f : free) {
+  const int w = options_.face_windows;
+  for (std::size_t i = 0; i < free.size(); ++i) {
     FreeContact fc;
-    fc.finger = f;
-    if (candidate >= 0) {
-      const int cell = digits % candidate_count();
-      digits /= candidate_count();
-      const int w = options_.face_windows;
+    fc.finger = free[i];
+    const int cell = free_cells[i];
+    if (cell >= 0) {
       fc.faces.push_back(face_names_[static_cast<std::size_t>(cell / w)]);
       fc.window_lo = static_cast<double>(cell % w) / w;
       fc.window_hi = static_cast<double>(cell % w + 1) / w;
@@ -160,7 +385,8 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
                            st.q) == IkStatus::Ok)
       req.feasibility.obstacles.push_back(st);
   }
-  req.also_feasible_at.assign(poses.begin() + 1, poses.end());
+  for (std::size_t i = 0; i < ps.poses.size(); ++i)
+    if (static_cast<int>(i) != ps.i_start) req.also_feasible_at.push_back(ps.poses[i]);
   req.starts = options_.optimizer_starts;
   // One free contact: a fine sampling of its cell; the initial pair: the optimiser's automatic
   // sampling (the product grid would be the square).
@@ -171,6 +397,8 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
   bool ok = r.ok();
   if (ok) {
     node.phase = phase;
+    node.sw_in = sw_in;
+    node.sw_out = sw_out;
     node.count = static_cast<int>(r.contacts.size());
     for (int i = 0; i < node.count; ++i) {
       node.finger[i] = r.contacts[i].finger;
@@ -178,15 +406,10 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
       node.cell[i] = -1;
       for (std::size_t k = 0; k < fixed.size(); ++k)  // kept contacts keep their cells
         if (fixed[k].finger == node.finger[i] && k < fixed_cells.size()) node.cell[i] = fixed_cells[k];
+      for (std::size_t k = 0; k < free.size(); ++k)
+        if (free[k] == node.finger[i]) node.cell[i] = free_cells[k];
     }
-    int digits = candidate;
-    for (int f : free) {  // cells of the placed contacts, as encoded above
-      const int cell = candidate >= 0 ? digits % candidate_count() : -1;
-      digits = candidate >= 0 ? digits / candidate_count() : -1;
-      for (int i = 0; i < node.count; ++i)
-        if (node.finger[i] == f) node.cell[i] = cell;
-    }
-    sort_node(node);
+    node.sort();
     ok = info(node).valid;
     if (!ok) reject(phase, info(node).why, info(node).why);
   } else {
@@ -201,18 +424,27 @@ bool SequenceModel::place(int phase, const std::vector<Contact>& fixed, const st
 bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out, int candidate) {
   std::vector<int> f = fingers;
   std::sort(f.begin(), f.end());
-  return place(0, {}, {}, f, out, {}, candidate);
-}
-
-int SequenceModel::initial_candidate_count() const {
-  int n = 1;
-  for (int i = 0; i < grasp_size(); ++i) n *= candidate_count();
-  return n;
+  std::vector<int> cells(f.size(), -1);
+  int choice = 0;
+  if (candidate >= 0) {
+    int digits = candidate;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      cells[i] = digits % cell_count();
+      digits /= cell_count();
+    }
+    choice = digits;
+    if (choice >= exit_choices(0)) return false;
+  }
+  return place(0, 0, choice, {}, {}, f, cells, out, {});
 }
 
 bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate) {
   if (from.phase < 0 || from.phase + 1 >= phase_count()) return false;
-  if (!holds(from, release) || holds(from, regrasp)) return false;
+  if (!from.holds(release) || from.holds(regrasp)) return false;
+  const int phase = from.phase + 1;
+  const int cell = candidate >= 0 ? candidate % cell_count() : -1;
+  const int choice = candidate >= 0 ? candidate / cell_count() : 0;
+  if (choice >= exit_choices(phase)) return false;
   std::vector<Contact> fixed, releasing;
   std::vector<int> fixed_cells;
   const std::vector<Contact> held = from.contacts();
@@ -224,7 +456,7 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
       fixed_cells.push_back(from.cell[i]);
     }
   }
-  if (!place(from.phase + 1, fixed, fixed_cells, {regrasp}, out, releasing, candidate)) return false;
+  if (!place(phase, from.sw_out, choice, fixed, fixed_cells, {regrasp}, {cell}, out, releasing)) return false;
   if (forbidden(from, out)) {
     reject(out.phase, "no collision-free transit", "no collision-free transit for this regrasp");
     return false;
@@ -245,6 +477,22 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
   return true;
 }
 
+int SequenceModel::initial_candidate_of(const GraspNode& node) const {
+  int cand = 0, base = 1;
+  for (int i = 0; i < node.count; ++i) {  // fingers ascending, as initial() orders them
+    if (node.cell[i] < 0) return -1;
+    cand += node.cell[i] * base;
+    base *= cell_count();
+  }
+  return cand + base * node.sw_out;
+}
+
+int SequenceModel::successor_candidate_of(const GraspNode& b, int regrasp) const {
+  for (int j = 0; j < b.count; ++j)
+    if (b.finger[j] == regrasp) return b.cell[j] < 0 ? -1 : b.cell[j] + cell_count() * b.sw_out;
+  return -1;
+}
+
 bool SequenceModel::reaches(const GraspNode& a, const GraspNode& b) {
   if (!is_transition(a, b)) return false;
   GraspNode out;
@@ -259,20 +507,24 @@ bool SequenceModel::reaches(const GraspNode& a, const GraspNode& b) {
     }
     return initial(fingers, out, cand) && out.same_as(b);
   }
-  int release = -1, regrasp = -1, cell = -1;
+  int release = -1, regrasp = -1;
   for (int i = 0; i < a.count; ++i)
-    if (!holds(b, a.finger[i])) release = a.finger[i];
+    if (!b.holds(a.finger[i])) release = a.finger[i];
   for (int j = 0; j < b.count; ++j)
-    if (!holds(a, b.finger[j])) {
-      regrasp = b.finger[j];
-      cell = b.cell[j];
-    }
-  return release >= 0 && regrasp >= 0 && cell >= 0 && successor(a, release, regrasp, out, cell) && out.same_as(b);
+    if (!a.holds(b.finger[j])) regrasp = b.finger[j];
+  const int cand = regrasp >= 0 ? successor_candidate_of(b, regrasp) : -1;
+  return release >= 0 && cand >= 0 && successor(a, release, regrasp, out, cand) && out.same_as(b);
 }
 
 bool SequenceModel::improves(const GraspNode& a, const GraspNode& b) {
   if (!options_.require_improvement || a.phase < 0) return true;
   return info(b).valid && info(a).valid && info(b).mu_start > info(a).mu_end;
+}
+
+void SequenceModel::forbid(const GraspNode& a, const GraspNode& b) {
+  forbidden_.insert(node_key(a) + "|" + node_key(b));
+  continuation_.clear();
+  analysed_ = false;
 }
 
 bool SequenceModel::continuable(const GraspNode& node) {
@@ -284,52 +536,63 @@ bool SequenceModel::continuable(const GraspNode& node) {
   bool ok = false;
   for (int i = 0; i < node.count && !ok; ++i)
     for (int g = 0; g < finger_count() && !ok; ++g) {
-      if (holds(node, g)) continue;
-      for (int cand = 0; cand < candidate_count() && !ok; ++cand) {
+      if (node.holds(g)) continue;
+      for (int cand : successor_candidates(node, node.finger[i], g)) {
         GraspNode next;
         ok = successor(node, node.finger[i], g, next, cand) && continuable(next);
+        if (ok) break;
       }
     }
+  // A negative answer that the budget cut short is not cached: it is not known.
+  if (!ok && budget_exhausted_) return false;
   return continuation_.emplace(key, ok).first->second;
+}
+
+std::vector<std::vector<int>> SequenceModel::initial_finger_sets() const {
+  std::vector<std::vector<int>> sets;
+  if (!task_.initial_fingers.empty()) {
+    std::vector<int> f = task_.initial_fingers;
+    std::sort(f.begin(), f.end());
+    sets.push_back(f);
+    return sets;
+  }
+  std::vector<int> pick(static_cast<std::size_t>(grasp_size()));
+  std::function<void(int, int)> rec = [&](int start, int depth) {
+    if (depth == grasp_size()) {
+      sets.push_back(pick);
+      return;
+    }
+    for (int f = start; f < finger_count(); ++f) {
+      pick[static_cast<std::size_t>(depth)] = f;
+      rec(f + 1, depth + 1);
+    }
+  };
+  rec(0, 0);
+  return sets;
 }
 
 void SequenceModel::analyse() {
   continuable_.assign(static_cast<std::size_t>(phase_count()), {});
   std::set<std::string> seen;
   std::vector<GraspNode> frontier;
-  std::vector<std::vector<int>> initials;
-  if (!task_.initial_fingers.empty()) {
-    initials.push_back(task_.initial_fingers);
-  } else {
-    std::vector<int> pick(static_cast<std::size_t>(grasp_size()));
-    std::function<void(int, int)> rec = [&](int start, int depth) {
-      if (depth == grasp_size()) {
-        initials.push_back(pick);
-        return;
-      }
-      for (int f = start; f < finger_count(); ++f) {
-        pick[static_cast<std::size_t>(depth)] = f;
-        rec(f + 1, depth + 1);
-      }
-    };
-    rec(0, 0);
-  }
-  for (const auto& fingers : initials)
-    for (int cand = 0; cand < initial_candidate_count(); ++cand) {
+  for (const auto& fingers : initial_finger_sets())
+    for (int cand : initial_candidates(fingers)) {
       GraspNode first;
       if (initial(fingers, first, cand) && continuable(first) && seen.insert(node_key(first)).second)
         frontier.push_back(first);
     }
-  // Forward from the start: every continuable successor of a listed grasp.
+  // Forward from the start: every continuable successor of a listed grasp (the first max_listed
+  // of each phase).
   for (int p = 0; p < phase_count(); ++p) {
+    if (static_cast<int>(frontier.size()) > options_.max_listed) frontier.resize(static_cast<std::size_t>(options_.max_listed));
     continuable_[static_cast<std::size_t>(p)] = frontier;
     std::vector<GraspNode> next_frontier;
     if (p + 1 < phase_count())
       for (const GraspNode& n : frontier)
         for (int i = 0; i < n.count; ++i)
           for (int g = 0; g < finger_count(); ++g) {
-            if (holds(n, g)) continue;
-            for (int cand = 0; cand < candidate_count(); ++cand) {
+            if (n.holds(g)) continue;
+            for (int cand : successor_candidates(n, n.finger[i], g)) {
               GraspNode next;
               if (successor(n, n.finger[i], g, next, cand) && continuable(next) &&
                   seen.insert(node_key(next)).second)
@@ -339,16 +602,6 @@ void SequenceModel::analyse() {
     frontier.swap(next_frontier);
   }
   analysed_ = true;
-}
-
-int SequenceModel::initial_candidate_of(const GraspNode& node) const {
-  int cand = 0, base = 1;
-  for (int i = 0; i < node.count; ++i) {  // fingers ascending, as initial() orders them
-    if (node.cell[i] < 0) return -1;
-    cand += node.cell[i] * base;
-    base *= candidate_count();
-  }
-  return cand;
 }
 
 OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
@@ -365,12 +618,9 @@ OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
       out.message = "the cell placer needs one face per free contact";
       return out;
     }
-    const PlanarFace& face = shape.face(fc.faces.front());
-    const double s = face.s_lo + 0.5 * (fc.window_lo + fc.window_hi) * (face.s_hi - face.s_lo);
-    const Vec2 p = shape.eval(s).p;
     Contact c;
     c.finger = fc.finger;
-    c.p_OC = Vec3(p.x(), p.y(), 0.0);
+    c.p_OC = window_centre(shape, fc.faces.front(), fc.window_lo, fc.window_hi);
     contacts.push_back(c);
     out.faces.push_back(fc.faces.front());
   }
@@ -414,47 +664,52 @@ OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
   return out;
 }
 
+
 bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
   if (a.phase < 0 || !options_.feasibility.check_collisions) return true;  // no switch / not asked
   const std::string key = node_key(a) + "|" + node_key(b);
   auto it = switch_cache_.find(key);
   if (it != switch_cache_.end()) return it->second;
-  const Pose& pose = poses_[b.phase].front();
+  const PhaseSamples& in = samples(b);
+  const PhaseSamples& prev = samples(a);
+  // The window's start (b's first sample), the switch, and its end (a's last sample).
+  const std::vector<Pose> window{in.poses.front(), in.poses[static_cast<std::size_t>(in.i_start)], prev.poses.back()};
   std::vector<Contact> all = a.contacts();
   for (const Contact& c : b.contacts()) {
     bool seen = false;
     for (const Contact& d : all) seen = seen || d.finger == c.finger;
     if (!seen) all.push_back(c);
   }
-  std::vector<FingerState> states;
   bool ok = true;
-  for (const Contact& c : all) {
-    FingerState st;
-    st.finger = c.finger;
-    st.in_contact = true;
-    const Vec3 tip = pose.position + contact_offset(task_.scene, pose, c.p_OC);
-    ok = ok && inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(c.finger)], task_.scene.dimension,
-                                  tip, st.q) == IkStatus::Ok;
-    states.push_back(st);
-  }
-  if (ok) {
+  for (std::size_t w = 0; w < window.size() && ok; ++w) {
+    const Pose& pose = window[w];
+    std::vector<FingerState> states;
+    for (const Contact& c : all) {
+      FingerState st;
+      st.finger = c.finger;
+      st.in_contact = true;
+      const Vec3 tip = pose.position + contact_offset(task_.scene, pose, c.p_OC);
+      ok = ok && inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(c.finger)], task_.scene.dimension,
+                                    tip, st.q) == IkStatus::Ok;
+      states.push_back(st);
+    }
+    if (!ok) break;
     CollisionOptions opt;
     opt.finger_finger = true;
     ok = clearance(task_.scene, pose, states, opt).clearance >= options_.feasibility.min_clearance;
-  }
-  // The released finger retreats from there: every finger of b clears it by obstacle_clearance
-  // (the rule the placement applies, FeasibilityOptions::obstacles).
-  CollisionOptions pair_only;
-  pair_only.with_object = false;
-  for (std::size_t i = 0; ok && i < a.contacts().size(); ++i) {
-    const FingerState& released = states[i];
-    bool kept = false;
-    for (int j = 0; j < b.count; ++j) kept = kept || b.finger[j] == released.finger;
-    if (kept) continue;
-    for (std::size_t j = 0; ok && j < states.size(); ++j)
-      if (j != i)
-        ok = clearance(task_.scene, pose, {states[j], released}, pair_only).clearance >=
-             options_.feasibility.obstacle_clearance;
+    if (w != 1) continue;
+    // At the switch the released finger starts to retreat from there: every finger of b clears
+    // it by obstacle_clearance (the rule the placement applies, FeasibilityOptions::obstacles).
+    CollisionOptions pair_only;
+    pair_only.with_object = false;
+    for (std::size_t i = 0; ok && i < a.contacts().size(); ++i) {
+      const FingerState& released = states[i];
+      if (b.holds(released.finger)) continue;
+      for (std::size_t j = 0; ok && j < states.size(); ++j)
+        if (j != i)
+          ok = clearance(task_.scene, pose, {states[j], released}, pair_only).clearance >=
+               options_.feasibility.obstacle_clearance;
+    }
   }
   return switch_cache_.emplace(key, ok).first->second;
 }
@@ -464,31 +719,33 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
   auto it = info_cache_.find(key);
   if (it != info_cache_.end()) return it->second;
   NodeInfo ni;
-  if (node.phase < 0 || node.phase >= phase_count() || node.count != grasp_size()) {
+  if (node.phase < 0 || node.phase >= phase_count() || node.count != grasp_size() || node.sw_in < 0 ||
+      node.sw_in >= switch_choices(node.phase) || node.sw_out < 0 || node.sw_out >= exit_choices(node.phase)) {
     ni.why = "not a grasp of the task";
     return info_cache_.emplace(key, ni).first->second;
   }
   const std::vector<Contact> contacts = node.contacts();
-  const auto& poses = poses_[node.phase];
-  const Eigen::VectorXd& T = task_.phases[node.phase].weights;
+  const PhaseSamples& ps = samples(node);
+  const Eigen::VectorXd& T = task_.phases[static_cast<std::size_t>(node.phase)].weights;
   ni.valid = true;
   ni.mu_min = std::numeric_limits<double>::infinity();
   MeasureWorkspace mws;
-  for (std::size_t i = 0; i < poses.size() && ni.valid; ++i) {
+  for (std::size_t i = 0; i < ps.poses.size() && ni.valid; ++i) {
     FeasibilityOptions opt = options_.feasibility;
     // Force closure does not depend on the pose (the wrenches turn with the object): checked once.
     opt.check_force_closure = opt.check_force_closure && i == 0;
-    if (options_.dynamic_holding) opt.object_acceleration = accels_[node.phase][i];
+    if (options_.dynamic_holding) opt.object_acceleration = ps.accels[i];
     ++checks_;
-    const GraspCheck chk = check_grasp(task_.scene, poses[i], contacts, Eigen::VectorXd(), opt);
+    const GraspCheck chk = check_grasp(task_.scene, ps.poses[i], contacts, Eigen::VectorXd(), opt);
     if (!chk.ok()) {
       ni.valid = false;
-      ni.why = "at " + std::to_string(poses[i].phi * 180.0 / 3.14159265358979323846) +
-               " deg: " + chk.message();
+      ni.why = "at " + std::to_string(ps.poses[i].phi * 180.0 / kPi) + " deg: " + chk.message();
       break;
     }
+    const int idx = static_cast<int>(i);
+    if (idx < ps.i_start || idx > ps.i_end) continue;  // a handover window: holding only
     Grasp g;
-    g.pose = poses[i];
+    g.pose = ps.poses[i];
     g.contacts = contacts;
     const EvalStatus st = evaluate_measure(task_.scene, g, T, mws);
     if (!st.ok() || !std::isfinite(mws.mu_T)) {
@@ -496,8 +753,8 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
       ni.why = st.message();
       break;
     }
-    if (i == 0) ni.mu_start = mws.mu_T;
-    ni.mu_end = mws.mu_T;
+    if (idx == ps.i_start) ni.mu_start = mws.mu_T;
+    if (idx == ps.i_end) ni.mu_end = mws.mu_T;
     ni.mu_min = std::min(ni.mu_min, mws.mu_T);
   }
   if (!ni.valid) ni.mu_min = 0.0;
@@ -507,6 +764,7 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
 bool SequenceModel::is_transition(const GraspNode& a, const GraspNode& b) const {
   if (b.phase != a.phase + 1 || b.count != grasp_size()) return false;
   if (a.phase == -1) return b.phase == 0;
+  if (b.sw_in != a.sw_out) return false;
   int kept = 0;
   for (int i = 0; i < a.count; ++i)
     for (int j = 0; j < b.count; ++j)
@@ -527,276 +785,12 @@ double SequenceModel::combine(double a, double b) const {
   return options_.objective == SequenceObjectiveKind::Paper ? a + b : std::max(a, b);
 }
 
-// ---------------------------------------------------------------------------------------------
-SequenceStateSpace::SequenceStateSpace(std::shared_ptr<SequenceModel> model) : model_(std::move(model)) {
-  setName("RegraspSequence");
-  try {
-    radius_ = std::max(1e-9, PlanarShape(model_->task().scene.object.shape).bounding_radius());
-  } catch (const std::exception&) {
-    radius_ = 1.0;
-  }
-}
-
-unsigned int SequenceStateSpace::getDimension() const {
-  // The phase, and per contact the finger and its boundary parameter.
-  return static_cast<unsigned int>(1 + 2 * model_->grasp_size());
-}
-
-double SequenceStateSpace::getMaximumExtent() const {
-  // R = B + 1: beyond every distance between grasps that a regrasp joins (distance()).
-  return base_bound() + 1.0;
-}
-
-bool SequenceStateSpace::satisfiesBounds(const ob::State* state) const {
-  const int p = node(state).phase;
-  return p >= -1 && p < model_->phase_count();
-}
-
-void SequenceStateSpace::copyState(ob::State* destination, const ob::State* source) const {
-  auto* d = destination->as<StateType>();
-  const auto* s = source->as<StateType>();
-  d->node = s->node;
-  d->hint = s->hint;
-  d->raw = s->raw;
-}
-
-double SequenceStateSpace::base_distance(const GraspNode& a, const GraspNode& b) const {
-  double d = std::abs(a.phase - b.phase);
-  int common = 0;
-  for (int i = 0; i < a.count; ++i)
-    for (int j = 0; j < b.count; ++j)
-      if (a.finger[i] == b.finger[j]) {
-        ++common;
-        d += 0.5 * (a.point[i] - b.point[j]).norm() / radius_;
-      }
-  if (a.count > 0 && b.count > 0) d += 0.25 * (a.count + b.count - 2 * common);
-  return d;
-}
-
-double SequenceStateSpace::base_bound() const {
-  return model_->phase_count() + 1.5 * model_->grasp_size();
-}
-
-double SequenceStateSpace::distance(const ob::State* sa, const ob::State* sb) const {
-  const GraspNode& a = node(sa);
-  const GraspNode& b = node(sb);
-  // The base metric: one phase step is 1; a finger present in one assignment only is 0.25 (a
-  // regrasp, which swaps one finger, costs 0.5); a common finger's contact moved by the object's
-  // bounding radius is 0.5 (the root has no assignment). It is at most base_bound() = B.
-  const double d = base_distance(a, b);
-  // A raw sample is farther than the range R = B + 1 from every state: RRT* steers toward it.
-  if (sa->as<StateType>()->raw || sb->as<StateType>()->raw) return d + 2.0 * getMaximumExtent();
-  if (a.same_as(b)) return 0.0;
-  // Between grasps the distance says whether one regrasp joins them: within the range when a
-  // reaches b (the base metric) or b reaches a (plus 0.1, so that a sample's nearest tree state
-  // is a grasp it can be reached from, not one it leads to); beyond the range otherwise, so that
-  // RRT* chooses parents and rewires only among grasps that a regrasp joins.
-  if (model_->reaches(a, b)) return d;
-  if (model_->reaches(b, a)) return d + 0.1;
-  return d + getMaximumExtent();
-}
-
-bool SequenceStateSpace::equalStates(const ob::State* a, const ob::State* b) const {
-  return node(a).same_as(node(b));
-}
-
-void SequenceStateSpace::interpolate(const ob::State* from, const ob::State* to, double,
-                                     ob::State* state) const {
-  const GraspNode& a = node(from);
-  const GraspNode& b = node(to);
-  const double hint = to->as<StateType>()->hint;
-  auto* out = state->as<StateType>();
-  out->hint = 0.0;
-  out->raw = false;
-  out->node = GraspNode();
-  out->node.phase = -2;
-  SequenceModel& m = *model_;
-  if (a.phase == -1) {
-    // The initial grasp: the task's initial fingers, or the sample's assignment.
-    std::vector<int> fingers = m.task().initial_fingers;
-    if (fingers.empty())
-      for (int i = 0; i < b.count; ++i) fingers.push_back(b.finger[i]);
-    if (static_cast<int>(fingers.size()) != m.grasp_size()) return;
-    const int n = m.initial_candidate_count();
-    int pick = std::min(n - 1, static_cast<int>(hint * n));
-    // A sample with cells (from the continuation analysis) names its initial grasp exactly.
-    bool same = static_cast<int>(fingers.size()) == b.count;
-    std::sort(fingers.begin(), fingers.end());
-    for (int i = 0; same && i < b.count; ++i) same = fingers[static_cast<std::size_t>(i)] == b.finger[i];
-    if (same && b.phase == 0 && m.initial_candidate_of(b) >= 0) pick = m.initial_candidate_of(b);
-    if (!m.initial(fingers, out->node, pick) || !m.info(out->node).valid) out->node.phase = -2;
-    return;
-  }
-  if (a.phase < 0 || a.phase + 1 >= m.phase_count()) return;
-  // Release a finger of `a` that the sample does not hold (any, if it holds them all); regrasp a
-  // free finger that the sample holds (any, if none). The hint picks among the candidates.
-  std::vector<int> release, regrasp, all_release, all_regrasp;
-  for (int i = 0; i < a.count; ++i) {
-    all_release.push_back(a.finger[i]);
-    if (!holds(b, a.finger[i])) release.push_back(a.finger[i]);
-  }
-  for (int f = 0; f < m.finger_count(); ++f) {
-    if (holds(a, f)) continue;
-    all_regrasp.push_back(f);
-    if (holds(b, f)) regrasp.push_back(f);
-  }
-  if (release.empty()) release = all_release;
-  if (regrasp.empty()) regrasp = all_regrasp;
-  if (release.empty() || regrasp.empty()) return;
-  const std::size_t faces = static_cast<std::size_t>(m.candidate_count());
-  const std::size_t combos = release.size() * regrasp.size() * faces;
-  const std::size_t pick = std::min(combos - 1, static_cast<std::size_t>(hint * static_cast<double>(combos)));
-  const int r = release[pick / (regrasp.size() * faces)];
-  const int g = regrasp[(pick / faces) % regrasp.size()];
-  int cell = static_cast<int>(pick % faces);
-  // The regrasping finger goes to the sample's cell for it, when the sample has one.
-  for (int i = 0; i < b.count; ++i)
-    if (b.finger[i] == g && b.cell[i] >= 0) cell = b.cell[i];
-  if (!m.successor(a, r, g, out->node, cell)) out->node.phase = -2;
-}
-
-ob::StateSamplerPtr SequenceStateSpace::allocDefaultStateSampler() const {
-  return std::make_shared<SequenceStateSampler>(this);
-}
-
-ob::State* SequenceStateSpace::allocState() const { return new StateType(); }
-void SequenceStateSpace::freeState(ob::State* state) const { delete state->as<StateType>(); }
-
-// ---------------------------------------------------------------------------------------------
-SequenceStateSampler::SequenceStateSampler(const SequenceStateSpace* space)
-    : ob::StateSampler(space), sequence_space_(space) {}
-
-void SequenceStateSampler::sampleUniform(ob::State* state) {
-  sample_in_phase(state, rng_.uniformInt(-1, sequence_space_->model().phase_count() - 1));
-}
-
-void SequenceStateSampler::sample_in_phase(ob::State* state, int phase) {
-  SequenceModel& m = sequence_space_->model();
-  auto* s = state->as<SequenceStateSpace::StateType>();
-  GraspNode& n = s->node;
-  n = GraspNode();
-  n.phase = phase;
-  n.count = m.grasp_size();
-  // A uniformly random assignment: partial Fisher-Yates over the fingers.
-  std::vector<int> fingers(static_cast<std::size_t>(m.finger_count()));
-  for (int i = 0; i < m.finger_count(); ++i) fingers[i] = i;
-  for (int i = 0; i < n.count; ++i) {
-    const int j = rng_.uniformInt(i, m.finger_count() - 1);
-    std::swap(fingers[i], fingers[j]);
-    n.finger[i] = fingers[i];
-  }
-  const PlanarShape shape(m.task().scene.object.shape);
-  for (int i = 0; i < n.count; ++i) {
-    const Vec2 p = shape.eval(rng_.uniformReal(0.0, shape.perimeter())).p;
-    n.point[i] = Vec3(p.x(), p.y(), 0.0);
-    n.cell[i] = -1;
-  }
-  sort_node(n);
-  s->hint = rng_.uniform01();
-  s->raw = true;
-  // Informed sampling: after the continuation analysis, a sample of phase p >= 0 is one of the
-  // grasps of that phase that lie on a complete sequence (uniformly), so that the tree grows
-  // toward grasps with a future; the hint still breaks ties in steering.
-  if (m.analysed() && n.phase >= 0) {
-    const auto& nodes = m.continuable_nodes(n.phase);
-    if (!nodes.empty()) {
-      n = nodes[static_cast<std::size_t>(rng_.uniformInt(0, static_cast<int>(nodes.size()) - 1))];
-      s->raw = false;
-    }
-  }
-}
-
-void SequenceStateSampler::sampleUniformNear(ob::State* state, const ob::State* near, double) {
-  const GraspNode& c = SequenceStateSpace::node(near);
-  sample_in_phase(state, std::min(sequence_space_->model().phase_count() - 1, std::max(0, c.phase + 1)));
-}
-
-void SequenceStateSampler::sampleGaussian(ob::State* state, const ob::State* mean, double stdDev) {
-  sampleUniformNear(state, mean, stdDev);
-}
-
-// ---------------------------------------------------------------------------------------------
-SequenceValidityChecker::SequenceValidityChecker(const ob::SpaceInformationPtr& si,
-                                                 std::shared_ptr<SequenceModel> model)
-    : ob::StateValidityChecker(si), model_(std::move(model)) {}
-
-bool SequenceValidityChecker::isValid(const ob::State* state) const {
-  const GraspNode& n = SequenceStateSpace::node(state);
-  if (n.phase == -1) return n.count == 0;
-  if (n.phase < 0) return false;
-  return model_->info(n).valid;
-}
-
-SequenceMotionValidator::SequenceMotionValidator(const ob::SpaceInformationPtr& si,
-                                                 std::shared_ptr<SequenceModel> model)
-    : ob::MotionValidator(si), model_(std::move(model)) {}
-
-bool SequenceMotionValidator::checkMotion(const ob::State* s1, const ob::State* s2) const {
-  const GraspNode& a = SequenceStateSpace::node(s1);
-  const GraspNode& b = SequenceStateSpace::node(s2);
-  if (!model_->reaches(a, b)) {
-    ++invalid_;
-    return false;
-  }
-  if (!si_->isValid(s2)) {
-    ++invalid_;
-    return false;
-  }
-  ++valid_;
-  return true;
-}
-
-bool SequenceMotionValidator::checkMotion(const ob::State* s1, const ob::State* s2,
-                                          std::pair<ob::State*, double>& lastValid) const {
-  // A regrasp is instantaneous: it either happens or not, so the last valid state is s1.
-  const bool ok = checkMotion(s1, s2);
-  if (!ok) {
-    if (lastValid.first) si_->copyState(lastValid.first, s1);
-    lastValid.second = 0.0;
-  }
-  return ok;
-}
-
-SequenceObjective::SequenceObjective(const ob::SpaceInformationPtr& si, std::shared_ptr<SequenceModel> model)
-    : ob::OptimizationObjective(si), model_(std::move(model)) {
-  description_ = model_->options().objective == SequenceObjectiveKind::Paper
-                     ? "sum of (1 - mu_T) at the initial grasp and every regrasp"
-                     : "max of (1 - mu_T) over the motion";
-  // See the file comment: no threshold is ever met; the planner stops on its iteration count.
-  setCostThreshold(ob::Cost(-std::numeric_limits<double>::infinity()));
-}
-
-ob::Cost SequenceObjective::motionCost(const ob::State* s1, const ob::State* s2) const {
-  const GraspNode& a = SequenceStateSpace::node(s1);
-  const GraspNode& b = SequenceStateSpace::node(s2);
-  if (!model_->is_transition(a, b)) return infiniteCost();
-  return ob::Cost(model_->edge_cost(b));
-}
-
-ob::Cost SequenceObjective::combineCosts(ob::Cost c1, ob::Cost c2) const {
-  return ob::Cost(model_->combine(c1.value(), c2.value()));
-}
-
-SequenceGoal::SequenceGoal(const ob::SpaceInformationPtr& si, std::shared_ptr<SequenceModel> model)
-    : ob::Goal(si), model_(std::move(model)) {}
-
-bool SequenceGoal::isSatisfied(const ob::State* st) const {
-  double d = 0.0;
-  return isSatisfied(st, &d);
-}
-
-bool SequenceGoal::isSatisfied(const ob::State* st, double* distance) const {
-  const GraspNode& n = SequenceStateSpace::node(st);
-  if (distance) *distance = n.phase < -1 ? std::numeric_limits<double>::infinity()
-                                         : static_cast<double>(model_->phase_count() - 1 - n.phase);
-  return n.phase == model_->phase_count() - 1 && model_->info(n).valid;
-}
-
 void SequenceModel::reject(int phase, const std::string& cause, const std::string& detail) {
   last_failure_ = "phase " + std::to_string(phase) + ": " + detail;
   // The cause without where it happened ("at 35.000000 deg: ", "at pose: ") or its numbers in
   // parentheses, so that equal causes count together.
   std::string c = cause;
+  std::replace(c.begin(), c.end(), '_', ' ');  // failure_name() spells causes with underscores
   if (c.rfind("at ", 0) == 0) {
     const std::size_t colon = c.find(": ");
     if (colon != std::string::npos) c = c.substr(colon + 2);

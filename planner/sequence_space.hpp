@@ -78,6 +78,13 @@ struct SequenceOptions {
   // T) above that of the grasp it replaces (under the old phase's T), the paper's reason for
   // regrasping (Fig. 8(b): mu_T jumps up at every switch).
   bool require_improvement = false;
+  // Work budgets (repeatable, unlike wall-clock time): placements the model may make, and the
+  // grasps per phase the analysis lists for the sampler.
+  int max_placements = 400000;
+  int max_listed = 4000;
+  // Grid spacing (rad) of a movable switch's candidate angles, at most max_switch_choices of them.
+  double switch_step = 5.0 * 3.14159265358979323846 / 180.0;
+  int max_switch_choices = 7;
 };
 
 // One grasp (the content of a state).
@@ -89,12 +96,43 @@ struct GraspNode {
   // Cell of each contact (candidate index: part cell % face_windows of face cell / face_windows),
   // -1 when placed anywhere. Not part of the grasp's identity (same_as ignores it).
   std::array<int, kMaxContacts> cell{};
+  // Switch angles that bound the phase: choice indices into SequenceModel::switch_angles() of the
+  // switch that starts it (sw_in) and of the one that ends it (sw_out); 0 for a fixed switch.
+  int sw_in = 0;
+  int sw_out = 0;
   std::vector<Contact> contacts() const;
   bool same_as(const GraspNode& o) const;
+  bool holds(int f) const;
+  void sort();  // contacts in ascending finger order
 };
 
-// Everything known about the task that the OMPL pieces share: phases, sample poses, the placer
-// and the caches of placements and checks (each placement and each grasp is computed once).
+// The feasibility samples of one phase between given switch angles: poses, accelerations and
+// the indices of the two switch poses. The samples extend beyond the switches by the handover
+// windows (planner/handover.hpp): the grasp holds alone through them.
+struct PhaseSamples {
+  std::vector<Pose> poses;
+  std::vector<Eigen::Vector3d> accels;
+  int i_start = 0;  // the pose at the phase's own start (the switch into it)
+  int i_end = 0;    // the pose at its end (the switch out of it)
+  double from = 0.0, to = 0.0;  // the switch angles (unsigned, rad)
+};
+
+// Everything known about the task that the OMPL pieces share: phases, switch angles, sample
+// poses, the placer and the caches of placements and checks (each placement and each grasp is
+// computed once).
+//
+// Candidates. A successor of a grasp of phase p is one release, one regrasping finger and one
+// candidate c of phase p + 1: its cell is c % cell_count() and its exit switch choice (the angle
+// at which phase p + 1 ends, for a movable switch) c / cell_count(). An initial candidate encodes
+// one cell per finger (base cell_count(), the lowest finger the lowest digit) and then the exit
+// choice of phase 0. On the lattice (place_at_cell_centres) candidates are prefiltered exactly:
+// a cell whose centre the finger cannot reach, within its joint limits and clear of the object,
+// at every sample of the phase, or a pair of cells whose fingers collide, is never placed; every
+// grasp it would give fails check_grasp for the same reason (see successor_candidates()).
+//
+// Work budget: at most options.max_placements placements (each a full check across a phase);
+// beyond it every placement fails and budget_exhausted() says so, so that a task too large for
+// the budget is reported as such, never as infeasible.
 class SequenceModel {
  public:
   SequenceModel(const Task& task, SequenceOptions options, PlaceContacts place);
@@ -105,38 +143,58 @@ class SequenceModel {
   int finger_count() const { return static_cast<int>(task_.scene.fingers.size()); }
   int grasp_size() const { return task_.grasp_size; }
 
-  // Angle interval of phase p (unsigned, from the start) and the feasibility sample poses.
-  double phase_from(int p) const;
-  double phase_to(int p) const;
-  const std::vector<Pose>& phase_poses(int p) const { return poses_[p]; }
-  const std::vector<Eigen::Vector3d>& phase_accelerations(int p) const { return accels_[p]; }
+  // Switch s (1 .. phase_count() - 1) may be taken at these angles (unsigned, rad): one for a
+  // fixed switch, an even grid over [from_lo, from_hi] for a movable one. s = 0 is the start
+  // (angle 0), s = phase_count() the end (|rotate|).
+  const std::vector<double>& switch_angles(int s) const { return switch_angles_[static_cast<std::size_t>(s)]; }
+  int switch_choices(int s) const { return static_cast<int>(switch_angles(s).size()); }
+  // Handover half-width (s) at switch s (0 at the start and the end).
+  double handover_half_width(int s) const { return half_[static_cast<std::size_t>(s)]; }
 
-  // The grasp reached from `from` by releasing `release` and regrasping `regrasp` (root: the
-  // initial grasp of `initial`, all placed jointly). False when the placer finds no feasible
-  // contact or the result is not valid across the phase.
-  // `face` >= 0 restricts the new contact to that face of the object's shape (each face gives
-  // its own optimum, so the search can branch over them); -1 lets the optimiser choose.
-  // `candidate` >= 0 restricts the new contact to one part of one face: candidate / windows is
-  // the face of the object's shape, candidate % windows the part of it (each gives its own
-  // optimum, so the search branches over them); -1 lets the optimiser choose anywhere.
-  bool successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate = -1);
-  int candidate_count() const { return face_count_ * options_.face_windows; }
-  // candidate >= 0: one face per finger (see initial_candidate_count), -1: anywhere.
-  bool initial(const std::vector<int>& fingers, GraspNode& out, int candidate = -1);
+  // Angle interval of a node's phase (unsigned, from the start) and its samples.
+  double node_from(const GraspNode& n) const { return switch_angles(n.phase)[static_cast<std::size_t>(n.sw_in)]; }
+  double node_to(const GraspNode& n) const { return switch_angles(n.phase + 1)[static_cast<std::size_t>(n.sw_out)]; }
+  const PhaseSamples& samples(int phase, int sw_in, int sw_out);
+  const PhaseSamples& samples(const GraspNode& n) { return samples(n.phase, n.sw_in, n.sw_out); }
+  // Fixed switches only (tests): phase p's interval and samples.
+  double phase_from(int p) const { return switch_angles(p).front(); }
+  double phase_to(int p) const { return switch_angles(p + 1).front(); }
+  const std::vector<Pose>& phase_poses(int p) { return samples(p, 0, 0).poses; }
+
+  int cell_count() const { return face_count_ * options_.face_windows; }
+  // Successor candidates of phase `phase` (cells times exit choices) and initial candidates.
+  int candidate_count(int phase) const { return cell_count() * exit_choices(phase); }
   int initial_candidate_count() const;
+  // The candidates worth placing (every candidate off the lattice; the prefiltered ones on it),
+  // ascending.
+  std::vector<int> initial_candidates(const std::vector<int>& fingers);
+  std::vector<int> successor_candidates(const GraspNode& from, int release, int regrasp);
+
+  // The grasp reached from `from` by releasing `release` and regrasping `regrasp` at successor
+  // candidate `candidate` (>= 0; -1: the optimiser places the contact anywhere, exit choice 0).
+  // False when the placer finds no feasible contact, the result is not valid across the phase,
+  // the switch does not clear, the regrasp is forbidden or (require_improvement) lowers mu_T.
+  bool successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate = -1);
+  // The initial grasp of `fingers` at initial candidate `candidate` (-1: anywhere, exit choice 0).
+  bool initial(const std::vector<int>& fingers, GraspNode& out, int candidate = -1);
+  // The initial candidate that places a grasp's fingers in its cells (-1 when a cell is unknown).
+  int initial_candidate_of(const GraspNode& node) const;
+  // The successor candidate of b's new finger (cell and exit choice), -1 when unknown.
+  int successor_candidate_of(const GraspNode& b, int regrasp) const;
 
   // Continuation analysis (lattice search): whether `node` starts a complete sequence, i.e.
-  // a chain of valid regrasps (any release, any free finger, any cell) reaches the last phase.
-  // Memoised depth-first search over successor(); forbid() invalidates it.
+  // a chain of valid regrasps (any release, any free finger, any candidate) reaches the last
+  // phase. Memoised depth-first search over successor(); forbid() invalidates it.
   bool continuable(const GraspNode& node);
   // Runs the analysis from every initial grasp (every finger subset, or the task's
-  // initial_fingers, times every cell combination) and lists, per phase, the grasps reached from
-  // the start that continue to the end: the search's sampler draws from them. Deterministic order.
+  // initial_fingers, times every candidate) and lists, per phase, the grasps reached from the
+  // start that continue to the end (at most options.max_listed per phase, in deterministic
+  // order): the search's sampler draws from them.
   void analyse();
   bool analysed() const { return analysed_; }
   const std::vector<GraspNode>& continuable_nodes(int phase) const { return continuable_[static_cast<std::size_t>(phase)]; }
-  // The initial-grasp candidate (see initial()) that places a grasp's fingers in its cells.
-  int initial_candidate_of(const GraspNode& node) const;
+  // The initial finger sets the task allows (its initial_fingers, or every grasp_size subset).
+  std::vector<std::vector<int>> initial_finger_sets() const;
 
   struct NodeInfo {
     bool valid = false;
@@ -147,26 +205,21 @@ class SequenceModel {
   };
   const NodeInfo& info(const GraspNode& node);
 
-  // Structural part of a motion: consecutive phases, one swap, kept contacts identical.
+  // Structural part of a motion: consecutive phases, one swap, kept contacts identical, the
+  // switch angle shared.
   bool is_transition(const GraspNode& a, const GraspNode& b) const;
-  // At the switch instant the releasing and the regrasping finger both touch the object: every
-  // finger of a and of b, in contact at b's first pose, must clear the object and each other,
-  // and the fingers of b must clear the released finger by feasibility.obstacle_clearance.
+  // Through the handover window both the releasing and the regrasping finger touch the object:
+  // at its start, its switch and its end every finger of a and of b in contact must clear the
+  // object and each other, and at the switch the fingers of b must clear the released finger by
+  // feasibility.obstacle_clearance.
   bool switch_clear(const GraspNode& a, const GraspNode& b);
-  // Whether b is what the model places from a: the initial grasp with b's fingers in b's cells
-  // (a the root), or the successor of a that regrasps b's new finger in its cell (so every check
-  // of successor() holds: placement, validity, switch, forbidden, improvement). The motion
-  // validator's test.
+  // Whether b is what the model places from a (the motion validator's test).
   bool reaches(const GraspNode& a, const GraspNode& b);
   // require_improvement: mu_T after the regrasp a -> b exceeds mu_T before it (true otherwise).
   bool improves(const GraspNode& a, const GraspNode& b);
   // Removes the regrasp a -> b from the search (lazy validation: a later stage, the transit
   // planner, found it unusable).
-  void forbid(const GraspNode& a, const GraspNode& b) {
-    forbidden_.insert(node_key(a) + "|" + node_key(b));
-    continuation_.clear();
-    analysed_ = false;
-  }
+  void forbid(const GraspNode& a, const GraspNode& b);
   bool forbidden(const GraspNode& a, const GraspNode& b) const {
     return forbidden_.count(node_key(a) + "|" + node_key(b)) > 0;
   }
@@ -177,6 +230,7 @@ class SequenceModel {
   // Statistics.
   int placements() const { return placements_; }
   int checks() const { return checks_; }
+  bool budget_exhausted() const { return budget_exhausted_; }
   const std::string& last_failure() const { return last_failure_; }
   // Why candidates of `phase` were rejected, most common cause first ("812 not force closure,
   // 230 grasp not stiff enough under the joint servos, ..."; at most `causes` of them); empty
@@ -185,19 +239,28 @@ class SequenceModel {
   int deepest_phase() const { return deepest_; }
 
  private:
+  int exit_choices(int phase) const { return phase + 1 < phase_count() ? switch_choices(phase + 1) : 1; }
   std::string node_key(const GraspNode& n) const;
-  bool place(int phase, const std::vector<Contact>& fixed, const std::vector<int>& fixed_cells,
-             const std::vector<int>& free, GraspNode& out, const std::vector<Contact>& releasing,
-             int candidate);
+  bool place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
+             const std::vector<int>& fixed_cells, const std::vector<int>& free,
+             const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing);
+  Vec3 cell_point(int cell) const;
+  bool cell_ok(int phase, int sw_in, int sw_out, int finger, int cell);
+  bool pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb);
+  void reject(int phase, const std::string& cause, const std::string& detail);
 
   Task task_;
   SequenceOptions options_;
   PlaceContacts place_;
-  std::vector<std::vector<Pose>> poses_;
-  std::vector<std::vector<Eigen::Vector3d>> accels_;
+  bool lattice_ = false;  // the placer is place_at_cell_centres: candidates can be prefiltered
+  std::vector<std::vector<double>> switch_angles_;
+  std::vector<double> half_;
+  std::map<std::array<int, 3>, PhaseSamples> samples_;
   std::map<std::string, std::pair<bool, GraspNode>> placement_cache_;
   std::map<std::string, NodeInfo> info_cache_;
   std::map<std::string, bool> switch_cache_;
+  std::map<std::array<int, 5>, bool> cell_cache_;
+  std::map<std::array<int, 7>, bool> pair_cache_;
   std::set<std::string> forbidden_;
   std::map<std::string, bool> continuation_;
   std::vector<std::vector<GraspNode>> continuable_;
@@ -206,10 +269,10 @@ class SequenceModel {
   std::vector<std::string> face_names_;
   int placements_ = 0;
   int checks_ = 0;
+  bool budget_exhausted_ = false;
   int deepest_ = -1;
   std::string last_failure_;
   std::map<int, std::map<std::string, int>> rejections_;  // phase -> cause -> count
-  void reject(int phase, const std::string& cause, const std::string& detail);
 };
 
 // The lattice placer: every free contact at the centre of its cell (the request's single face
