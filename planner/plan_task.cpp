@@ -227,7 +227,14 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
     out.plan = Plan();
     return out;
   }
-  const VerifyReport report = verify_plan(out.plan);
+  VerifyReport report;
+  try {
+    report = verify_plan(out.plan);
+  } catch (const std::exception& e) {
+    out.error = std::string("plan: the plan cannot be verified: task_json: ") + e.what();
+    out.plan = Plan();
+    return out;
+  }
   if (!report.ok()) {
     std::string first;
     for (const CheckResult& c : report.checks)

@@ -125,6 +125,7 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   silence_ompl();
   SequenceResult result;
   if (settings.informed && !model->analysed()) model->analyse();
+  result.analysis_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (model->analysed() && model->continuable_nodes(0).empty()) {
     // No initial grasp starts a complete sequence: nothing to search.
     result.status = model->budget_exhausted() ? SequenceStatus::BudgetExhausted : SequenceStatus::Infeasible;

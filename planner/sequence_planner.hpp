@@ -64,6 +64,7 @@ struct SequenceResult {
   bool time_capped = false;       // stopped by time_limit before the iteration count (then
                                   // status TimeLimit: a capped search never returns a sequence)
   double seconds = 0.0;
+  double analysis_seconds = 0.0;  // of which the continuation analysis
   bool ok() const { return status == SequenceStatus::Solved; }
 };
 

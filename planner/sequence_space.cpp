@@ -314,6 +314,11 @@ std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int 
 bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
                           const std::vector<int>& fixed_cells, const std::vector<int>& free,
                           const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing) {
+  // On the lattice the releasing finger is left to switch_clear(), which applies the same
+  // clearance rule at the switch: the placement, and its cache entry, is then shared by every
+  // grasp the regrasp can come from.
+  const std::vector<Contact> no_obstacles;
+  const std::vector<Contact>& obstacles = lattice_ ? no_obstacles : releasing;
   std::string key;
   append_int(key, phase);
   append_int(key, sw_in);
@@ -325,7 +330,7 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
     append_int(key, free_cells[i]);
   }
   append_int(key, -2);
-  append_contacts(key, releasing);
+  append_contacts(key, obstacles);
   auto it = placement_cache_.find(key);
   if (it != placement_cache_.end()) {
     out = it->second.second;
@@ -376,7 +381,7 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
   req.feasibility = options_.feasibility;
   req.feasibility.holding_margin = std::max(req.feasibility.holding_margin, options_.placement_holding_margin);
   // The releasing finger still touches the object at the switch: the new contact must clear it.
-  for (const Contact& c : releasing) {
+  for (const Contact& c : obstacles) {
     FingerState st;
     st.finger = c.finger;
     st.in_contact = true;

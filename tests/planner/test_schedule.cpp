@@ -96,7 +96,8 @@ class BatonPlanFixture : public ::testing::Test {
   static void SetUpTestSuite() {
     (void)seed_ompl(1);
     task_ = new Task(baton());
-    const PlanTaskResult r = plan_task(*task_, nlohmann::json::object());
+    const PlanTaskResult r =
+        plan_task(*task_, io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json"));
     ASSERT_TRUE(r.ok) << r.error;
     for (std::size_t k = 0; k < r.sequence.grasps.size(); ++k) {
       GraspPhase g;

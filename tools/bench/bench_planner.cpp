@@ -74,6 +74,7 @@ void BM_SequenceScaling(benchmark::State& state) {
     const auto t0 = std::chrono::steady_clock::now();
     const SequenceResult found = plan_sequence(model, s);
     state.counters["search_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    state.counters["analysis_s"] = found.analysis_seconds;
     state.counters["feasible"] = found.ok() ? 1 : 0;
     state.counters["cost"] = found.ok() ? found.cost : -1.0;
     state.counters["grasps"] = [&] {
