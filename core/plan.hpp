@@ -17,6 +17,20 @@
 //                (under the weights of the phase that ends), mu_T_after that of the grasp that
 //                starts (under the weights of the phase that starts): the left and right limits
 //                of samples[].mu_T at t. Increasing t.
+//                Optional (an extension of FORMATS.md's core; a file without them reads as before,
+//                an instantaneous regrasp):
+//                  t_contact, t_release  the handover window, t_contact <= t <= t_release: the
+//                                  regrasping finger touches the object at t_contact, the releasing
+//                                  one leaves it at t_release, and in between both hold with the
+//                                  kept fingers (k + 1 contacts). Both or neither; windows of
+//                                  successive events do not overlap (t_release <= the next
+//                                  event's t_contact; an event without a window counts as
+//                                  [t, t]). The contact forces load the regrasping finger from
+//                                  zero and unload the releasing one to zero (planner/handover.hpp),
+//                                  so forces and torques have no step at t.
+//                  inserted        true: a regrasp the planner added strictly inside a task phase
+//                                  (its new plan phase keeps that task phase's weights) rather
+//                                  than at one of the task's switch angles. Default false.
 //   phases       [{t_start, t_end, fingers, contacts, weights}]: during [t_start, t_end) the
 //                fingers `fingers` (names) hold the object at the body-fixed `contacts` (one per
 //                finger), with task weights `weights` (diagonal of T, one per component of x_O).
@@ -32,13 +46,18 @@
 //                  contact_forces  [{finger, force, normal?}] one per finger in contact: force of
 //                                  the finger on the object in U ([fx, fy] or [fx, fy, fz]);
 //                                  optional `normal`, the inward unit surface normal in U (the
-//                                  viewer draws the friction cone about it)
+//                                  viewer draws the friction cone about it). Inside an
+//                                  event's window the list has k + 1 entries: the regrasping
+//                                  finger's in [t_contact, t) and the releasing finger's in
+//                                  [t, t_release] besides the phase's own fingers.
 //                  mu_T            the task-oriented measure of the current grasp, eq. (19),
 //                                  in [0, 1]. A sample at an event's t belongs to the grasp
-//                                  that starts there.
+//                                  that starts there. Inside a window too: the outgoing k-contact
+//                                  grasp's before t, the incoming one's from t on.
 //                  transit         optional: names of the fingers out of contact that are moving
 //                                  (approaching a regrasp or retreating after a release). A finger
-//                                  neither in contact_forces nor in transit is idle.
+//                                  neither in contact_forces nor in transit is idle; a finger in
+//                                  contact_forces is never in transit.
 //   summary      {min_mu_T, mean_mu_T, planning_seconds, and optionally regrasps (count),
 //                duration (s), sample_rate (Hz), status (string), planner (object: free-form
 //                statistics of the planner, kept verbatim)}
@@ -101,10 +120,18 @@ struct PlanEvent {
   Eigen::VectorXd contact;  // body-fixed, size dimension
   double mu_T_before = 0.0;
   double mu_T_after = 0.0;
+  std::optional<double> t_contact;  // handover window (both or neither)
+  std::optional<double> t_release;
+  std::optional<bool> inserted;
+
+  // The window, [t, t] when the event declares none.
+  double window_start() const { return t_contact.value_or(t); }
+  double window_end() const { return t_release.value_or(t); }
 
   bool operator==(const PlanEvent& o) const {
     return t == o.t && phi_deg == o.phi_deg && release == o.release && regrasp == o.regrasp &&
-           contact == o.contact && mu_T_before == o.mu_T_before && mu_T_after == o.mu_T_after;
+           contact == o.contact && mu_T_before == o.mu_T_before && mu_T_after == o.mu_T_after &&
+           t_contact == o.t_contact && t_release == o.t_release && inserted == o.inserted;
   }
 };
 

@@ -99,7 +99,8 @@ std::optional<std::vector<std::string>> task_joint_names(const Node& task, int d
 }
 
 PlanEvent read_event(const Node& n, const Plan& p, const std::vector<std::string>& fingers) {
-  n.allow_only({"t", "phi_deg", "release", "regrasp", "contact", "mu_T_before", "mu_T_after"});
+  n.allow_only({"t", "phi_deg", "release", "regrasp", "contact", "mu_T_before", "mu_T_after", "t_contact",
+                "t_release", "inserted"});
   PlanEvent e;
   e.t = n.get("t").non_negative();
   e.phi_deg = n.get("phi_deg").number();
@@ -110,6 +111,19 @@ PlanEvent read_event(const Node& n, const Plan& p, const std::vector<std::string
   e.contact = n.get("contact").vector(static_cast<std::size_t>(p.dimension));
   e.mu_T_before = unit_interval(n.get("mu_T_before"));
   e.mu_T_after = unit_interval(n.get("mu_T_after"));
+  // The handover window (core/plan.hpp): both or neither, around t.
+  const auto tc = n.find("t_contact"), tr = n.find("t_release");
+  if (tc && !tr) tc->fail("expected t_release with t_contact (a handover window has both ends), found none");
+  if (tr && !tc) tr->fail("expected t_contact with t_release (a handover window has both ends), found none");
+  if (tc) {
+    e.t_contact = tc->non_negative();
+    if (*e.t_contact > e.t)
+      tc->fail("expected a time <= the event's t (" + brief(n.get("t").value()) + "), found " + brief(tc->value()));
+    e.t_release = tr->number();
+    if (*e.t_release < e.t)
+      tr->fail("expected a time >= the event's t (" + brief(n.get("t").value()) + "), found " + brief(tr->value()));
+  }
+  if (auto ins = n.find("inserted")) e.inserted = ins->boolean();
   return e;
 }
 
@@ -241,6 +255,13 @@ Plan plan_from_json(const Json& doc, const std::string& root_path) {
       events.at(i).get("t").fail("expected a time > the previous event's (" +
                                  brief(events.at(i - 1).get("t").value()) + "), found " +
                                  brief(events.at(i).get("t").value()));
+    if (i > 0 && p.events[i].window_start() < p.events[i - 1].window_end()) {
+      const Node ev = events.at(i);
+      const Node where = ev.has("t_contact") ? ev.get("t_contact") : ev.get("t");
+      where.fail("expected the handover window to start at or after the previous event's window ends (" +
+                 brief(events.at(i - 1).get(events.at(i - 1).has("t_release") ? "t_release" : "t").value()) +
+                 "), found " + brief(where.value()));
+    }
   }
 
   const Node phases = n.get("phases");
@@ -313,14 +334,19 @@ Json plan_to_json(const Plan& p) {
   doc["task"] = p.task;
   doc["joint_names"] = p.joint_names;
   Json events = Json::array();
-  for (const auto& e : p.events)
-    events.push_back({{"t", e.t},
-                      {"phi_deg", e.phi_deg},
-                      {"release", e.release},
-                      {"regrasp", e.regrasp},
-                      {"contact", vec_json(e.contact)},
-                      {"mu_T_before", e.mu_T_before},
-                      {"mu_T_after", e.mu_T_after}});
+  for (const auto& e : p.events) {
+    Json ev = {{"t", e.t},
+               {"phi_deg", e.phi_deg},
+               {"release", e.release},
+               {"regrasp", e.regrasp},
+               {"contact", vec_json(e.contact)},
+               {"mu_T_before", e.mu_T_before},
+               {"mu_T_after", e.mu_T_after}};
+    if (e.t_contact) ev["t_contact"] = *e.t_contact;
+    if (e.t_release) ev["t_release"] = *e.t_release;
+    if (e.inserted) ev["inserted"] = *e.inserted;
+    events.push_back(std::move(ev));
+  }
   doc["events"] = std::move(events);
   Json phases = Json::array();
   for (const auto& ph : p.phases) {
