@@ -123,10 +123,70 @@ bool contact_joint_state(const Scene& scene, const RotationProfile& profile, con
                             0.0, t, out);
 }
 
-bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const GraspPhase& phase,
-                     double t, const std::vector<const FreeMotion*>& free,
-                     const std::vector<FingerVec>& rest, SampleDynamics& out, std::string& error,
-                     double squeeze_margin) {
+namespace {
+
+// The holding forces (3)-(4) of one grasp at t: f_C = W# (M_O x_O'' + g_O) + E lambda, with the
+// smallest squeeze along the LP's best internal force that reaches `squeeze_margin`.
+struct GraspForces {
+  Eigen::VectorXd f_C;      // 2 per contact
+  Eigen::MatrixXd normals;  // inward unit normals (U), one column per contact
+  Eigen::VectorXd lambda;
+  double margin = 0.0;
+};
+
+bool grasp_forces(const Scene& scene, const RotationProfile& profile, const std::vector<Contact>& contacts, double t,
+                  double squeeze_margin, GraspForces& out, std::string& error) {
+  const Pose pose = profile.pose(t);
+  Grasp grasp;
+  grasp.pose = pose;
+  grasp.contacts = contacts;
+  const int k = static_cast<int>(contacts.size());
+  Workspace ws;
+  const EvalStatus st = evaluate_dynamics(scene, grasp, ws, /*with_G=*/false);
+  if (!st.ok()) {
+    error = st.message();
+    return false;
+  }
+  const Eigen::Vector3d xdd = profile.acceleration_vector(t);
+  const Eigen::VectorXd wrench = ws.M_O * xdd + ws.g_O;
+  const Eigen::VectorXd f_m = ws.W_pinv * wrench;
+  const Eigen::MatrixXd E = ws.E;
+  out.normals.resize(2, k);
+  for (int i = 0; i < k; ++i) {
+    const Vec2 n_O = inward_normal_O(scene, contacts[i].p_OC);
+    out.normals.col(i) = pose.R.topLeftCorner<2, 2>() * n_O;
+  }
+  HoldingOptions hold;
+  hold.cone.mu = scene.object.friction;
+  const HoldingResult h = solve_holding(f_m, E, out.normals, hold);
+  if (!h.f_C.allFinite()) {
+    error = "holding: no finite internal force";
+    return false;
+  }
+  // The squeeze. The LP maximises the margin, which for a force-closure grasp keeps growing with
+  // the squeeze up to its box |lambda| <= 10 x load: hundreds of newtons on the baton, a squeeze
+  // that a joint-space PD hand cannot hold stiffly (the MuJoCo replay diverged). The plan takes
+  // the smallest multiple s lambda* (s in [0, 1]) whose margin reaches kPlanHoldingMargin (or the
+  // LP's margin when that is lower): smallest_squeeze.
+  out.lambda = h.lambda;
+  out.f_C = h.f_C;
+  out.margin = h.margin;
+  if (out.lambda.size() > 0) {
+    out.lambda = smallest_squeeze(f_m, E, h.lambda, out.normals, hold.cone, squeeze_margin) * h.lambda;
+    out.f_C = f_m + E * out.lambda;
+    out.margin = grasp_margin(out.f_C, out.normals, hold.cone).margin;
+  }
+  return true;
+}
+
+// Joint states and torques of every finger at t, given the contacts in force and their forces:
+// contacting fingers from the kinematic closure, tau = M_H qdd + h_H + g_H + J^T f; the others
+// from `free` (or `rest`), tau = M_H qdd + h_H + g_H. Fills q, qd, qdd, tau, forces, normals,
+// fingers of `out`.
+bool joint_dynamics(const Scene& scene, const RotationProfile& profile, const std::vector<Contact>& contacts,
+                    const std::vector<Eigen::Vector2d>& forces, const std::vector<Eigen::Vector2d>& normals, double t,
+                    const std::vector<const FreeMotion*>& free, const std::vector<FingerVec>& rest,
+                    SampleDynamics& out, std::string& error) {
   const int nf = static_cast<int>(scene.fingers.size());
   std::vector<int> offset(static_cast<std::size_t>(nf) + 1, 0);
   for (int i = 0; i < nf; ++i) offset[i + 1] = offset[i] + scene.fingers[i].dofs();
@@ -137,55 +197,10 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
   out.tau = Eigen::VectorXd::Zero(total);
   out.forces.clear();
   out.normals.clear();
-
-  const Pose pose = profile.pose(t);
-  Grasp grasp;
-  grasp.pose = pose;
-  grasp.contacts = phase.contacts;
-  const int k = static_cast<int>(phase.contacts.size());
-
-  // Contact forces (3)-(4): f_C = W# (M_O x_O'' + g_O) + E lambda.
-  Workspace ws;
-  EvalStatus st = evaluate_dynamics(scene, grasp, ws, /*with_G=*/false);
-  if (!st.ok()) {
-    error = st.message();
-    return false;
-  }
-  const Eigen::Vector3d xdd = profile.acceleration_vector(t);
-  const Eigen::VectorXd wrench = ws.M_O * xdd + ws.g_O;
-  const Eigen::VectorXd f_m = ws.W_pinv * wrench;
-  const Eigen::MatrixXd E = ws.E;
-  Eigen::MatrixXd normals(2, k);
-  for (int i = 0; i < k; ++i) {
-    const Vec2 n_O = inward_normal_O(scene, phase.contacts[i].p_OC);
-    normals.col(i) = pose.R.topLeftCorner<2, 2>() * n_O;
-  }
-  HoldingOptions hold;
-  hold.cone.mu = scene.object.friction;
-  const HoldingResult h = solve_holding(f_m, E, normals, hold);
-  if (!h.f_C.allFinite()) {
-    error = "holding: no finite internal force";
-    return false;
-  }
-  // The squeeze. The LP maximises the margin, which for a force-closure grasp keeps growing with
-  // the squeeze up to its box |lambda| <= 10 x load: hundreds of newtons on the baton, a squeeze
-  // that a joint-space PD hand cannot hold stiffly (the MuJoCo replay diverged). The plan takes
-  // the smallest multiple s lambda* (s in [0, 1]) whose margin reaches kPlanHoldingMargin (or the
-  // LP's margin when that is lower): smallest_squeeze.
-  Eigen::VectorXd lambda = h.lambda;
-  Eigen::VectorXd f_C = h.f_C;
-  double margin = h.margin;
-  if (lambda.size() > 0) {
-    lambda = smallest_squeeze(f_m, E, h.lambda, normals, hold.cone, squeeze_margin) * h.lambda;
-    f_C = f_m + E * lambda;
-    margin = grasp_margin(f_C, normals, hold.cone).margin;
-  }
-  out.lambda = lambda;
-  out.holding_margin = margin;
-
+  out.fingers.clear();
   std::vector<bool> in_contact(static_cast<std::size_t>(nf), false);
-  for (int i = 0; i < k; ++i) {
-    const Contact& c = phase.contacts[i];
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    const Contact& c = contacts[i];
     const Finger& f = scene.fingers[c.finger];
     in_contact[c.finger] = true;
     JointState js;
@@ -195,8 +210,7 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
     }
     FingerKinematics fk;
     forward_kinematics(f, js.q, fk);
-    const Eigen::Vector2d fk_force = f_C.segment<2>(2 * i);
-    Vec3 force3(fk_force.x(), fk_force.y(), 0.0);
+    const Vec3 force3(forces[i].x(), forces[i].y(), 0.0);
     // (2): M_H q'' + h_H + g_H = tau - J^T f_C.
     const FingerVec tau = finger_inertia(f, fk) * js.qdd + finger_coriolis(f, js.q, js.qd) +
                           finger_gravity(f, fk, scene.gravity) + fk.J.transpose() * force3;
@@ -205,8 +219,9 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
     out.qd.segment(offset[c.finger], d) = js.qd.head(d);
     out.qdd.segment(offset[c.finger], d) = js.qdd.head(d);
     out.tau.segment(offset[c.finger], d) = tau.head(d);
-    out.forces.push_back(fk_force);
-    out.normals.push_back(normals.col(i));
+    out.forces.push_back(forces[i]);
+    out.normals.push_back(normals[i]);
+    out.fingers.push_back(c.finger);
   }
   for (int fi = 0; fi < nf; ++fi) {
     if (in_contact[fi]) continue;
@@ -225,15 +240,97 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
     out.qdd.segment(offset[fi], d) = js.qdd.head(d);
     out.tau.segment(offset[fi], d) = tau.head(d);
   }
+  return true;
+}
 
+bool measure_at(const Scene& scene, const RotationProfile& profile, const GraspPhase& phase, double t, double& mu,
+                std::string& error) {
+  Grasp grasp;
+  grasp.pose = profile.pose(t);
+  grasp.contacts = phase.contacts;
   MeasureWorkspace mws;
-  st = evaluate_measure(scene, grasp, phase.weights, mws);
+  const EvalStatus st = evaluate_measure(scene, grasp, phase.weights, mws);
   if (!st.ok()) {
     error = st.message();
     return false;
   }
-  out.mu_T = mws.mu_T;
+  mu = mws.mu_T;
   return true;
+}
+
+}  // namespace
+
+bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const GraspPhase& phase, double t,
+                     const std::vector<const FreeMotion*>& free, const std::vector<FingerVec>& rest,
+                     SampleDynamics& out, std::string& error, double squeeze_margin) {
+  GraspForces g;
+  if (!grasp_forces(scene, profile, phase.contacts, t, squeeze_margin, g, error)) return false;
+  std::vector<Eigen::Vector2d> forces, normals;
+  for (std::size_t i = 0; i < phase.contacts.size(); ++i) {
+    forces.push_back(g.f_C.segment<2>(2 * static_cast<Eigen::Index>(i)));
+    normals.push_back(g.normals.col(static_cast<Eigen::Index>(i)));
+  }
+  if (!joint_dynamics(scene, profile, phase.contacts, forces, normals, t, free, rest, out, error)) return false;
+  out.lambda = g.lambda;
+  out.holding_margin = g.margin;
+  return measure_at(scene, profile, phase, t, out.mu_T, error);
+}
+
+bool handover_dynamics(const Scene& scene, const RotationProfile& profile, const GraspPhase& before,
+                       const GraspPhase& after, const HandoverWindow& window, double t,
+                       const std::vector<const FreeMotion*>& free, const std::vector<FingerVec>& rest,
+                       SampleDynamics& out, std::string& error, double squeeze_margin) {
+  GraspForces g_out, g_in;
+  if (!grasp_forces(scene, profile, before.contacts, t, squeeze_margin, g_out, error)) {
+    error = "the outgoing grasp: " + error;
+    return false;
+  }
+  if (!grasp_forces(scene, profile, after.contacts, t, squeeze_margin, g_in, error)) {
+    error = "the incoming grasp: " + error;
+    return false;
+  }
+  const double a = handover_blend(window, t);
+  const bool switched = t >= window.t_switch;
+  // The contacts in force: the current grasp's (the incoming one from t_switch on) and then the
+  // other grasp's finger that it lacks (the regrasping finger before the switch, the releasing one
+  // from it on). A finger that keeps holding has the same contact in both grasps.
+  const GraspPhase& first = switched ? after : before;
+  const GraspPhase& second = switched ? before : after;
+  std::vector<Contact> contacts = first.contacts;
+  for (const Contact& c : second.contacts) {
+    const bool listed = std::any_of(contacts.begin(), contacts.end(), [&](const Contact& x) { return x.finger == c.finger; });
+    if (!listed) contacts.push_back(c);
+  }
+  const auto force_in = [](const GraspPhase& ph, const GraspForces& g, int finger, Eigen::Vector2d& f,
+                           Eigen::Vector2d& n) {
+    for (std::size_t i = 0; i < ph.contacts.size(); ++i)
+      if (ph.contacts[i].finger == finger) {
+        f = g.f_C.segment<2>(2 * static_cast<Eigen::Index>(i));
+        n = g.normals.col(static_cast<Eigen::Index>(i));
+        return true;
+      }
+    f.setZero();
+    return false;
+  };
+  std::vector<Eigen::Vector2d> forces, normals;
+  Eigen::VectorXd f_all(2 * static_cast<Eigen::Index>(contacts.size()));
+  Eigen::MatrixXd n_all(2, static_cast<Eigen::Index>(contacts.size()));
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    Eigen::Vector2d fo, fi, no, ni;
+    const bool ho = force_in(before, g_out, contacts[i].finger, fo, no);
+    const bool hi = force_in(after, g_in, contacts[i].finger, fi, ni);
+    forces.push_back((1.0 - a) * fo + a * fi);
+    normals.push_back(ho ? no : ni);
+    (void)hi;
+    f_all.segment<2>(2 * static_cast<Eigen::Index>(i)) = forces.back();
+    n_all.col(static_cast<Eigen::Index>(i)) = normals.back();
+  }
+  if (!joint_dynamics(scene, profile, contacts, forces, normals, t, free, rest, out, error)) return false;
+  ConeParams cone;
+  cone.mu = scene.object.friction;
+  out.lambda = switched ? g_in.lambda : g_out.lambda;
+  out.holding_margin = grasp_margin(f_all, n_all, cone).margin;
+  return measure_at(scene, profile, first, t, out.mu_T, error);
 }
 
 namespace {
@@ -252,6 +349,13 @@ double grasp_mu(const Scene& scene, const Pose& pose, const std::vector<Contact>
 Eigen::VectorXd point_vec(const Vec3& p) { return p.head<2>(); }
 
 }  // namespace
+
+std::vector<HandoverWindow> phase_windows(const Task& task, const std::vector<GraspPhase>& phases) {
+  const RotationProfile profile(task.motion);
+  std::vector<double> switches;
+  for (std::size_t p = 1; p < phases.size(); ++p) switches.push_back(profile.time_at(phases[p].from));
+  return handover_windows(switches, profile.duration(), task.planner.handover_time);
+}
 
 ScheduleResult build_schedule(const ScheduleInput& in) {
   ScheduleResult result;
@@ -294,6 +398,9 @@ ScheduleResult build_schedule(const ScheduleInput& in) {
     plan.phases.push_back(ph);
   }
 
+  // Handover windows (the header comment); windows[p - 1] belongs to the switch into phase p.
+  const std::vector<HandoverWindow> windows = phase_windows(task, in.phases);
+
   // Events: finger released / regrasped at each switch, mu_T left and right limits.
   for (std::size_t p = 1; p < in.phases.size(); ++p) {
     const auto& before = in.phases[p - 1].contacts;
@@ -320,6 +427,12 @@ ScheduleResult build_schedule(const ScheduleInput& in) {
       result.error = "phases[" + std::to_string(p) + "]: the grasp cannot be evaluated at the switch";
       return result;
     }
+    const HandoverWindow& w = windows[p - 1];
+    if (w.t_release > w.t_contact) {
+      ev.t_contact = w.t_contact;
+      ev.t_release = w.t_release;
+    }
+    if (in.phases[p].inserted) ev.inserted = true;
     plan.events.push_back(ev);
   }
 
@@ -337,19 +450,37 @@ ScheduleResult build_schedule(const ScheduleInput& in) {
   SampleDynamics sd;
   for (double t : times) {
     while (p + 1 < in.phases.size() && t >= t_start[p + 1]) ++p;
+    // The window that holds t, if any: the switch into phase p (t >= t_switch) or into p + 1.
+    int window = -1;
+    if (p > 0 && t <= windows[p - 1].t_release && windows[p - 1].t_release > windows[p - 1].t_contact)
+      window = static_cast<int>(p) - 1;
+    if (p + 1 < in.phases.size() && t >= windows[p].t_contact && windows[p].t_release > windows[p].t_contact)
+      window = static_cast<int>(p);
     std::string err;
-    if (!sample_dynamics(scene, profile, in.phases[p], t, free, in.rest, sd, err, in.feasibility.squeeze_margin)) {
+    const bool ok = window < 0
+                        ? sample_dynamics(scene, profile, in.phases[p], t, free, in.rest, sd, err,
+                                          in.feasibility.squeeze_margin)
+                        : handover_dynamics(scene, profile, in.phases[static_cast<std::size_t>(window)],
+                                            in.phases[static_cast<std::size_t>(window) + 1],
+                                            windows[static_cast<std::size_t>(window)], t, free, in.rest, sd, err,
+                                            in.feasibility.squeeze_margin);
+    if (!ok) {
       result.error = "plan: at t = " + std::to_string(t) + " s: " + err;
       return result;
     }
     if (in.recheck) {
+      // The k-contact grasps whose forces the sample uses: both in a window.
+      std::vector<std::size_t> used{p};
+      if (window >= 0) used = {static_cast<std::size_t>(window), static_cast<std::size_t>(window) + 1};
       FeasibilityOptions opt = in.feasibility;
       opt.object_acceleration = profile.acceleration_vector(t);
-      const GraspCheck chk = check_grasp(scene, profile.pose(t), in.phases[p].contacts, Eigen::VectorXd(), opt);
-      if (!chk.ok()) {
-        result.error = "plan: at t = " + std::to_string(t) + " s the grasp of phase " + std::to_string(p) +
-                       " fails: " + chk.message();
-        return result;
+      for (std::size_t g : used) {
+        const GraspCheck chk = check_grasp(scene, profile.pose(t), in.phases[g].contacts, Eigen::VectorXd(), opt);
+        if (!chk.ok()) {
+          result.error = "plan: at t = " + std::to_string(t) + " s the grasp of phase " + std::to_string(g) +
+                         (g == p ? "" : " (in the handover window of its switch)") + " fails: " + chk.message();
+          return result;
+        }
       }
     }
     PlanSample s;
@@ -361,16 +492,20 @@ ScheduleResult build_schedule(const ScheduleInput& in) {
     s.qd = sd.qd;
     s.qdd = sd.qdd;
     s.tau = sd.tau;
-    for (std::size_t i = 0; i < in.phases[p].contacts.size(); ++i) {
+    std::vector<bool> touching(scene.fingers.size(), false);
+    for (std::size_t i = 0; i < sd.forces.size(); ++i) {
       PlanContactForce cf;
-      cf.finger = scene.fingers[in.phases[p].contacts[i].finger].name;
+      cf.finger = scene.fingers[static_cast<std::size_t>(sd.fingers[i])].name;
       cf.force = sd.forces[i];
       cf.normal = Eigen::VectorXd(sd.normals[i]);
       s.contact_forces.push_back(cf);
+      touching[static_cast<std::size_t>(sd.fingers[i])] = true;
     }
+    // A finger in contact is never in transit (a transit's ends touch the contact).
     std::vector<std::string> moving;
     for (const FreeMotion* m : free)
-      if (t >= m->t_start && t <= m->t_end && m->moving && m->moving(t))
+      if (!touching[static_cast<std::size_t>(m->finger)] && t >= m->t_start && t <= m->t_end && m->moving &&
+          m->moving(t))
         moving.push_back(scene.fingers[m->finger].name);
     if (!moving.empty()) s.transit = moving;
     s.mu_T = sd.mu_T;

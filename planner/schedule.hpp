@@ -16,13 +16,29 @@
 // eq. (2) with Coriolis terms: tau_k = M_H qdd_k + h_H(q_k, qd_k) + g_H(q_k) + J_k^T f_k.
 // A free finger follows its transit trajectory (planner/transit.hpp) with tau = M_H qdd + h_H + g_H.
 //
+// Handover windows (planner/handover.hpp): the switch p between phases p-1 and p happens at
+// t_p = time_at(phases[p].from) over [t_contact, t_release] = handover_windows(...)[p-1], with
+// the task's planner.handover_time. Inside a window of positive length a sample holds with k+1
+// contacts: the regrasping finger follows its new contact by the closure from t_contact on, the
+// releasing finger its old contact until t_release, and every contact force is the blend
+//   f = (1 - a(t)) f_out + a(t) f_in   (a = handover_blend; f_out zero on the regrasping finger,
+//                                       f_in zero on the releasing one)
+// of the two k-contact grasps' holding forces at t, each with its own smallest_squeeze; the
+// torques are the inverse dynamics with the blended forces, so both are continuous across the
+// switch. mu_T (and its weights) is the outgoing grasp's for t < t_switch and the incoming
+// grasp's from t_switch on; the per-sample re-check (ScheduleInput::recheck) checks both
+// k-contact grasps in a window, since both carry load there. handover_time 0 (or a window that
+// shrinks to its switch) is the instantaneous regrasp: forces and torques step at t_switch.
+//
 // Samples are at t_i = i / rate, i = 0 .. floor(D rate) (plus t = D when D rate is not an
-// integer), so the grid is exact. A sample at a switch time belongs to the grasp that starts there.
+// integer), so the grid is exact. A sample at a switch time belongs to the grasp that starts there
+// (mu_T, phase membership); a finger in contact at a sample is never listed in transit.
 #pragma once
 
 #include "core/model.hpp"
 #include "core/plan.hpp"
 #include "planner/grasp_check.hpp"
+#include "planner/handover.hpp"
 
 #include <functional>
 #include <optional>
@@ -64,6 +80,9 @@ struct GraspPhase {
   double to = 0.0;
   Eigen::VectorXd weights;
   std::vector<Contact> contacts;
+  // The regrasp that starts this phase was inserted by the planner inside a task phase (same
+  // weights as the phase before); written as the event's `inserted`.
+  bool inserted = false;
 };
 
 // Joint state of one finger at one instant.
@@ -103,8 +122,9 @@ inline constexpr double kPlanHoldingMargin = kDefaultSqueezeMargin;
 // Result of one sample of the inverse dynamics.
 struct SampleDynamics {
   Eigen::VectorXd q, qd, qdd, tau;        // every joint of the hand (joint_names order)
-  std::vector<Eigen::Vector2d> forces;    // per contact of the grasp (U)
+  std::vector<Eigen::Vector2d> forces;    // per contact in force (U)
   std::vector<Eigen::Vector2d> normals;   // inward unit normals (U)
+  std::vector<int> fingers;               // finger of each force
   Eigen::VectorXd lambda;                 // internal force chosen
   double holding_margin = 0.0;            // cone margin of f_C (N)
   double mu_T = 0.0;
@@ -117,6 +137,21 @@ struct SampleDynamics {
                                    const std::vector<const FreeMotion*>& free,
                                    const std::vector<FingerVec>& rest, SampleDynamics& out,
                                    std::string& error, double squeeze_margin = kPlanHoldingMargin);
+
+// Inverse dynamics at time t inside the handover window between the grasps `before` and `after`
+// (the header comment): k+1 contacts, forces (1 - a) f_out + a f_in, mu_T of `before` until
+// window.t_switch and of `after` from it. The forces are listed for the current grasp's contacts
+// first, then for the other grasp's extra finger.
+[[nodiscard]] bool handover_dynamics(const Scene& scene, const RotationProfile& profile,
+                                     const GraspPhase& before, const GraspPhase& after,
+                                     const HandoverWindow& window, double t,
+                                     const std::vector<const FreeMotion*>& free,
+                                     const std::vector<FingerVec>& rest, SampleDynamics& out,
+                                     std::string& error, double squeeze_margin = kPlanHoldingMargin);
+
+// The switch times of a sequence of grasps (phases[1..].from through the profile) and their
+// handover windows for the task's planner.handover_time.
+std::vector<HandoverWindow> phase_windows(const Task& task, const std::vector<GraspPhase>& phases);
 
 struct ScheduleInput {
   const Task* task = nullptr;
@@ -134,8 +169,9 @@ struct ScheduleResult {
   Plan plan;
 };
 
-// Builds the plan: samples, phases, events (mu_T before / after at each switch), summary
-// (planning_seconds is left for the caller).
+// Builds the plan: samples, phases, events (mu_T before / after at each switch; t_contact and
+// t_release when the window has a positive length; inserted), summary (planning_seconds is left
+// for the caller).
 [[nodiscard]] ScheduleResult build_schedule(const ScheduleInput& input);
 
 // The body-fixed inward normal at a body-fixed boundary point of the planar shape.

@@ -127,7 +127,9 @@ struct Environment {
   const std::vector<GraspPhase>* phases = nullptr;
   int finger = -1;
   double min_clearance = 0.0;
+  double handover_time = 0.0;
   mutable std::vector<double> starts;  // cache of the phases' start times
+  mutable std::vector<HandoverWindow> windows;  // windows[p - 1]: the switch into phase p
 
   double clearance_at(const FingerVec& q, double t, bool near_contact) const {
     const Finger& f = scene->fingers[finger];
@@ -136,14 +138,26 @@ struct Environment {
         return -1.0;
     // The grasp that holds at t (a sample at a switch belongs to the new grasp); the phases'
     // start times are computed once (time_at is a bisection).
-    if (starts.empty())
+    if (starts.empty()) {
       for (std::size_t i = 0; i < phases->size(); ++i) starts.push_back(profile->time_at((*phases)[i].from));
+      windows = handover_windows(std::vector<double>(starts.begin() + 1, starts.end()), profile->duration(),
+                                 handover_time);
+    }
     int p = 0;
     for (std::size_t i = 1; i < starts.size(); ++i)
       if (t >= starts[i]) p = static_cast<int>(i);
-    const GraspPhase& ph = (*phases)[static_cast<std::size_t>(p)];
+    // Inside a handover window both grasps' fingers hold: the phase's and the other side's.
+    std::vector<Contact> holding = (*phases)[static_cast<std::size_t>(p)].contacts;
+    const auto add = [&](std::size_t other) {
+      for (const Contact& c : (*phases)[other].contacts)
+        if (std::none_of(holding.begin(), holding.end(), [&](const Contact& h) { return h.finger == c.finger; }))
+          holding.push_back(c);
+    };
+    if (p > 0 && t <= windows[static_cast<std::size_t>(p) - 1].t_release) add(static_cast<std::size_t>(p) - 1);
+    if (static_cast<std::size_t>(p) + 1 < phases->size() && t >= windows[static_cast<std::size_t>(p)].t_contact)
+      add(static_cast<std::size_t>(p) + 1);
     std::vector<FingerState> states;
-    for (const Contact& c : ph.contacts) {
+    for (const Contact& c : holding) {
       if (c.finger == finger) continue;
       JointState js;
       if (!contact_joint_state(*scene, *profile, c, t, js)) return -1.0;
@@ -270,10 +284,16 @@ TransitResult plan_transit(const TransitRequest& req) {
     res.error = "empty transit interval";
     return res;
   }
-  const double delta = std::min(0.1, span / 4.0);
+  const double delta = std::min(0.1, span / 6.0);
   traj->retreat_end = req.from_contact ? req.t_start + delta : req.t_start;
   traj->approach_start = req.to_contact ? req.t_end - delta : req.t_end;
-  Environment env{req.scene, req.profile, req.phases, req.finger, req.min_clearance};
+  Environment env;
+  env.scene = req.scene;
+  env.profile = req.profile;
+  env.phases = req.phases;
+  env.finger = req.finger;
+  env.min_clearance = req.min_clearance;
+  env.handover_time = req.handover_time;
 
   {
     // The middle piece: RRTConnect in (q, t), from the retreat's end (or the home configuration
@@ -415,8 +435,10 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
   const RotationProfile profile(task.motion);
   const int nf = static_cast<int>(scene.fingers.size());
   out.rest.assign(static_cast<std::size_t>(nf), FingerVec::Zero());
-  std::vector<double> t_start(phases.size());
-  for (std::size_t p = 0; p < phases.size(); ++p) t_start[p] = p == 0 ? 0.0 : profile.time_at(phases[p].from);
+  // Handover windows: a release at the switch into phase p ends its window (the finger leaves
+  // at t_release), a regrasp at the switch into phase q starts it (the finger touches at
+  // t_contact).
+  const std::vector<HandoverWindow> windows = phase_windows(task, phases);
   const double D = profile.duration();
   auto holds = [&](std::size_t p, int fi, Vec3* point) {
     for (const Contact& c : phases[p].contacts)
@@ -446,10 +468,11 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       req.min_clearance = min_clearance;
       req.from_contact = p > 0;
       if (req.from_contact) holds(p - 1, fi, &req.release_point);
-      req.t_start = t_start[p];
+      req.handover_time = task.planner.handover_time;
+      req.t_start = p > 0 ? windows[p - 1].t_release : 0.0;
       req.to_contact = q < phases.size();
       if (req.to_contact) holds(q, fi, &req.regrasp_point);
-      req.t_end = req.to_contact ? t_start[q] : D;
+      req.t_end = req.to_contact ? windows[q - 1].t_contact : D;
       if (!req.from_contact && !req.to_contact) break;  // never used: stays at rest
       const TransitResult r = plan_transit(req);
       if (!r.ok) {

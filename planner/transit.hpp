@@ -1,7 +1,11 @@
 // The free finger's transit between a release and its next contact (or the start / the end of
 // the motion), collision-free against the moving object and the other fingers.
 //
-// Pieces, with t_a the release (or 0) and t_b the regrasp (or the motion's end D):
+// Pieces, with t_a the release (or 0) and t_b the regrasp (or the motion's end D). With handover
+// windows (planner/handover.hpp) t_a is the window's t_release, when the releasing finger leaves,
+// and t_b the regrasp window's t_contact, when the regrasping finger touches; in the windows the
+// finger follows its contact (planner/schedule.hpp). The fingers a transit must clear are those
+// holding at t, both grasps' inside a window:
 //   retreat  [t_a, t_a + delta]  the tip leaves its contact along the outward normal, in the
 //            object frame: r(t) = p_OC + d(t) n_out, d = d_off s(u) (quintic), so the relative
 //            velocity is zero at the release;
@@ -45,6 +49,7 @@ struct TransitRequest {
   bool to_contact = false;
   Vec3 regrasp_point = Vec3::Zero();
   double t_end = 0.0;
+  double handover_time = 0.0;        // the task's planner.handover_time (who holds at t)
   double min_clearance = 0.0;
   double time_limit = 1.0;           // s per RRTConnect query
   unsigned max_iterations = 20000;   // RRTConnect iterations (repeatable termination)
