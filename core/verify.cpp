@@ -5,6 +5,7 @@
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
 #include "core/measure.hpp"
+#include "core/plan_continuity.hpp"
 #include "core/shape.hpp"
 
 #include <Eigen/QR>
@@ -45,7 +46,7 @@ Vec3 log_rotation(const Mat3& R) {
 enum Check {
   kTime, kSchedule, kContactSet, kFingertip, kIkBranch, kBoundary, kNormal, kCone, kClosure,
   kMotion, kObjectDynamics, kFingerDynamics, kJointLimits, kTorqueLimits, kCollision, kMuT,
-  kEventMuT, kSummary, kCheckCount
+  kEventMuT, kSummary, kContinuity, kCheckCount
 };
 
 class Recorder {
@@ -263,6 +264,9 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
   rec.add(kMuT, "mu_T", "mu_T = recomputation, eq. (19), under the phase's weights", "", false, tol.mu_T);
   rec.add(kEventMuT, "event_mu_T", "events' mu_T_before / mu_T_after = recomputation", "", false, tol.mu_T);
   rec.add(kSummary, "summary", "summary min_mu_T / mean_mu_T = the samples'", "", false, tol.mu_T);
+  rec.add(kContinuity, "continuity",
+          "torque and contact-force steps at a windowed regrasp within 4x the neighbouring steps (core/plan_continuity.hpp; ratio)",
+          "", false, 1.0);
 
   const ShapeView shape(scene.object.shape, dim);
   std::map<std::string, int> finger_of;
@@ -293,8 +297,25 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
   };
   std::vector<ResolvedPhase> phases(plan.phases.size());
   const auto ph_label = [](std::size_t i) { return "phases[" + std::to_string(i) + "]"; };
-  rec.condition(kSchedule, -1, 0.0, plan.phases.size() == task.phases.size(),
-                std::to_string(plan.phases.size()) + " phases, the task has " + std::to_string(task.phases.size()));
+  // Plan phases to task phases, by angle: an event at one of the task's switches starts the next
+  // task phase, an inserted one (events[].inserted) stays in the task phase it lies in.
+  std::vector<std::size_t> task_of(plan.phases.size(), 0);
+  {
+    std::size_t j = 0;
+    for (std::size_t i = 1; i < plan.phases.size(); ++i) {
+      const bool inserted = i - 1 < plan.events.size() && plan.events[i - 1].inserted.value_or(false);
+      if (!inserted) ++j;
+      task_of[i] = j;
+    }
+    const std::size_t task_phases = plan.phases.empty() ? 0 : task_of.back() + 1;
+    rec.condition(kSchedule, -1, 0.0, task_phases == task.phases.size(),
+                  std::to_string(plan.phases.size()) + " phases cover " + std::to_string(task_phases) +
+                      " task phases (the regrasps not marked inserted), the task has " +
+                      std::to_string(task.phases.size()));
+  }
+  const auto task_phase = [&](std::size_t i) -> const Phase* {
+    return i < task_of.size() && task_of[i] < task.phases.size() ? &task.phases[task_of[i]] : nullptr;
+  };
   for (std::size_t i = 0; i < plan.phases.size(); ++i) {
     const PlanPhase& ph = plan.phases[i];
     const std::string L = ph_label(i);
@@ -330,11 +351,11 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
                 L + ".t_start - " + ph_label(i - 1) + ".t_end");
     if (i + 1 == plan.phases.size())
       rec.value(kSchedule, -1, ph.t_end, std::abs(ph.t_end - t_last), tol.phase_time, L + ".t_end - last sample t");
-    if (i < task.phases.size()) {
-      const bool same = ph.weights.size() == task.phases[i].weights.size() &&
-                        (ph.weights - task.phases[i].weights).cwiseAbs().maxCoeff() <= 0.0;
+    if (const Phase* tp = task_phase(i)) {
+      const bool same = ph.weights.size() == tp->weights.size() &&
+                        (ph.weights - tp->weights).cwiseAbs().maxCoeff() <= 0.0;
       rec.condition(kSchedule, -1, ph.t_start, same, L + ".weights differ from the task's phases[" +
-                                                         std::to_string(i) + "].weights");
+                                                         std::to_string(task_of[i]) + "].weights");
     }
   }
   rec.condition(kSchedule, -1, 0.0, plan.events.size() + 1 == plan.phases.size(),
@@ -372,9 +393,31 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
     const PlanPhase& after = plan.phases[e + 1];
     rec.value(kSchedule, -1, ev.t, std::abs(ev.t - after.t_start), tol.phase_time,
               L + ".t - " + ph_label(e + 1) + ".t_start");
-    if (e + 1 < task.phases.size())
-      rec.value(kSchedule, -1, ev.t, std::abs(ev.phi_deg - task.phases[e + 1].from * 180.0 / kPi),
-                tol.angle * 180.0 / kPi, L + ".phi_deg - the task's switch angle (deg)");
+    // The switch angle: within the task's from_deg (a range when movable) of the phase the event
+    // starts; an inserted regrasp strictly inside the task phase it lies in (between the events
+    // around it, or the motion's ends).
+    const double tol_deg = tol.angle * 180.0 / kPi;
+    if (ev.inserted.value_or(false)) {
+      const double lo = e == 0 ? 0.0 : plan.events[e - 1].phi_deg;
+      const double hi = e + 1 < plan.events.size() ? plan.events[e + 1].phi_deg
+                                                   : std::abs(task.motion.rotate) * 180.0 / kPi;
+      rec.condition(kSchedule, -1, ev.t, ev.phi_deg > lo + tol_deg && ev.phi_deg < hi - tol_deg,
+                    L + ".phi_deg " + num(ev.phi_deg) + " of an inserted regrasp is not strictly inside its task phase (" +
+                        num(lo) + ", " + num(hi) + " deg)");
+    } else if (const Phase* tp = task_phase(e + 1)) {
+      const double lo = tp->from_lo * 180.0 / kPi, hi = tp->from_hi * 180.0 / kPi;
+      const double off = std::max({0.0, lo - ev.phi_deg, ev.phi_deg - hi});
+      rec.value(kSchedule, -1, ev.t, off, tol_deg,
+                L + ".phi_deg " + num(ev.phi_deg) + " outside the task's switch angle" +
+                    (tp->movable() ? " range [" + num(lo) + ", " + num(hi) + "]" : " " + num(lo)) + " (deg) by");
+    }
+    // The handover window: the regrasping finger touches before the releasing one leaves, inside
+    // the two phases it joins.
+    if (ev.t_contact && ev.t_release)
+      rec.condition(kSchedule, -1, ev.t, *ev.t_contact >= before.t_start - tol.phase_time &&
+                                             *ev.t_release <= after.t_end + tol.phase_time,
+                    L + ": window [" + num(*ev.t_contact) + ", " + num(*ev.t_release) + "] s reaches beyond " +
+                        ph_label(e) + " and " + ph_label(e + 1));
     const auto has = [](const PlanPhase& p, const std::string& f) {
       return std::find(p.fingers.begin(), p.fingers.end(), f) != p.fingers.end();
     };
@@ -417,16 +460,16 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
                         num(sample_angle[s] * 180.0 / kPi) + ", " + num(sample_angle[s + 1] * 180.0 / kPi) + " deg)");
       break;
     }
-    if (phases[e].ok && phases[e + 1].ok && e + 1 < task.phases.size()) {
+    if (phases[e].ok && phases[e + 1].ok && task_phase(e) && task_phase(e + 1)) {
       const Pose pose = motion_pose(task, phi);
       double mu_b = 0.0, mu_a = 0.0;
       std::string why;
-      if (recompute_mu(pose, phases[e].contacts, task.phases[e].weights, mu_b, why))
+      if (recompute_mu(pose, phases[e].contacts, task_phase(e)->weights, mu_b, why))
         rec.value(kEventMuT, -1, ev.t, mu_residual(ev.mu_T_before, mu_b), tol.mu_T,
                   L + ".mu_T_before " + num(ev.mu_T_before) + " vs recomputed " + num(mu_b) + ": relative error");
       else
         rec.condition(kEventMuT, -1, ev.t, false, L + ": grasp before the switch cannot be evaluated: " + why);
-      if (recompute_mu(pose, phases[e + 1].contacts, task.phases[e + 1].weights, mu_a, why))
+      if (recompute_mu(pose, phases[e + 1].contacts, task_phase(e + 1)->weights, mu_a, why))
         rec.value(kEventMuT, -1, ev.t, mu_residual(ev.mu_T_after, mu_a), tol.mu_T,
                   L + ".mu_T_after " + num(ev.mu_T_after) + " vs recomputed " + num(mu_a) + ": relative error");
       else
@@ -482,7 +525,36 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
     rec.condition(kContactSet, S, t, p >= 0, "t = " + num(t) + " lies in no phase");
     if (p < 0 || !phases[p].ok) continue;
     const PlanPhase& phase = plan.phases[p];
-    const std::vector<Contact>& contacts = phases[p].contacts;
+    // The fingers holding at t: the phase's, and inside an event's handover window the one that
+    // the other side of the switch adds (the regrasping finger in [t_contact, t), the releasing
+    // one in [t, t_release]) at its contact.
+    std::vector<Contact> contacts = phases[p].contacts;
+    std::vector<std::string> holding = phase.fingers;
+    std::vector<std::string> held_in(contacts.size(), ph_label(static_cast<std::size_t>(p)));
+    for (std::size_t e = 0; e < plan.events.size() && e + 1 < plan.phases.size(); ++e) {
+      const PlanEvent& ev = plan.events[e];
+      if (!ev.t_contact || !ev.t_release) continue;
+      const bool regrasping = t >= *ev.t_contact - tol.phase_time && t < ev.t - tol.phase_time;
+      const bool releasing = t >= ev.t - tol.phase_time && t <= *ev.t_release + tol.phase_time;
+      if (!regrasping && !releasing) continue;
+      const std::string& name = regrasping ? ev.regrasp : ev.release;
+      const auto it = finger_of.find(name);
+      if (it == finger_of.end() || std::find(holding.begin(), holding.end(), name) != holding.end()) continue;
+      Contact c;
+      c.finger = it->second;
+      bool found = regrasping && ev.contact.size() == dim;
+      if (found) c.p_OC = point3(ev.contact);
+      if (releasing && phases[e].ok)
+        for (const Contact& b : phases[e].contacts)
+          if (b.finger == c.finger) {
+            c.p_OC = b.p_OC;
+            found = true;
+          }
+      if (!found) continue;
+      contacts.push_back(c);
+      holding.push_back(name);
+      held_in.push_back("the handover window of events[" + std::to_string(e) + "]");
+    }
     const int K = static_cast<int>(contacts.size());
 
     // Which finger holds, with which force.
@@ -495,20 +567,21 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
       }
       rec.condition(kContactSet, S, t, force_of[it->second] == nullptr, "finger \"" + cf.finger + "\" has two contact forces");
       force_of[it->second] = &cf;
-      const bool holds = std::find(phase.fingers.begin(), phase.fingers.end(), cf.finger) != phase.fingers.end();
+      const bool holds = std::find(holding.begin(), holding.end(), cf.finger) != holding.end();
       rec.condition(kContactSet, S, t, holds, "finger \"" + cf.finger + "\" has a contact force but does not hold in " +
-                                                  ph_label(static_cast<std::size_t>(p)));
+                                                  ph_label(static_cast<std::size_t>(p)) + " at t = " + num(t));
     }
     bool forces_complete = true;
-    for (const Contact& c : contacts) {
+    for (std::size_t k = 0; k < contacts.size(); ++k) {
+      const Contact& c = contacts[k];
       const bool listed = force_of[c.finger] != nullptr;
       forces_complete = forces_complete && listed;
       rec.condition(kContactSet, S, t, listed, "finger \"" + scene.fingers[c.finger].name + "\" holds in " +
-                                                   ph_label(static_cast<std::size_t>(p)) + " but has no contact force");
+                                                   held_in[k] + " but has no contact force");
     }
     if (s.transit)
       for (const auto& name : *s.transit) {
-        const bool free = std::find(phase.fingers.begin(), phase.fingers.end(), name) == phase.fingers.end();
+        const bool free = std::find(holding.begin(), holding.end(), name) == holding.end();
         rec.condition(kContactSet, S, t, free, "finger \"" + name + "\" is in transit and in contact");
       }
 
@@ -636,12 +709,13 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
                   "finger \"" + f.name + "\": torque limit margin");
     }
 
-    // Collisions: a finger released at this very sample still touches at its tip.
+    // Collisions: a finger released at this very sample (the end of its window) still touches at
+    // its tip.
     std::vector<FingerState> states;
     for (int i = 0; i < nf; ++i) {
       bool touching = in_contact[i];
       for (const PlanEvent& ev : plan.events)
-        if (std::abs(ev.t - t) <= tol.phase_time && ev.release == scene.fingers[i].name) touching = true;
+        if (std::abs(ev.window_end() - t) <= tol.phase_time && ev.release == scene.fingers[i].name) touching = true;
       states.push_back({i, q[i], touching});
     }
     const ClearanceResult cr = clearance(scene, pose, states);
@@ -655,12 +729,12 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
       rec.value(kCollision, S, t, cr.clearance, tol.clearance, who + ": clearance");
     }
 
-    // mu_T (19) under the phase's weights (the task's, checked equal above).
-    const Eigen::VectorXd& weights = static_cast<std::size_t>(p) < task.phases.size() ? task.phases[p].weights
-                                                                                        : phase.weights;
+    // mu_T (19) of the phase's grasp (inside a window too) under its task phase's weights.
+    const Phase* tp = task_phase(static_cast<std::size_t>(p));
+    const Eigen::VectorXd& weights = tp ? tp->weights : phase.weights;
     double mu = 0.0;
     std::string why;
-    if (recompute_mu(pose, contacts, weights, mu, why))
+    if (recompute_mu(pose, phases[p].contacts, weights, mu, why))  // the phase's k-contact grasp
       rec.value(kMuT, S, t, mu_residual(s.mu_T, mu), tol.mu_T,
                 "mu_T " + num(s.mu_T) + " vs recomputed " + num(mu) + ": relative error");
     else
@@ -700,6 +774,12 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
     rec.value(kMotion, S, t, (a_fd - m1.xdd).cwiseAbs().maxCoeff(), ta,
               "x_O'' from the fingers vs central difference of the poses");
   }
+
+  // Continuity at the windowed regrasps: value = step / bound.
+  for (const SwitchStep& st : switch_steps(plan, tol.dynamics))
+    rec.value(kContinuity, st.sample, st.t, st.bound > 0.0 ? st.step / st.bound : 0.0, 1.0,
+              "events[" + std::to_string(st.event) + "]: " + st.what + " step " + num(st.step) + " at the switch vs bound " +
+                  num(st.bound) + " from the neighbouring steps; ratio");
 
   if (!plan.samples.empty()) {
     const double mean = mu_sum / static_cast<double>(plan.samples.size());

@@ -32,11 +32,23 @@
 //                   (core/collision.hpp; contacting fingers, and a finger released at this very
 //                   sample, touch the object at their tip and get the tip exclusion) (m)
 //   mu_T            |mu_T - evaluate_measure(pose, phase contacts, phase weights)|
-// Per plan: `schedule` (phases tile the samples' time span, one per task phase with its
-// weights, contacts persist across a switch, one event per switch at the phase boundary, at the
-// task's switch angle, bracketed by the sample angles, release / regrasp / contact consistent
-// with the two phases), `event_mu_T` (mu_T_before / after recomputed at the event pose, the
-// task's start rotated by phi_deg) and `summary` (min_mu_T, mean_mu_T of the samples).
+// Handover windows (events[].t_contact, t_release): inside one the regrasping finger (in
+// [t_contact, t)) or the releasing finger (in [t, t_release]) holds besides the phase's fingers,
+// and every per-sample check above treats it as a contacting finger: contact_set requires its
+// force, fingertip / ik_branch / boundary / friction_cone / closure / object_dynamics /
+// finger_dynamics use all k + 1 contacts. The releasing finger touches at its tip at t_release.
+// Per plan: `schedule` (phases tile the samples' time span, contacts persist across a switch,
+// one event per switch at the phase boundary, release / regrasp / contact consistent with the
+// two phases, the window inside the two phases, bracketed by the sample angles). Plan phases map
+// to task phases by angle: an event starts the next task phase and lies within that phase's
+// from_deg (its [lo, hi] range when movable), unless it is `inserted`, when it lies strictly
+// inside the current task phase (between the events around it) and its new plan phase keeps that
+// task phase; each plan phase has its task phase's weights, and together they cover every task
+// phase. `event_mu_T` (mu_T_before / after recomputed at the event pose, the task's start rotated
+// by phi_deg, under the mapped task phases' weights), `summary` (min_mu_T, mean_mu_T of the
+// samples) and `continuity` (at every windowed event, the torque and contact-force steps between
+// the two samples around the switch within kSwitchStepFactor times the larger neighbouring step,
+// core/plan_continuity.hpp; an instantaneous event is not checked).
 //
 // Central differences need both neighbours, so the `motion` derivative check skips the first
 // and last sample; their x_O'' still enters (3) through the closure.
