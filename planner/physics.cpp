@@ -1,5 +1,6 @@
 // Physics replay of a plan in MuJoCo; see physics.hpp for the model, the run and the criteria.
 #include "planner/physics.hpp"
+#include "planner/physics_handover.hpp"
 
 #include "core/contact.hpp"
 #include "core/io/atomic_write.hpp"
@@ -309,15 +310,6 @@ std::string mjcf_text(const Plan& plan, const ModelSpec& s, const PhysicsOptions
 
 // ---- plan lookups ------------------------------------------------------------------------------
 
-// Phase whose [t_start, t_end) holds t (the last one is closed); a sample at an event's t belongs
-// to the phase that starts there.
-int phase_at(const Plan& plan, double t) {
-  const int n = static_cast<int>(plan.phases.size());
-  for (int p = n - 1; p >= 0; --p)
-    if (t + kTimeEps >= plan.phases[p].t_start) return p;
-  return 0;
-}
-
 struct HoldingPeriod {
   int finger = -1;
   double t_start = 0.0, t_end = 0.0;
@@ -327,6 +319,10 @@ struct HoldingPeriod {
   bool started = false;
   Vec2 onset = Vec2::Zero();  // fingertip in O at the first step
   double theta0 = 0.0;        // last link's angle relative to the object at the first step
+  // Contact losses are counted in [loss_from, loss_until): the whole period, less the half of a
+  // handover window in which the finger carries the smaller share of the force (planner/
+  // physics_handover.hpp).
+  double loss_from = 0.0, loss_until = 0.0;
   double absence = 0.0;
   bool absence_counted = false;
   double force_sq = 0.0, plan_force_sq = 0.0;
@@ -437,7 +433,9 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       phase_contact[p][j] = plan.phases[p].contacts[i].head<2>();
     }
 
-  // Holding periods: consecutive phases that keep a finger at the same body point.
+  // Holding periods: consecutive phases that keep a finger at the same body point, from the
+  // regrasp window's t_contact to the release window's t_release where the events have windows.
+  const HandoverTimeline timeline(plan, scene);
   const PlanarShape shape(scene.object.shape);
   std::vector<HoldingPeriod> periods;
   for (int j = 0; j < nf; ++j) {
@@ -449,13 +447,16 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       }
       const Vec2 c = phase_contact[p][j];
       if (open >= 0 && (periods[open].contact - c).norm() <= 1e-9 * spec.length) {
-        periods[open].t_end = plan.phases[p].t_end;
+        periods[open].t_end = timeline.period_end(j, p);
+        periods[open].loss_until = timeline.loss_end(j, p);
         continue;
       }
       HoldingPeriod h;
       h.finger = j;
-      h.t_start = plan.phases[p].t_start;
-      h.t_end = plan.phases[p].t_end;
+      h.t_start = timeline.period_start(j, p);
+      h.t_end = timeline.period_end(j, p);
+      h.loss_from = timeline.loss_start(j, p);
+      h.loss_until = timeline.loss_end(j, p);
       h.contact = c;
       const Vec2 n = shape.eval(shape.project(c)).n;
       h.tangent = Vec2(-n.y(), n.x());
@@ -572,9 +573,11 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     const PlanSample& sb = plan.samples[k + 1];
     const double h = sb.t - sa.t;
     const double u = std::clamp((t - sa.t) / h, 0.0, 1.0);
-    const int phase = phase_at(plan, t);
-    const int phase_a = phase_at(plan, sa.t), phase_b = phase_at(plan, sb.t);
-    for (int j = 0; j < nf; ++j) m->geom_contype[tip_geom[j]] = phase_holds[phase][j] ? 1 : 0;
+    const int phase = timeline.phase_at(t);
+    const bool ff_steps = timeline.steps_between(sa.t, sb.t);
+    const bool ff_left = timeline.phase_at(sa.t) == phase;  // across a step: the side of t
+    const std::vector<int> holding = timeline.holds(t);
+    for (int j = 0; j < nf; ++j) m->geom_contype[tip_geom[j]] = holding[static_cast<std::size_t>(j)] ? 1 : 0;
 
     mj_step1(m, d);  // kinematics and collisions at the state of time t
 
@@ -635,7 +638,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       if (present) {
         hp.absence = 0.0;
         hp.absence_counted = false;
-      } else if (t > hp.t_start + kTimeEps) {
+      } else if (t > hp.loss_from + kTimeEps && t + kTimeEps < hp.loss_until) {
         hp.absence += o.timestep;
         pc.longest_absence = std::max(pc.longest_absence, hp.absence);
         if (hp.absence > o.contact_loss_time + 0.5 * o.timestep && !hp.absence_counted) {
@@ -657,10 +660,11 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     for (int a = 0; a < nj; ++a) {
       qref[a] = h00 * sa.q[a] + h10 * h * sa.qd[a] + h01 * sb.q[a] + h11 * h * sb.qd[a];
       qdref[a] = (d00 * sa.q[a] + d10 * h * sa.qd[a] + d01 * sb.q[a] + d11 * h * sb.qd[a]) / h;
-      // Within a phase the torques are smooth; across an event every holding finger's force jumps
-      // (the grasp changes), so each side keeps the torque of its own sample.
-      if (phase_a == phase_b) ff[a] = (1.0 - u) * sa.tau[a] + u * sb.tau[a];
-      else ff[a] = phase == phase_a ? sa.tau[a] : sb.tau[a];
+      // Within a phase, and across a windowed event, the torques are smooth; across an
+      // instantaneous event every holding finger's force jumps (the grasp changes), so each side
+      // keeps the torque of its own sample.
+      if (!ff_steps) ff[a] = (1.0 - u) * sa.tau[a] + u * sb.tau[a];
+      else ff[a] = ff_left ? sa.tau[a] : sb.tau[a];
       const double e = qref[a] - d->qpos[qadr[a]];
       if (std::abs(e) > r.max_tracking_error) {
         r.max_tracking_error = std::abs(e);

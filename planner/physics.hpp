@@ -30,9 +30,13 @@
 //   tau = tau_ff(t) + Kp (q_plan(t) - q) + Kd (qd_plan(t) - qd)   (clamped to torque limits)
 // with q_plan, qd_plan a cubic Hermite interpolation of the samples' q, qd and tau_ff the samples'
 // tau, linear in time between two samples of the same phase; between two samples on either side
-// of an event each side keeps the torque of its own sample, because every holding finger's force
-// jumps when the grasp changes (so a regrasping finger does not push before it holds, nor a
-// releasing one let go early). Kp = w^2 M_ii, Kd = 2 zeta w M_ii per joint, M_ii the joint's
+// of an instantaneous event each side keeps the torque of its own sample, because every holding
+// finger's force jumps when the grasp changes (so a regrasping finger does not push before it
+// holds, nor a releasing one let go early). An event with a handover window (t_contact,
+// t_release) is executed as an interval: the regrasping fingertip's contact becomes active at
+// t_contact, the releasing one's inactive at t_release, and the plan's torques, continuous
+// there, are interpolated across it like inside a phase (planner/physics_handover.hpp); its
+// holding periods start at t_contact and end at t_release. Kp = w^2 M_ii, Kd = 2 zeta w M_ii per joint, M_ii the joint's
 // diagonal of the hand's inertia with every joint at zero (the stretched finger, configuration-
 // independent, core/stiffness.hpp): every joint tracks like a critically damped oscillator of
 // natural frequency w. w is the task's planner.servo_frequency when it names one (the servos the
