@@ -6,7 +6,9 @@
 // and t_b the regrasp window's t_contact, when the regrasping finger touches; in the windows the
 // finger follows its contact (planner/schedule.hpp). The fingers a transit must clear are those
 // holding at t, both grasps' inside a window:
-//   retreat  [t_a, t_a + delta]  the tip leaves its contact along the outward normal, in the
+//   retreat  [t_a, t_a + delta], delta = min(0.1 s, (t_b - t_a) / 6) (a sixth, so that the
+//            middle keeps two thirds of a span that the handover windows have shortened)
+//            the tip leaves its contact along the outward normal, in the
 //            object frame: r(t) = p_OC + d(t) n_out, d = d_off s(u) (quintic), so the relative
 //            velocity is zero at the release;
 //   middle   [t_a + delta, t_b - delta]  a joint path planned by OMPL RRTConnect in (q, t) space:
