@@ -11,6 +11,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -229,4 +230,26 @@ TEST(Viewer, SpatialPlanDrawsWithoutErrors) {
   const std::string png = (shots / "spatial_xz.png").string();
   ASSERT_EQ(run_chromium("file://" + page + "?t=0.5", "--screenshot=" + quote(png), dir.file("shot.log"), dir), 0);
   EXPECT_GT(regrasp::test::read_text(png).size(), 10000u);
+}
+
+// A plan with handover windows (the baton twirl as shipped): inside a window a sample has k + 1
+// contact forces, and the page draws every one of them (the most it drew in one frame is the most
+// a sample lists), without an error.
+TEST(Viewer, HandoverWindowsDrawEveryContactForce) {
+  TempDir dir;
+  const std::string plan = dir.file("baton.plan.json");
+  ASSERT_EQ(sh(kRegrasp + " plan " + quote(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json") + " -o " +
+               quote(plan) + " > /dev/null"),
+            0);
+  const regrasp::Plan p = regrasp::io::read_plan_file(plan);
+  std::size_t most = 0;
+  for (const regrasp::PlanSample& s : p.samples) most = std::max(most, s.contact_forces.size());
+  ASSERT_EQ(most, 3u);  // grasp_size 2, plus the regrasping or releasing finger
+  const std::string page = render(plan, dir, "baton.html");
+  const std::string dom = dir.file("dom.html");
+  ASSERT_EQ(run_chromium("file://" + page + "?step", "--dump-dom", dom, dir), 0);
+  const std::string d = regrasp::test::read_text(dom);
+  EXPECT_EQ(attr(d, "data-state"), "ended");
+  EXPECT_EQ(errors_box(d), "");
+  EXPECT_EQ(attr(d, "data-max-forces"), std::to_string(most));
 }
