@@ -228,6 +228,77 @@ TEST(PlanIo, ReaderRejectsMalformedPlansWithThePath) {
   }
 }
 
+// The handover window (events[].t_contact, t_release) and `inserted` are optional: they
+// round-trip exactly, and a plan without them reads as before.
+TEST(PlanIo, EventWindowsRoundTripExactly) {
+  Plan p = regrasp::io::read_plan_file(kFixture);
+  ASSERT_EQ(p.events.size(), 1u);
+  EXPECT_FALSE(p.events[0].t_contact || p.events[0].t_release || p.events[0].inserted);
+  EXPECT_EQ(p.events[0].window_start(), p.events[0].t);
+  EXPECT_EQ(p.events[0].window_end(), p.events[0].t);
+  p.events[0].t_contact = p.events[0].t - 0.1;
+  p.events[0].t_release = p.events[0].t + 0.1;
+  p.events[0].inserted = true;
+  const Json doc = regrasp::io::plan_to_json(p);
+  EXPECT_EQ(doc["events"][0]["t_contact"].get<double>(), *p.events[0].t_contact);
+  EXPECT_TRUE(doc["events"][0]["inserted"].get<bool>());
+  const Plan back = regrasp::io::plan_from_json(doc);
+  EXPECT_EQ(back, p);
+  EXPECT_EQ(back.events[0].window_start(), *p.events[0].t_contact);
+  // A window that is the instant itself is allowed (an instantaneous regrasp that says so).
+  p.events[0].t_contact = p.events[0].t;
+  p.events[0].t_release = p.events[0].t;
+  EXPECT_EQ(regrasp::io::plan_from_json(regrasp::io::plan_to_json(p)), p);
+}
+
+TEST(PlanIo, ReaderRejectsBadWindowsWithThePath) {
+  struct Case {
+    const char* name;
+    std::function<void(Json&)> mutate;
+    std::string path;
+    std::string cause;
+  };
+  const auto window = [](Json& e, double before, double after) {
+    e["t_contact"] = e["t"].get<double>() - before;
+    e["t_release"] = e["t"].get<double>() + after;
+  };
+  // A second event at t = 1.5 s (the reader checks event times, not their consistency with the
+  // phases, which is the verifier's), so that two windows can overlap.
+  const auto two_events = [&](Json& d, double first_after, double second_before) {
+    Json second = d["events"][0];
+    second["t"] = 1.5;
+    window(d["events"][0], 0.1, first_after);
+    window(second, second_before, 0.1);
+    d["events"].push_back(second);
+  };
+  const std::vector<Case> cases = {
+      {"contact after the switch", [&](Json& d) { window(d["events"][0], -0.05, 0.1); }, "events[0].t_contact", "expected a time <= the event's t"},
+      {"release before the switch", [&](Json& d) { window(d["events"][0], 0.1, -0.05); }, "events[0].t_release", "expected a time >= the event's t"},
+      {"contact without release", [](Json& d) { d["events"][0]["t_contact"] = 0.9; }, "events[0].t_contact", "expected t_release with t_contact"},
+      {"release without contact", [](Json& d) { d["events"][0]["t_release"] = 1.1; }, "events[0].t_release", "expected t_contact with t_release"},
+      {"negative contact", [&](Json& d) { window(d["events"][0], 2.0, 0.1); }, "events[0].t_contact", "expected a number >= 0"},
+      {"windows overlap", [&](Json& d) { two_events(d, 0.3, 0.3); }, "events[1].t_contact", "previous event's window ends"},
+      {"window over an instant", [&](Json& d) { two_events(d, 0.6, 0.0); d["events"][1].erase("t_contact"); d["events"][1].erase("t_release"); }, "events[1].t", "previous event's window ends"},
+      {"inserted not a boolean", [](Json& d) { d["events"][0]["inserted"] = 1; }, "events[0].inserted", "expected a boolean"},
+      {"unknown event field", [](Json& d) { d["events"][0]["t_handover"] = 0.1; }, "events[0].t_handover", "unknown field"},
+  };
+  Json good = fixture_doc();
+  two_events(good, 0.2, 0.2);  // touching windows are allowed: [0.9, 1.2], [1.3, 1.6]
+  ASSERT_NO_THROW(regrasp::io::plan_from_json(good));
+  for (const auto& c : cases) {
+    Json doc = fixture_doc();
+    c.mutate(doc);
+    try {
+      regrasp::io::plan_from_json(doc);
+      ADD_FAILURE() << c.name << ": accepted";
+    } catch (const regrasp::io::InputError& e) {
+      EXPECT_EQ(e.path, c.path) << c.name << ": " << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.cause), std::string::npos) << c.name << ": " << e.what();
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << c.name;
+    }
+  }
+}
+
 TEST(PlanIo, ReaderRejectsSpatialQuaternionThatIsNotUnit) {
   Json doc = regrasp::io::plan_to_json(spatial_plan());
   doc["samples"][1]["pose"]["quaternion"] = {1.0, 0.1, 0.0, 0.0};

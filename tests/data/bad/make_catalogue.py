@@ -181,6 +181,17 @@ write(P, "phase_finger_twice", mutate(plan, lambda d: d["phases"][0]["fingers"].
 write(P, "event_unknown_finger", mutate(plan, lambda d: d["events"][0].__setitem__("regrasp", "f4")), 'events[0].regrasp: expected a finger of joint_names (f1, f2, f3), found "f4"')
 write(P, "event_release_is_regrasp", mutate(plan, lambda d: d["events"][0].__setitem__("regrasp", "f1")), 'events[0].regrasp: expected a finger other than the released one, found "f1"')
 write(P, "events_not_in_time_order", mutate(plan, lambda d: d["events"].append(dict(d["events"][0], t=0.5))), "events[1].t: expected a time > the previous event's (1.0), found 0.5")
+def window(e, t_contact, t_release):
+    e["t_contact"], e["t_release"] = t_contact, t_release
+    return e
+write(P, "event_window_contact_after_switch", mutate(plan, lambda d: window(d["events"][0], 1.05, 1.1)), "events[0].t_contact: expected a time <= the event's t (1.0), found 1.05")
+write(P, "event_window_release_before_switch", mutate(plan, lambda d: window(d["events"][0], 0.9, 0.95)), "events[0].t_release: expected a time >= the event's t (1.0), found 0.95")
+write(P, "event_window_one_end", mutate(plan, lambda d: d["events"][0].__setitem__("t_contact", 0.9)), "events[0].t_contact: expected t_release with t_contact (a handover window has both ends), found none")
+def overlapping_windows(d):
+    window(d["events"][0], 0.9, 1.3)
+    d["events"].append(window(dict(d["events"][0], t=1.5), 1.2, 1.6))
+write(P, "event_windows_overlap", mutate(plan, overlapping_windows), "events[1].t_contact: expected the handover window to start at or after the previous event's window ends (1.3), found 1.2")
+write(P, "event_inserted_not_a_boolean", mutate(plan, lambda d: d["events"][0].__setitem__("inserted", "yes")), "events[0].inserted: expected a boolean, found a string")
 write(P, "contact_force_unknown_finger", mutate(plan, lambda d: d["samples"][0]["contact_forces"][0].__setitem__("finger", "f7")), 'samples[0].contact_forces[0].finger: expected a finger of joint_names (f1, f2, f3), found "f7"')
 write(P, "transit_finger_in_contact", mutate(plan, sample_edit(0, "transit", ["f1"])), 'samples[0].transit[0]: finger "f1" is in contact_forces, so it cannot be in transit')
 write(P, "task_not_an_object", mutate(plan, lambda d: d.__setitem__("task", [])), "task: expected an object, found an array")
