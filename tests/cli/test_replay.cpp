@@ -66,8 +66,12 @@ TEST(Replay, FixturePassesEveryCheck) {
 
   const regrasp::VerifyReport rep = regrasp::verify_plan(regrasp::io::read_plan_file(kFixture));
   EXPECT_TRUE(rep.ok()) << regrasp::format_report(rep);
-  for (const auto& c : rep.checks)  // the fixture's hand has no limits (tamper tests add some)
-    if (c.name != "joint_limits" && c.name != "torque_limits") EXPECT_GT(c.evaluated, 0) << c.name;
+  // The fixture's hand has no limits (tamper tests add some), and its regrasp is instantaneous,
+  // which the continuity check leaves alone (tests/planner/test_handover.cpp checks windows).
+  for (const auto& c : rep.checks)
+    if (c.name != "joint_limits" && c.name != "torque_limits" && c.name != "continuity")
+      EXPECT_GT(c.evaluated, 0) << c.name;
+  EXPECT_EQ(check(rep, "continuity").evaluated, 0);
   // The fixture keeps its forces inside 80 % of the cone with a 0.5 N normal force: the margin is
   // positive, not merely above the tolerance.
   ASSERT_TRUE(check(rep, "friction_cone").worst.has_value());

@@ -279,6 +279,33 @@ TEST(PhysicsBaton, PlanPasses) {
   }
 }
 
+// The same task with instantaneous regrasps (planner.handover_time 0): the replay's path for
+// plans without windows (contacts switched at the events, each side of an event keeping its own
+// sample's torque) passes too. Both plans' figures are printed side by side.
+TEST(PhysicsBaton, InstantaneousRegraspsPass) {
+  (void)seed_ompl(1);
+  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
+  Json doc = Json::parse(in);
+  doc["planner"]["handover_time"] = 0.0;
+  const PlanTaskResult plan = plan_task(io::parse_task(doc), doc);
+  ASSERT_TRUE(plan.ok) << plan.error;
+  for (const PlanEvent& e : plan.plan.events) EXPECT_FALSE(e.t_contact || e.t_release);
+  const PhysicsReport r = simulate_plan(plan.plan);
+  const PhysicsReport& w = baton_report();
+  for (const PlanEvent& e : baton_plan().events) EXPECT_TRUE(e.t_contact && e.t_release);
+  const auto max_slip = [](const PhysicsReport& x) {
+    double m = 0.0;
+    for (const PhysicsContact& c : x.contacts) m = std::max(m, c.max_slip);
+    return m;
+  };
+  std::cout << format_physics_report(r) << "instantaneous regrasps: final " << r.final_position_error * 1e3 << " mm, "
+            << r.final_angle_error * 180 / M_PI << " deg, max slip " << max_slip(r) * 1e3 << " mm\n"
+            << "handover windows:       final " << w.final_position_error * 1e3 << " mm, "
+            << w.final_angle_error * 180 / M_PI << " deg, max slip " << max_slip(w) * 1e3 << " mm\n";
+  EXPECT_TRUE(r.ok());
+  EXPECT_TRUE(r.warnings.empty());
+}
+
 // The same plan under the default 20 rad/s servos, against which its squeezed grasps are not
 // stable (core/stiffness.hpp): it fails. This is what planner.servo_frequency guards against.
 TEST(PhysicsBaton, SofterServosFail) {

@@ -106,6 +106,9 @@ class BatonPlanFixture : public ::testing::Test {
       g.contacts = r.sequence.grasps[k].contacts();
       phases_.push_back(g);
     }
+    // The transits re-planned from a fixed RNG state: the handover windows leave the middle
+    // piece a short interval, in which RRTConnect's success depends on its random stream.
+    (void)seed_ompl(1);
     transits_ = plan_transits(*task_, phases_, 0.0);
     ASSERT_TRUE(transits_.ok) << transits_.error;
   }
@@ -138,13 +141,27 @@ TEST_F(BatonPlanFixture, TransitDerivativesMatchCentralDifferences) {
 
 TEST_F(BatonPlanFixture, TransitsAreCollisionFreeWithinLimitsAndArriveAtRest) {
   const RotationProfile profile(task_->motion);
-  int arrivals = 0, samples = 0;
+  const std::vector<HandoverWindow> windows = phase_windows(*task_, phases_);
+  ASSERT_GT(task_->planner.handover_time, 0.0);
+  int arrivals = 0, departures = 0, samples = 0;
   for (const FreeMotion& m : transits_.motions) {
     const Finger& f = task_->scene.fingers[static_cast<std::size_t>(m.finger)];
-    // Arrival at a regrasp (the phase that starts at t_end holds this finger): the tip moves
-    // with its contact point, i.e. zero relative velocity.
-    for (const GraspPhase& g : phases_) {
-      if (std::abs(profile.time_at(g.from) - m.t_end) > 1e-9) continue;
+    // Arrival at a regrasp, at the t_contact of the switch into the phase that holds this
+    // finger (its handover window): the tip moves with its contact point, i.e. zero relative
+    // velocity. Departure from a release at the window's t_release.
+    for (std::size_t gi = 1; gi < phases_.size(); ++gi) {
+      const GraspPhase& g = phases_[gi];
+      for (const Contact& c : phases_[gi - 1].contacts) {
+        if (c.finger != m.finger || std::abs(windows[gi - 1].t_release - m.t_start) > 1e-9) continue;
+        JointState held;
+        ASSERT_TRUE(contact_joint_state(task_->scene, profile, c, m.t_start, held));
+        const JointState leave = m.state(m.t_start);
+        ++departures;
+        EXPECT_LT((leave.q - held.q).cwiseAbs().maxCoeff(), 1e-9) << f.name;
+        EXPECT_LT((leave.qd - held.qd).cwiseAbs().maxCoeff(), 1e-7) << f.name;
+      }
+      if (std::abs(windows[gi - 1].t_contact - m.t_end) > 1e-9) continue;
+      EXPECT_LT(windows[gi - 1].t_contact, windows[gi - 1].t_switch) << "a window of zero length";
       for (const Contact& c : g.contacts) {
         if (c.finger != m.finger) continue;
         JointState held;
@@ -192,6 +209,7 @@ TEST_F(BatonPlanFixture, TransitsAreCollisionFreeWithinLimitsAndArriveAtRest) {
     }
   }
   EXPECT_EQ(arrivals, 3);  // one per regrasp
+  EXPECT_EQ(departures, 3);  // one per release
   EXPECT_GT(samples, 300);
 }
 
