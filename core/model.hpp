@@ -161,7 +161,7 @@ struct Phase {
 // Cone margin (N) a plan's contact forces keep by default (PlannerSettings::squeeze_margin).
 inline constexpr double kDefaultSqueezeMargin = 5.0;
 // Handover window length (s) by default (PlannerSettings::handover_time).
-inline constexpr double kDefaultHandoverTime = 0.2;
+inline constexpr double kDefaultHandoverTime = 0.1;
 
 struct PlannerSettings {
   unsigned seed = 1;

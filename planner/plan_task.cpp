@@ -15,7 +15,8 @@ namespace regrasp::planner {
 
 namespace {
 
-std::vector<GraspPhase> grasp_phases(const Task& task, const SequenceModel& model, const SequenceResult& r) {
+std::vector<GraspPhase> grasp_phases(const Task& task, const SequenceModel& model, const SequenceResult& r,
+                                     const std::vector<bool>& inserted) {
   std::vector<GraspPhase> out;
   for (std::size_t p = 0; p < r.grasps.size(); ++p) {
     GraspPhase g;
@@ -23,6 +24,8 @@ std::vector<GraspPhase> grasp_phases(const Task& task, const SequenceModel& mode
     g.to = model.node_to(r.grasps[p]);
     g.weights = task.phases[p].weights;
     g.contacts = r.grasps[p].contacts();
+    g.inserted = p < inserted.size() && inserted[p];
+    if (p > 0) g.handover_half = model.handover_half_width(static_cast<int>(p));
     out.push_back(g);
   }
   return out;
@@ -63,10 +66,20 @@ void search_attempt(Attempt& at) {
   // again, until a sequence's transits all succeed, the lattice has no sequence left, or the
   // repair budget is spent.
   while (out.sequence.ok()) {
-    at.phases = grasp_phases(task, *out.model, out.sequence);
+    at.phases = grasp_phases(task, *out.model, out.sequence, at.inserted);
     at.transits = plan_transits(task, at.phases, opt.feasibility.min_clearance);
     if (at.transits.ok) break;
-    if (at.transits.blame_phase <= 0 || out.transit_repairs >= kMaxTransitRepairs) {
+    if (at.transits.time_capped) {
+      at.status = SequenceStatus::TimeLimit;
+      out.error = "plan: " + at.transits.error;
+      return;
+    }
+    if (at.transits.blame_phase <= 0) {  // no regrasp to blame (a finger that is never used)
+      at.status = SequenceStatus::InvalidTask;
+      out.error = "plan: " + at.transits.error;
+      return;
+    }
+    if (out.transit_repairs >= kMaxTransitRepairs) {
       at.status = SequenceStatus::BudgetExhausted;
       out.error = "plan: " + std::to_string(out.transit_repairs) + " regrasps removed for failed transits, " +
                   "budget exhausted; last: " + at.transits.error;

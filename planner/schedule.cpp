@@ -351,10 +351,21 @@ Eigen::VectorXd point_vec(const Vec3& p) { return p.head<2>(); }
 }  // namespace
 
 std::vector<HandoverWindow> phase_windows(const Task& task, const std::vector<GraspPhase>& phases) {
-  const RotationProfile profile(task.motion);
+  return phase_windows(RotationProfile(task.motion), task.planner.handover_time, phases);
+}
+
+std::vector<HandoverWindow> phase_windows(const RotationProfile& profile, double handover_time,
+                                          const std::vector<GraspPhase>& phases) {
   std::vector<double> switches;
   for (std::size_t p = 1; p < phases.size(); ++p) switches.push_back(profile.time_at(phases[p].from));
-  return handover_windows(switches, profile.duration(), task.planner.handover_time);
+  std::vector<HandoverWindow> w = handover_windows(switches, profile.duration(), handover_time);
+  // A half-width the search fixed (movable switches: from their ranges' narrowest gaps).
+  for (std::size_t p = 1; p < phases.size(); ++p)
+    if (phases[p].handover_half >= 0.0) {
+      w[p - 1].t_contact = w[p - 1].t_switch - phases[p].handover_half;
+      w[p - 1].t_release = w[p - 1].t_switch + phases[p].handover_half;
+    }
+  return w;
 }
 
 ScheduleResult build_schedule(const ScheduleInput& in) {

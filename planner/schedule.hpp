@@ -83,6 +83,10 @@ struct GraspPhase {
   // The regrasp that starts this phase was inserted by the planner inside a task phase (same
   // weights as the phase before); written as the event's `inserted`.
   bool inserted = false;
+  // Half-width (s) of the handover window of the switch into this phase as the search checked it
+  // (SequenceModel::handover_half_width); < 0: from the task's handover_time by the rule of
+  // planner/handover.hpp for fixed switches.
+  double handover_half = -1.0;
 };
 
 // Joint state of one finger at one instant.
@@ -151,7 +155,10 @@ struct SampleDynamics {
 
 // The switch times of a sequence of grasps (phases[1..].from through the profile) and their
 // handover windows for the task's planner.handover_time.
+// A phase's handover_half, when set, overrides the rule.
 std::vector<HandoverWindow> phase_windows(const Task& task, const std::vector<GraspPhase>& phases);
+std::vector<HandoverWindow> phase_windows(const RotationProfile& profile, double handover_time,
+                                          const std::vector<GraspPhase>& phases);
 
 struct ScheduleInput {
   const Task* task = nullptr;

@@ -140,8 +140,7 @@ struct Environment {
     // start times are computed once (time_at is a bisection).
     if (starts.empty()) {
       for (std::size_t i = 0; i < phases->size(); ++i) starts.push_back(profile->time_at((*phases)[i].from));
-      windows = handover_windows(std::vector<double>(starts.begin() + 1, starts.end()), profile->duration(),
-                                 handover_time);
+      windows = phase_windows(*profile, handover_time, *phases);
     }
     int p = 0;
     for (std::size_t i = 1; i < starts.size(); ++i)
@@ -356,9 +355,22 @@ TransitResult plan_transit(const TransitRequest& req) {
     ob::IterationTerminationCondition iter(req.max_iterations);
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(req.time_limit * kWallClockScale);
-    ob::PlannerTerminationCondition ptc(
-        [&iter, deadline] { return iter.eval() || std::chrono::steady_clock::now() > deadline; });
+    bool capped = false;
+    ob::PlannerTerminationCondition ptc([&iter, &capped, deadline] {
+      if (iter.eval()) return true;
+      capped = std::chrono::steady_clock::now() > deadline;
+      return capped;
+    });
     const ob::PlannerStatus st = rrt->solve(ptc);
+    if (st != ob::PlannerStatus::EXACT_SOLUTION && capped) {
+      // The iterations decide; a query the wall clock stopped first is an error, never a failed
+      // transit (that would change the plan with the machine's load).
+      res.time_capped = true;
+      res.error = "finger \"" + f.name + "\": the transit query reached its wall-clock limit of " +
+                  std::to_string(req.time_limit) + " s before its " + std::to_string(req.max_iterations) +
+                  " iterations";
+      return res;
+    }
     if (st != ob::PlannerStatus::EXACT_SOLUTION) {
       const bool start_ok = si->satisfiesBounds(start.get()) && si->isValid(start.get());
       const bool goal_ok = si->satisfiesBounds(goal.get()) && si->isValid(goal.get());
@@ -473,8 +485,30 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       req.to_contact = q < phases.size();
       if (req.to_contact) holds(q, fi, &req.regrasp_point);
       req.t_end = req.to_contact ? windows[q - 1].t_contact : D;
-      if (!req.from_contact && !req.to_contact) break;  // never used: stays at rest
+      if (!req.from_contact && !req.to_contact) {
+        // Never used: it waits out of the way, at a configuration clear of the object and of the
+        // holding fingers throughout the motion.
+        Environment env;
+        env.scene = &scene;
+        env.profile = &profile;
+        env.phases = &phases;
+        env.finger = fi;
+        env.min_clearance = min_clearance;
+        env.handover_time = task.planner.handover_time;
+        if (!home_configuration(env, 0.0, D, out.rest[static_cast<std::size_t>(fi)])) {
+          out.error = "transit: finger \"" + scene.fingers[static_cast<std::size_t>(fi)].name +
+                      "\" is never used and has no rest configuration clear of the object and the holding fingers";
+          out.blame_phase = -1;
+          return out;
+        }
+        break;
+      }
       const TransitResult r = plan_transit(req);
+      if (!r.ok && r.time_capped) {
+        out.error = "transit: " + r.error;
+        out.time_capped = true;
+        return out;
+      }
       if (!r.ok) {
         out.error = "transit: " + r.error;
         // Blame the release unless only the regrasp end is blocked: the grasp entered at the

@@ -53,7 +53,8 @@ struct TransitRequest {
   double t_end = 0.0;
   double handover_time = 0.0;        // the task's planner.handover_time (who holds at t)
   double min_clearance = 0.0;
-  double time_limit = 1.0;           // s per RRTConnect query
+  // s per RRTConnect query: a safeguard only; a query it stops fails with time_capped.
+  double time_limit = 30.0;
   unsigned max_iterations = 20000;   // RRTConnect iterations (repeatable termination)
 };
 
@@ -62,6 +63,7 @@ struct TransitResult {
   std::string error;
   bool start_blocked = false;  // the retreat's end (or the rest configuration) is in collision
   bool goal_blocked = false;   // the approach's start (or the rest configuration) is in collision
+  bool time_capped = false;    // the wall-clock limit stopped the query before its iterations
   FreeMotion motion;
   int waypoints = 0;
   double min_clearance = 0.0;  // over the re-check
@@ -79,6 +81,7 @@ struct TransitPlan {
   // the start, else the release switch (the grasp it enters can be entered from elsewhere, with
   // another release point, while forbidding the regrasp would remove it for every history).
   int blame_phase = -1;
+  bool time_capped = false;  // a query hit its wall-clock limit: an error, nothing to blame
   std::vector<FreeMotion> motions;
   std::vector<FingerVec> rest;
 };

@@ -1,5 +1,5 @@
 // Handover windows (planner/handover.hpp): the window rule, and the baton twirl planned with its
-// planner.handover_time (the default 0.2 s) against the same task with instantaneous regrasps
+// planner.handover_time (the default 0.1 s) against the same task with instantaneous regrasps
 // (handover_time 0): no step in torques and contact forces at the switches with windows, the
 // step without; k+1 contacts that hold in every window (the verifier passes, and fails when the
 // regrasping finger's force is dropped); the verifier's continuity check catches a step; no
@@ -85,7 +85,7 @@ Plan plan_baton(double handover_time) {
   return r.plan;
 }
 
-const Plan& windowed() {  // the task as shipped: planner.handover_time defaults to 0.2 s
+const Plan& windowed() {  // the task as shipped: planner.handover_time defaults to 0.1 s
   static const Plan p = plan_baton(-1.0);
   return p;
 }
@@ -148,16 +148,19 @@ Steps steps(const Plan& plan, const Plan& windows_of) {
 // few newtons per sample (~7.5 N on the baton). Across a window the blend moves the whole
 // difference between the two grasps' forces, which an instantaneous regrasp applies in one
 // step (~360 N), at the blend's rate: at most s'(1/2) dt / (t_release - t_contact) =
-// 1.875 x 0.01 s / 0.2 s = 9.4 % of it per sample, ~34 N, i.e. ~4.5 times the in-phase rate.
-// 6 covers that; the instantaneous plan's step is ~50 times the in-phase rate.
+// 1.875 x 0.01 s / 0.1 s = 19 % of it per sample (0.1 s windows by default), ~68 N. So a
+// windowed step is at most about a fifth of the instantaneous one (0.3 leaves room for the
+// change of the two grasps' forces over the window), while the instantaneous plan's step is ~50
+// times the in-phase rate (more than kStepFactor = 6).
 constexpr double kStepFactor = 6.0;
+constexpr double kWindowedShare = 0.3;
 
 TEST(HandoverBaton, NoStepAtTheSwitches) {
   const Plan& w = windowed();
   ASSERT_EQ(w.events.size(), 3u);
   for (const PlanEvent& e : w.events) {
     ASSERT_TRUE(e.t_contact && e.t_release);
-    EXPECT_GT(*e.t_release - *e.t_contact, 0.1);
+    EXPECT_GT(*e.t_release - *e.t_contact, 0.05);
   }
   const Steps s = steps(w, w);
   const Steps z = steps(instantaneous(), w);
@@ -165,8 +168,8 @@ TEST(HandoverBaton, NoStepAtTheSwitches) {
             << s.tau_window << " N m, force " << s.force_window << " N\n"
             << "instantaneous: in phases tau " << z.tau_in << " N m, force " << z.force_in << " N; at the switches tau "
             << z.tau_window << " N m, force " << z.force_window << " N\n";
-  EXPECT_LE(s.tau_window, kStepFactor * s.tau_in);
-  EXPECT_LE(s.force_window, kStepFactor * s.force_in);
+  EXPECT_LE(s.tau_window, kWindowedShare * z.tau_window);
+  EXPECT_LE(s.force_window, kWindowedShare * z.force_window);
   // The blend's own prediction: the in-phase rate plus 1.875 dt / (t_release - t_contact) of the
   // instantaneous step (with 20 % for the change of the two grasps' forces over the window).
   const double dt = w.samples[1].t - w.samples[0].t;
@@ -198,7 +201,7 @@ TEST(HandoverBaton, WindowsHoldWithEveryContact) {
       EXPECT_EQ(static_cast<int>(s.contact_forces.size()), k + 1) << "t = " << s.t;
       EXPECT_TRUE(lists(s, e.regrasp) && lists(s, e.release)) << "t = " << s.t;
     }
-  EXPECT_GE(in_window, 3 * 19);  // 0.2 s windows at 100 Hz
+  EXPECT_GE(in_window, 3 * 9);  // 0.1 s windows at 100 Hz
   const VerifyReport r = verify_plan(p);
   std::cout << format_report(r);
   EXPECT_TRUE(r.ok());
