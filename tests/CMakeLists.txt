@@ -2,22 +2,39 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# regrasp_test_binary(NAME DIR [LONG gtest-filter] [libraries...]): the tests matching the LONG
+# filter (GoogleTest syntax, patterns joined by ':') get the ctest label `long`, which
+# `tools/test --sanitize` skips (ctest -LE long); plain `tools/test` runs every test.
 function(regrasp_test_binary name dir)
+  cmake_parse_arguments(ARG "" "LONG" "" ${ARGN})
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
   if(NOT srcs)
     return()
   endif()
   add_executable(${name} ${srcs})
-  target_link_libraries(${name} PRIVATE regrasp::core regrasp::planner GTest::gtest_main ${ARGN})
+  target_link_libraries(${name} PRIVATE regrasp::core regrasp::planner GTest::gtest_main ${ARG_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     REGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" REGRASP_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  if(ARG_LONG)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${ARG_LONG}" PROPERTIES TIMEOUT 600)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${ARG_LONG}"
+      PROPERTIES TIMEOUT 1200 LABELS long)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
 endfunction()
 
-regrasp_test_binary(test_core core)
-regrasp_test_binary(test_planner planner)
-regrasp_test_binary(test_cli cli)
+# Long: the MuJoCo replays of the planned baton, the extreme-number fuzz regression (146 s under
+# the sanitizers) and the task suite (tasks/suite/, one case per file).
+regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
+regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:Suite/SuiteTask.*")
+regrasp_test_binary(test_cli cli LONG "PhysicsCli.*")
+# The suite test lists tasks/suite/ when it is discovered (after each link): a task file added or
+# removed re-runs CMake (CONFIGURE_DEPENDS) and rebuilds the test, so its cases follow the directory.
+file(GLOB REGRASP_SUITE_TASKS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tasks/suite/*.json)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/planner/test_suite.cpp PROPERTIES
+  OBJECT_DEPENDS "${REGRASP_SUITE_TASKS}")
 if(TARGET test_cli)
   add_dependencies(test_cli regrasp)
 endif()
