@@ -1,0 +1,99 @@
+// The task suite (tasks/suite/*.json), one test case per file, planned in-process as
+// `regrasp plan` does (seed_ompl with the task's seed; each ctest case runs in its own process).
+//
+// A task that plans must give a plan the verifier (core/verify.hpp) passes without a violation,
+// and that plan must survive the plan writer and reader unchanged (core/io/plan_io.hpp); the
+// re-read plan is what gets verified. A task that does not plan must say why in one line; it is
+// reported as skipped with that line (ctest lists it), not failed: which of these tasks the
+// planner solves is the planner's business, not the suite's.
+//
+// Label `long` (tests/CMakeLists.txt): `tools/test` runs it, `tools/test --sanitize` does not.
+#include "core/io/plan_io.hpp"
+#include "core/io/scene_io.hpp"
+#include "core/verify.hpp"
+#include "planner/plan_task.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+namespace regrasp::planner {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path& suite_dir() {
+  static const fs::path dir = fs::path(REGRASP_SOURCE_DIR) / "tasks" / "suite";
+  return dir;
+}
+
+// The suite's file names without ".json", sorted.
+std::vector<std::string> suite_tasks() {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(suite_dir(), ec))
+    if (e.is_regular_file() && e.path().extension() == ".json") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// GoogleTest names may hold only letters, digits and '_'.
+std::string case_name(const testing::TestParamInfo<std::string>& info) {
+  std::string s = info.param;
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return s;
+}
+
+class SuiteTask : public testing::TestWithParam<std::string> {};
+
+TEST(SuiteDirectory, HasTheTasks) { EXPECT_GE(suite_tasks().size(), 16u) << suite_dir(); }
+
+TEST_P(SuiteTask, PlansVerifiesAndRoundTrips) {
+  const fs::path file = suite_dir() / (GetParam() + ".json");
+  std::ifstream in(file);
+  ASSERT_TRUE(in) << file;
+  const nlohmann::json doc = nlohmann::json::parse(in);
+  ASSERT_TRUE(doc.contains("description") && doc["description"].is_string() &&
+              !doc["description"].get<std::string>().empty())
+      << "every suite task says what it tests";
+  const Task task = io::parse_task(doc);  // a suite task is a valid task file
+  (void)seed_ompl(task.planner.seed);
+
+  const PlanTaskResult r = plan_task(task, doc);
+  if (!r.ok) {
+    ASSERT_FALSE(r.error.empty()) << "a task that does not plan must say why";
+    EXPECT_EQ(r.error.find('\n'), std::string::npos) << "the reason is one line: " << r.error;
+    RecordProperty("does_not_plan", r.error);
+    GTEST_SKIP() << "does not plan: " << r.error;
+  }
+
+  ASSERT_NO_THROW(io::validate_plan(r.plan));
+  const nlohmann::json written = io::plan_to_json(r.plan);
+
+  // Through a file, as `regrasp plan -o` and `regrasp replay` exchange it.
+  const fs::path tmp = fs::temp_directory_path() / ("regrasp_suite_" + GetParam() + ".plan.json");
+  io::write_plan_file(r.plan, tmp.string());
+  const Plan reread = io::read_plan_file(tmp.string());
+  fs::remove(tmp);
+  EXPECT_EQ(io::plan_to_json(reread), written) << "the plan changes through the writer and reader";
+  EXPECT_EQ(io::plan_to_json(io::plan_from_json(written)), written);
+
+  const VerifyReport report = verify_plan(reread);
+  EXPECT_TRUE(report.ok()) << format_report(report);
+  EXPECT_EQ(verify_plan(r.plan).violations(), report.violations());
+  std::cout << GetParam() << ": " << r.plan.events.size() << " regrasps, min mu_T " << r.plan.summary.min_mu_T
+            << ", " << r.plan.samples.size() << " samples\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(Suite, SuiteTask, testing::ValuesIn(suite_tasks()), case_name);
+GTEST_ALLOW_UNINSTANTIATED_PARAMETERIZED_TEST(SuiteTask);
+
+}  // namespace
+}  // namespace regrasp::planner
