@@ -165,7 +165,7 @@ inline constexpr double kDefaultHandoverTime = 0.1;
 
 struct PlannerSettings {
   unsigned seed = 1;
-  double time_limit = 10.0;  // s
+  double time_limit = 60.0;  // s, wall-clock safeguard: reaching it is an error, never a different plan
   int iterations = 0;        // 0: planner default (iteration-based termination when > 0)
   double sample_rate = 100.0;  // Hz
   std::string objective = "paper";  // "paper" or "min_mu"

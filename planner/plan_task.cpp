@@ -175,12 +175,20 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
   search_attempt(*best_ptr);
   const int failing = std::clamp(best_ptr->result.model ? best_ptr->result.model->deepest_phase() : 0, 0,
                                  static_cast<int>(task.phases.size()) - 1);
-  int tried = 0;
+  int tried = 0, attempts = 0;
   for (int extra = 1; !best_ptr->result.sequence.ok() && best_ptr->status == SequenceStatus::Infeasible &&
                       extra <= task.planner.max_extra_regrasps;
        ++extra) {
     tried = extra;
     for (const auto& splits : splits_of(static_cast<int>(task.phases.size()), extra, failing)) {
+      if (++attempts > kMaxInsertionAttempts) {
+        best_ptr->status = SequenceStatus::BudgetExhausted;
+        best_ptr->result.error = "plan: no sequence with the task's switches; the budget of " +
+                                 std::to_string(kMaxInsertionAttempts) +
+                                 " ways to insert regrasps ran out before every way was tried (" +
+                                 best_ptr->result.sequence.message + ")";
+        break;
+      }
       auto at = std::make_unique<Attempt>();
       at->task = with_inserted(task, splits, at->inserted);
       search_attempt(*at);

@@ -29,6 +29,9 @@ namespace regrasp::planner {
 // Work budget of the lazy transit repair: regrasps removed before the planner gives up with
 // "budget exhausted" (never "infeasible": the lattice may still hold a sequence).
 inline constexpr int kMaxTransitRepairs = 200;
+// Work budget of the insertion of regrasps: ways to insert them tried before the planner gives up
+// with "budget ran out".
+inline constexpr int kMaxInsertionAttempts = 24;
 
 // The sequence options a task asks for (objective, cells per face, require_improvement).
 SequenceOptions sequence_options(const Task& task);

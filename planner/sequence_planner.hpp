@@ -71,7 +71,7 @@ struct SequenceResult {
 struct SearchSettings {
   unsigned iterations = 0;   // 0: default_iterations(task), or 20 per grasp on a complete
                              // sequence when informed
-  double time_limit = 10.0;  // s, wall-clock cap
+  double time_limit = 60.0;  // s, wall-clock safeguard (reaching it is an error: TimeLimit)
   // Run the model's continuation analysis first (SequenceModel::analyse) and sample only grasps
   // that lie on complete sequences. Needs a placer that takes cells (place_at_cell_centres).
   bool informed = false;

@@ -1,0 +1,253 @@
+// Planning the tasks users write: signed and range switch angles (the task reader), the lattice
+// prefilter against the unfiltered lattice, movable switches against the fixed switch they
+// contain, handover half-widths for switch ranges, inserted regrasps, work budgets and the
+// wall-clock limit as an error.
+#include "core/io/plan_io.hpp"
+#include "core/io/scene_io.hpp"
+#include "core/verify.hpp"
+#include "planner/handover.hpp"
+#include "planner/plan_task.hpp"
+#include "planner/sequence_planner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+namespace regrasp::planner {
+namespace {
+
+using io::Json;
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+Json small_json() { return io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_small.json"); }
+Json baton_json() { return io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json"); }
+
+std::string parse_error(const Json& j) {
+  try {
+    (void)io::parse_task(j);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+SequenceOptions small_options() {
+  SequenceOptions opt;
+  opt.check_step = 15.0 * kDeg;
+  opt.face_windows = 4;
+  return opt;
+}
+
+TEST(TaskAngles, SignedClockwiseEqualsMagnitudes) {
+  Json mag = small_json();
+  mag["motion"]["rotate_deg"] = -60;
+  Json sig = mag;
+  sig["phases"][1]["from_deg"] = -20;
+  sig["phases"][2]["from_deg"] = -40;
+  const Task a = io::parse_task(mag), b = io::parse_task(sig);
+  ASSERT_EQ(a.phases.size(), b.phases.size());
+  for (std::size_t p = 0; p < a.phases.size(); ++p) {
+    EXPECT_DOUBLE_EQ(a.phases[p].from, b.phases[p].from);
+    EXPECT_FALSE(b.phases[p].movable());
+  }
+  EXPECT_NEAR(b.phases[2].from, 40 * kDeg, 1e-15);
+}
+
+TEST(TaskAngles, MixedFormsAndWrongSignsAreErrors) {
+  Json mixed = small_json();
+  mixed["motion"]["rotate_deg"] = -60;
+  mixed["phases"][1]["from_deg"] = -20;  // signed
+  mixed["phases"][2]["from_deg"] = 40;   // magnitude
+  const std::string e = parse_error(mixed);
+  EXPECT_NE(e.find("phases[2].from_deg"), std::string::npos) << e;
+  EXPECT_NE(e.find("phases[1]"), std::string::npos) << e;  // names the phase of the other form
+  Json ccw = small_json();
+  ccw["phases"][1]["from_deg"] = -20;
+  EXPECT_NE(parse_error(ccw).find("clockwise"), std::string::npos);
+  Json decreasing = small_json();
+  decreasing["motion"]["rotate_deg"] = -60;
+  decreasing["phases"][1]["from_deg"] = -40;
+  decreasing["phases"][2]["from_deg"] = -20;
+  EXPECT_NE(parse_error(decreasing).find("decreasing"), std::string::npos) << parse_error(decreasing);
+}
+
+TEST(TaskAngles, RangesParseAndBadRangesAreErrors) {
+  Json j = small_json();
+  j["phases"][1]["from_deg"] = {15, 25};
+  const Task t = io::parse_task(j);
+  EXPECT_TRUE(t.phases[1].movable());
+  EXPECT_NEAR(t.phases[1].from_lo, 15 * kDeg, 1e-15);
+  EXPECT_NEAR(t.phases[1].from_hi, 25 * kDeg, 1e-15);
+  Json overlap = small_json();
+  overlap["phases"][1]["from_deg"] = {15, 45};
+  EXPECT_NE(parse_error(overlap).find("phases[2].from_deg"), std::string::npos) << parse_error(overlap);
+  Json empty = small_json();
+  empty["phases"][1]["from_deg"] = {20, 20};
+  EXPECT_NE(parse_error(empty).find("phases[1].from_deg"), std::string::npos);
+  Json three = small_json();
+  three["phases"][1]["from_deg"] = {10, 20, 30};
+  EXPECT_NE(parse_error(three).find("phases[1].from_deg"), std::string::npos);
+  Json first = small_json();
+  first["phases"][0]["from_deg"] = {0, 5};
+  EXPECT_NE(parse_error(first).find("phases[0].from_deg"), std::string::npos);
+}
+
+TEST(Handover, RangesUseTheNarrowestGaps) {
+  // Fixed switches: the rule of handover_windows(); ranges: the gaps at their inner ends.
+  const std::vector<double> t = {1.0, 2.0};
+  const std::vector<double> fixed = handover_half_widths(t, t, 3.0, 0.9);
+  EXPECT_NEAR(fixed[0], 1.0 / 3.0, 1e-15);
+  const std::vector<double> lo = {0.9, 1.8}, hi = {1.2, 2.0};
+  const std::vector<double> h = handover_half_widths(lo, hi, 3.0, 0.9);
+  EXPECT_NEAR(h[0], std::min({0.45, 0.9 / 3.0, (1.8 - 1.2) / 3.0}), 1e-15);
+  EXPECT_NEAR(h[1], std::min({0.45, (1.8 - 1.2) / 3.0, (3.0 - 2.0) / 3.0}), 1e-15);
+  // Whatever the choice inside the ranges, windows never overlap.
+  for (double a : {0.9, 1.2})
+    for (double b : {1.8, 2.0}) EXPECT_LT(a + h[0], b - h[1]);
+}
+
+// The prefilter removes only candidates that check_grasp would reject: the enumeration optimum
+// with it equals the one without (same lattice placer, called through a wrapper that the model
+// does not recognise, so it prefilters nothing).
+TEST(Prefilter, EnumerationUnchanged) {
+  const Task task = io::parse_task(small_json());
+  auto filtered = std::make_shared<SequenceModel>(task, small_options(), place_at_cell_centres);
+  auto plain = std::make_shared<SequenceModel>(task, small_options(),
+                                               [](const OptimizeRequest& r) { return place_at_cell_centres(r); });
+  const SequenceResult a = enumerate_sequences(filtered);
+  const SequenceResult b = enumerate_sequences(plain);
+  ASSERT_TRUE(a.ok()) << a.message;
+  ASSERT_TRUE(b.ok()) << b.message;
+  EXPECT_DOUBLE_EQ(a.cost, b.cost);
+  ASSERT_EQ(a.grasps.size(), b.grasps.size());
+  for (std::size_t p = 0; p < a.grasps.size(); ++p) EXPECT_TRUE(a.grasps[p].same_as(b.grasps[p])) << "phase " << p;
+  EXPECT_LT(a.placements, b.placements);  // and it does prune
+  // Every cell the prefilter refuses for a finger fails check_grasp when that finger holds
+  // there, whatever the partner.
+  for (int f = 0; f < filtered->finger_count(); ++f)
+    for (int c = 0; c < filtered->cell_count(); ++c) {
+      const std::vector<int> fingers{f, (f + 1) % filtered->finger_count()};
+      const std::vector<int> cands = filtered->initial_candidates(fingers);
+      for (int other = 0; other < filtered->cell_count(); ++other) {
+        const int lo = std::min(fingers[0], fingers[1]);
+        const int code = lo == f ? c + filtered->cell_count() * other : other + filtered->cell_count() * c;
+        if (std::find(cands.begin(), cands.end(), code) != cands.end()) continue;
+        GraspNode n;
+        EXPECT_FALSE(plain->initial(fingers, n, code)) << "finger " << f << " cell " << c << " partner cell " << other;
+      }
+    }
+}
+
+// A movable switch's grid contains the fixed angle, so its optimum is at least as good; the
+// search still equals the enumeration, and the chosen angle lies in the range.
+TEST(MovableSwitch, OptimumNoWorseThanFixedAndSearchEqualsEnumeration) {
+  (void)seed_ompl(7);
+  Json j = small_json();
+  const Task fixed = io::parse_task(j);
+  j["phases"][1]["from_deg"] = {15, 25};
+  const Task movable = io::parse_task(j);
+  auto mf = std::make_shared<SequenceModel>(fixed, small_options(), place_at_cell_centres);
+  auto mm = std::make_shared<SequenceModel>(movable, small_options(), place_at_cell_centres);
+  ASSERT_EQ(mm->switch_choices(1), 3);  // 15, 20, 25 at the 5 deg grid
+  const SequenceResult ef = enumerate_sequences(mf), em = enumerate_sequences(mm);
+  ASSERT_TRUE(ef.ok() && em.ok()) << ef.message << " / " << em.message;
+  EXPECT_LE(em.cost, ef.cost + 1e-12);
+  SearchSettings s;
+  s.informed = true;
+  const SequenceResult found = plan_sequence(mm, s);
+  ASSERT_TRUE(found.ok()) << found.message;
+  EXPECT_NEAR(found.cost, em.cost, 1e-12);
+  const double chosen = mm->node_from(found.grasps[1]);
+  EXPECT_GE(chosen, 15 * kDeg - 1e-12);
+  EXPECT_LE(chosen, 25 * kDeg + 1e-12);
+  EXPECT_DOUBLE_EQ(chosen, mm->node_to(found.grasps[0]));
+}
+
+TEST(MovableSwitch, PlanPutsTheChosenAngleInTheEventAndVerifies) {
+  (void)seed_ompl(1);
+  Json j = baton_json();
+  j["phases"][1]["from_deg"] = {25, 35};
+  const Task task = io::parse_task(j);
+  const PlanTaskResult r = plan_task(task, j);
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_FALSE(r.plan.events.empty());
+  EXPECT_GE(r.plan.events[0].phi_deg, 25.0 - 1e-9);
+  EXPECT_LE(r.plan.events[0].phi_deg, 35.0 + 1e-9);
+  const VerifyReport rep = verify_plan(io::plan_from_json(io::plan_to_json(r.plan)));
+  EXPECT_TRUE(rep.ok()) << format_report(rep);
+}
+
+// The baton without its 80 deg switch: no grasp holds through 30-145 deg, so the task's switches
+// admit no sequence; one regrasp inserted inside that phase makes it plan.
+TEST(InsertedRegrasps, PlanWhereTheGivenSwitchesCannotAndVerify) {
+  (void)seed_ompl(1);
+  Json j = baton_json();
+  j["phases"] = Json::array({j["phases"][0], j["phases"][1], j["phases"][3]});  // 0, 30, 145 deg
+  j["planner"]["require_improvement"] = false;
+  Json none = j;
+  none["planner"]["max_extra_regrasps"] = 0;
+  const PlanTaskResult without = plan_task(io::parse_task(none), none);
+  ASSERT_FALSE(without.ok);
+  EXPECT_NE(without.error.find("infeasible"), std::string::npos) << without.error;
+  EXPECT_NE(without.error.find("max_extra_regrasps"), std::string::npos) << without.error;  // what would widen it
+  const PlanTaskResult with = plan_task(io::parse_task(j), j);
+  ASSERT_TRUE(with.ok) << with.error;
+  int inserted = 0;
+  for (const PlanEvent& e : with.plan.events) inserted += e.inserted ? 1 : 0;
+  EXPECT_GE(inserted, 1);
+  EXPECT_LE(inserted, 2);
+  ASSERT_TRUE(with.plan.summary.planner.has_value());
+  EXPECT_EQ(with.plan.summary.planner->value("inserted_regrasps", -1), inserted);
+  const VerifyReport rep = verify_plan(io::plan_from_json(io::plan_to_json(with.plan)));
+  EXPECT_TRUE(rep.ok()) << format_report(rep);
+}
+
+TEST(Budgets, PlacementBudgetIsReportedNotInfeasible) {
+  const Task task = io::parse_task(small_json());
+  SequenceOptions opt = small_options();
+  opt.max_placements = 5;
+  auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+  SearchSettings s;
+  s.informed = true;
+  const SequenceResult r = plan_sequence(model, s);
+  EXPECT_EQ(r.status, SequenceStatus::BudgetExhausted);
+  EXPECT_NE(r.message.find("budget"), std::string::npos) << r.message;
+  const SequenceResult e = enumerate_sequences(model);
+  EXPECT_EQ(e.status, SequenceStatus::BudgetExhausted);
+}
+
+TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
+  (void)seed_ompl(1);
+  Json j = baton_json();
+  j["planner"]["time_limit"] = 1e-9;
+  const PlanTaskResult r = plan_task(io::parse_task(j), j);
+  ASSERT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("time_limit"), std::string::npos) << r.error;
+  EXPECT_TRUE(r.plan.samples.empty());
+}
+
+// Grasp size 3: the search equals exhaustive enumeration on a small lattice with four fingers.
+TEST(GraspSizeThree, SearchEqualsEnumeration) {
+  (void)seed_ompl(7);
+  Json j = small_json();
+  Json f4 = j["hand"]["fingers"][1];
+  f4["name"] = "f4";
+  f4["base"] = {0.5, -0.5};
+  j["hand"]["fingers"].push_back(f4);
+  j["grasp_size"] = 3;
+  const Task task = io::parse_task(j);
+  SequenceOptions opt = small_options();
+  opt.face_windows = 2;
+  auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+  const SequenceResult all = enumerate_sequences(model);
+  SearchSettings s;
+  s.informed = true;
+  const SequenceResult found = plan_sequence(model, s);
+  EXPECT_EQ(found.ok(), all.ok()) << found.message << " / " << all.message;
+  if (all.ok() && found.ok()) EXPECT_NEAR(found.cost, all.cost, 1e-12);
+  if (!all.ok()) EXPECT_EQ(all.status, SequenceStatus::Infeasible);
+}
+
+}  // namespace
+}  // namespace regrasp::planner
