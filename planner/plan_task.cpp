@@ -67,7 +67,9 @@ void search_attempt(Attempt& at) {
   // repair budget is spent.
   while (out.sequence.ok()) {
     at.phases = grasp_phases(task, *out.model, out.sequence, at.inserted);
-    at.transits = plan_transits(task, at.phases, opt.feasibility.min_clearance);
+    // Planned in the model's copy of the task: the trajectories refer to its scene, which the
+    // result's model keeps alive.
+    at.transits = plan_transits(out.model->task(), at.phases, opt.feasibility.min_clearance);
     if (at.transits.ok) break;
     if (at.transits.time_capped) {
       at.status = SequenceStatus::TimeLimit;
@@ -239,6 +241,8 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
   out.plan = std::move(sched.plan);
   out.plan.summary.status = "solved";
   out.inserted = best.inserted;
+  out.phases = best.phases;
+  out.transits = best.transits;
   out.plan.summary.planner = planner_statistics(planned, out);
   // The planner never hands out a plan its own reader or verifier refuses.
   try {

@@ -18,6 +18,7 @@
 #include "core/model.hpp"
 #include "core/plan.hpp"
 #include "planner/sequence_planner.hpp"
+#include "planner/transit.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -49,6 +50,10 @@ struct PlanTaskResult {
   // Per phase of the planned sequence: whether its switch was inserted by the planner inside a
   // task phase (planner.max_extra_regrasps); the model's task then has those extra phases.
   std::vector<bool> inserted;
+  // The grasps and the free fingers' transits the plan was built from (when ok); the transits'
+  // trajectories refer to model's task, so they live as long as `model`.
+  std::vector<GraspPhase> phases;
+  TransitPlan transits;
 };
 
 // Plans `task` (planar). `task_json` is embedded in the plan verbatim. Needs seed_ompl().

@@ -99,25 +99,23 @@ class BatonPlanFixture : public ::testing::Test {
     const PlanTaskResult r =
         plan_task(*task_, io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json"));
     ASSERT_TRUE(r.ok) << r.error;
-    for (std::size_t k = 0; k < r.sequence.grasps.size(); ++k) {
-      GraspPhase g;
-      g.from = r.model->phase_from(static_cast<int>(k));
-      g.to = r.model->phase_to(static_cast<int>(k));
-      g.weights = task_->phases[k].weights;
-      g.contacts = r.sequence.grasps[k].contacts();
-      phases_.push_back(g);
-    }
-    // The transits re-planned from a fixed RNG state: the handover windows leave the middle
-    // piece a short interval, in which RRTConnect's success depends on its random stream.
-    (void)seed_ompl(1);
-    transits_ = plan_transits(*task_, phases_, 0.0);
+    model_ = r.model;  // keeps the scene the transits refer to
+    phases_ = r.phases;
+    transits_ = r.transits;
     ASSERT_TRUE(transits_.ok) << transits_.error;
+    ASSERT_EQ(phases_.size(), task_->phases.size());
   }
-  static void TearDownTestSuite() { delete task_; }
+  static void TearDownTestSuite() {
+    transits_ = TransitPlan();
+    model_.reset();
+    delete task_;
+  }
   static Task* task_;
   static std::vector<GraspPhase> phases_;
   static TransitPlan transits_;
+  static std::shared_ptr<SequenceModel> model_;
 };
+std::shared_ptr<SequenceModel> BatonPlanFixture::model_;
 Task* BatonPlanFixture::task_ = nullptr;
 std::vector<GraspPhase> BatonPlanFixture::phases_;
 TransitPlan BatonPlanFixture::transits_;
