@@ -42,10 +42,63 @@ struct Attempt {
   SequenceStatus status = SequenceStatus::InvalidTask;
 };
 
-void search_attempt(Attempt& at) {
+// The plan of a sequence whose transits succeeded, read back and verified. On a verifier
+// violation, `blame` is the switch to blame (the last one at or before the violation, >= 1), or
+// 0 when the violation lies before the first window.
+bool build_and_check(Attempt& at, const nlohmann::json& task_json, const SequenceOptions& opt, int& blame) {
+  PlanTaskResult& out = at.result;
+  blame = 0;
+  ScheduleInput in;
+  in.task = &at.task;
+  in.task_json = task_json;
+  in.phases = at.phases;
+  in.free_motions = at.transits.motions;
+  in.rest = at.transits.rest;
+  in.feasibility = opt.feasibility;
+  ScheduleResult sched = build_schedule(in);
+  if (!sched.ok) {
+    out.error = sched.error;
+    return false;
+  }
+  Plan plan = std::move(sched.plan);
+  // The planner never hands out a plan its own reader or verifier refuses.
+  try {
+    io::plan_from_json(io::plan_to_json(plan));
+  } catch (const std::exception& e) {
+    out.error = std::string("plan: internal error: the planned schedule does not read back: ") + e.what();
+    return false;
+  }
+  VerifyReport report;
+  try {
+    report = verify_plan(plan);
+  } catch (const std::exception& e) {
+    out.error = std::string("plan: the plan cannot be verified: task_json: ") + e.what();
+    return false;
+  }
+  if (!report.ok()) {
+    std::string first;
+    double t = 0.0;
+    for (const CheckResult& c : report.checks)
+      if (c.violations > 0 && first.empty()) {
+        first = c.name + (c.listed.empty() ? std::string() : ": " + c.listed.front().message);
+        t = c.listed.empty() ? c.worst_t : c.listed.front().t;
+      }
+    out.error = "plan: the planned schedule fails verification (" + first + ")";
+    for (std::size_t e = 0; e < plan.events.size(); ++e) {
+      const double start = plan.events[e].t_contact ? *plan.events[e].t_contact : plan.events[e].t;
+      if (start <= t + 1e-9) blame = static_cast<int>(e) + 1;
+    }
+    return false;
+  }
+  out.plan = std::move(plan);
+  return true;
+}
+
+void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& task_json) {
   PlanTaskResult& out = at.result;
   const Task& task = at.task;
-  const SequenceOptions opt = sequence_options(task);
+  SequenceOptions opt = sequence_options(task);
+  opt.max_placements = std::max(0, placement_budget);
   out.model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
   out.refine = std::make_shared<SequenceModel>(task, opt, PlaceContacts());
   SearchSettings settings;
@@ -62,42 +115,55 @@ void search_attempt(Attempt& at) {
     out.sequence.seconds = out.lattice.seconds;
   };
   search();
-  // Lazy transits: a regrasp whose transit fails is removed from the lattice and the search runs
-  // again, until a sequence's transits all succeed, the lattice has no sequence left, or the
-  // repair budget is spent.
+  // Lazy validation: a regrasp whose transit fails, or after which the finished plan fails the
+  // verifier (a check the lattice does not make, e.g. a link near a contact during a retreat), is
+  // removed from the lattice and the search runs again, until a sequence plans and verifies,
+  // the lattice has no sequence left, or the repair budget is spent.
   while (out.sequence.ok()) {
     at.phases = grasp_phases(task, *out.model, out.sequence, at.inserted);
     // Planned in the model's copy of the task: the trajectories refer to its scene, which the
     // result's model keeps alive.
     at.transits = plan_transits(out.model->task(), at.phases, opt.feasibility.min_clearance);
-    if (at.transits.ok) break;
-    if (at.transits.time_capped) {
-      at.status = SequenceStatus::TimeLimit;
-      out.error = "plan: " + at.transits.error;
-      return;
-    }
-    if (at.transits.blame_phase <= 0) {  // no regrasp to blame (a finger that is never used)
-      at.status = SequenceStatus::InvalidTask;
-      out.error = "plan: " + at.transits.error;
-      return;
+    std::string failure;
+    int blame = at.transits.blame_phase;
+    if (at.transits.ok) {
+      if (build_and_check(at, task_json, opt, blame)) break;
+      failure = out.error;
+      if (blame <= 0) {
+        at.status = SequenceStatus::InvalidTask;
+        return;
+      }
+    } else {
+      failure = at.transits.error;
+      if (at.transits.time_capped) {
+        at.status = SequenceStatus::TimeLimit;
+        out.error = "plan: " + failure;
+        return;
+      }
+      if (blame <= 0) {  // no regrasp to blame (a finger that is never used)
+        at.status = SequenceStatus::InvalidTask;
+        out.error = "plan: " + failure;
+        return;
+      }
     }
     if (out.transit_repairs >= kMaxTransitRepairs) {
       at.status = SequenceStatus::BudgetExhausted;
-      out.error = "plan: " + std::to_string(out.transit_repairs) + " regrasps removed for failed transits, " +
-                  "budget exhausted; last: " + at.transits.error;
+      out.error = "plan: " + std::to_string(out.transit_repairs) +
+                  " regrasps removed for failed transits or checks, budget exhausted; last: " + failure;
       return;
     }
-    const auto b = static_cast<std::size_t>(at.transits.blame_phase);
+    const auto b = static_cast<std::size_t>(blame);
     out.model->forbid(out.lattice.grasps[b - 1], out.lattice.grasps[b]);
     ++out.transit_repairs;
     search();
     if (!out.sequence.ok()) {
       out.sequence.message += " (after removing " + std::to_string(out.transit_repairs) +
-                              " regrasps whose transit failed; last: " + at.transits.error + ")";
+                              " regrasps whose transit or check failed; last: " + failure + ")";
     }
   }
   at.status = out.sequence.status;
   if (!out.sequence.ok()) out.error = "plan: " + out.sequence.message;
+  else out.error.clear();
 }
 
 // The task with `splits[j]` regrasps inserted inside phase j, at i / (m + 1) of the phase
@@ -174,11 +240,14 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
   auto best_ptr = std::make_unique<Attempt>();
   best_ptr->task = task;
   best_ptr->inserted.assign(task.phases.size(), false);
-  search_attempt(*best_ptr);
+  // One placement budget for the whole call, shared by the attempts in turn.
+  int budget = kPlacementBudget;
+  search_attempt(*best_ptr, budget, task_json);
+  budget -= best_ptr->result.model ? best_ptr->result.model->placements() : 0;
   const int failing = std::clamp(best_ptr->result.model ? best_ptr->result.model->deepest_phase() : 0, 0,
                                  static_cast<int>(task.phases.size()) - 1);
   int tried = 0, attempts = 0;
-  for (int extra = 1; !best_ptr->result.sequence.ok() && best_ptr->status == SequenceStatus::Infeasible &&
+  for (int extra = 1; best_ptr->status == SequenceStatus::Infeasible &&
                       extra <= task.planner.max_extra_regrasps;
        ++extra) {
     tried = extra;
@@ -193,7 +262,8 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
       }
       auto at = std::make_unique<Attempt>();
       at->task = with_inserted(task, splits, at->inserted);
-      search_attempt(*at);
+      search_attempt(*at, budget, task_json);
+      budget -= at->result.model ? at->result.model->placements() : 0;
       if (at->result.sequence.ok() || at->status == SequenceStatus::TimeLimit ||
           at->status == SequenceStatus::BudgetExhausted) {
         best_ptr = std::move(at);
@@ -204,8 +274,9 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
   Attempt& best = *best_ptr;
   PlanTaskResult out = std::move(best.result);
   const Task& planned = best.task;
-  if (!out.sequence.ok()) {
+  if (!out.sequence.ok() || best.status != SequenceStatus::Solved || out.plan.samples.empty()) {
     if (out.error.empty()) out.error = "plan: " + out.sequence.message;
+    out.plan = Plan();
     if (best.status == SequenceStatus::Infeasible) {
       out.error += "; with " + std::to_string(task.planner.cells_per_face) + " cells per face";
       if (tried > 0) out.error += " and up to " + std::to_string(tried) + " inserted regrasps";
@@ -225,50 +296,11 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
     }
     return out;
   }
-  const SequenceOptions opt = sequence_options(planned);
-  ScheduleInput in;
-  in.task = &planned;
-  in.task_json = task_json;
-  in.phases = best.phases;
-  in.free_motions = best.transits.motions;
-  in.rest = best.transits.rest;
-  in.feasibility = opt.feasibility;
-  ScheduleResult sched = build_schedule(in);
-  if (!sched.ok) {
-    out.error = sched.error;
-    return out;
-  }
-  out.plan = std::move(sched.plan);
   out.plan.summary.status = "solved";
   out.inserted = best.inserted;
   out.phases = best.phases;
   out.transits = best.transits;
   out.plan.summary.planner = planner_statistics(planned, out);
-  // The planner never hands out a plan its own reader or verifier refuses.
-  try {
-    io::plan_from_json(io::plan_to_json(out.plan));
-  } catch (const std::exception& e) {
-    out.error = std::string("plan: internal error: the planned schedule does not read back: ") + e.what();
-    out.plan = Plan();
-    return out;
-  }
-  VerifyReport report;
-  try {
-    report = verify_plan(out.plan);
-  } catch (const std::exception& e) {
-    out.error = std::string("plan: the plan cannot be verified: task_json: ") + e.what();
-    out.plan = Plan();
-    return out;
-  }
-  if (!report.ok()) {
-    std::string first;
-    for (const CheckResult& c : report.checks)
-      if (c.violations > 0 && first.empty())
-        first = c.name + (c.listed.empty() ? std::string() : ": " + c.listed.front().message);
-    out.error = "plan: internal error: the planned schedule fails verification (" + first + ")";
-    out.plan = Plan();
-    return out;
-  }
   out.ok = true;
   return out;
 }

@@ -33,6 +33,9 @@ inline constexpr int kMaxTransitRepairs = 200;
 // Work budget of the insertion of regrasps: ways to insert them tried before the planner gives up
 // with "budget ran out".
 inline constexpr int kMaxInsertionAttempts = 24;
+// Work budget of one plan_task call: lattice placements (each a full grasp check across a phase)
+// over all its attempts. The baton takes about 1,000.
+inline constexpr int kPlacementBudget = 40000;
 
 // The sequence options a task asks for (objective, cells per face, require_improvement).
 SequenceOptions sequence_options(const Task& task);

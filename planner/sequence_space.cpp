@@ -295,6 +295,18 @@ std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int 
   std::vector<int> out;
   const int phase = from.phase + 1;
   if (from.phase < 0 || phase >= phase_count()) return out;
+  // Cached by what the list depends on: the phase, its entry choice, the regrasping finger and
+  // the kept fingers' cells.
+  std::vector<int> key{phase, from.sw_out, regrasp};
+  for (int i = 0; i < from.count; ++i)
+    if (from.finger[i] != release) {
+      key.push_back(from.finger[i]);
+      key.push_back(from.cell[i]);
+    }
+  if (lattice_) {
+    auto it = candidates_cache_.find(key);
+    if (it != candidates_cache_.end()) return it->second;
+  }
   const int cells = cell_count();
   for (int choice = 0; choice < exit_choices(phase); ++choice)
     for (int c = 0; c < cells; ++c) {
@@ -308,6 +320,7 @@ std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int 
       }
       out.push_back(c + cells * choice);
     }
+  if (lattice_) candidates_cache_.emplace(std::move(key), out);
   return out;
 }
 
@@ -420,7 +433,6 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
   } else {
     reject(phase, r.message, r.message);
   }
-  if (ok) deepest_ = std::max(deepest_, phase);
   placement_cache_.emplace(key, std::make_pair(ok, node));
   out = node;
   return ok;
@@ -440,7 +452,9 @@ bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out, int
     choice = digits;
     if (choice >= exit_choices(0)) return false;
   }
-  return place(0, 0, choice, {}, {}, f, cells, out, {});
+  const bool ok = place(0, 0, choice, {}, {}, f, cells, out, {});
+  if (ok) deepest_ = std::max(deepest_, 0);
+  return ok;
 }
 
 bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate) {
@@ -479,6 +493,8 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
                std::to_string(info(out).mu_start) + " after)");
     return false;
   }
+  // The deepest phase a chain of regrasps from the start has reached so far.
+  deepest_ = std::max(deepest_, phase);
   return true;
 }
 

@@ -236,6 +236,7 @@ class SequenceModel {
   // 230 grasp not stiff enough under the joint servos, ..."; at most `causes` of them); empty
   // when none was.
   std::string rejection_summary(int phase, int causes = 4) const;
+  // The deepest phase reached by a successful initial() or successor() (every check passed).
   int deepest_phase() const { return deepest_; }
 
  private:
@@ -261,6 +262,7 @@ class SequenceModel {
   std::map<std::string, bool> switch_cache_;
   std::map<std::array<int, 5>, bool> cell_cache_;
   std::map<std::array<int, 7>, bool> pair_cache_;
+  std::map<std::vector<int>, std::vector<int>> candidates_cache_;
   std::set<std::string> forbidden_;
   std::map<std::string, bool> continuation_;
   std::vector<std::vector<GraspNode>> continuable_;

@@ -130,6 +130,9 @@ struct Environment {
   double handover_time = 0.0;
   mutable std::vector<double> starts;  // cache of the phases' start times
   mutable std::vector<HandoverWindow> windows;  // windows[p - 1]: the switch into phase p
+  // The other free fingers: transits planned before this one, and parked fingers (never used).
+  const std::vector<FreeMotion>* others = nullptr;
+  const std::vector<FingerState>* parked = nullptr;
 
   double clearance_at(const FingerVec& q, double t, bool near_contact) const {
     const Finger& f = scene->fingers[finger];
@@ -166,6 +169,18 @@ struct Environment {
       s.in_contact = true;
       states.push_back(s);
     }
+    if (others)
+      for (const FreeMotion& m : *others)
+        if (m.finger != finger && t >= m.t_start && t <= m.t_end) {
+          FingerState o;
+          o.finger = m.finger;
+          o.q = m.state(t).q;
+          o.in_contact = false;
+          states.push_back(o);
+        }
+    if (parked)
+      for (const FingerState& o : *parked)
+        if (o.finger != finger) states.push_back(o);
     FingerState me;
     me.finger = finger;
     me.q = q;
@@ -293,6 +308,8 @@ TransitResult plan_transit(const TransitRequest& req) {
   env.finger = req.finger;
   env.min_clearance = req.min_clearance;
   env.handover_time = req.handover_time;
+  env.others = req.others;
+  env.parked = req.parked;
 
   {
     // The middle piece: RRTConnect in (q, t), from the retreat's end (or the home configuration
@@ -460,12 +477,40 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       }
     return false;
   };
+  // Fingers that are never used wait out of the way first, at configurations clear of the
+  // object, the holding fingers and each other throughout the motion; then the transits, each
+  // clear of the transits planned before it and of the parked fingers.
+  std::vector<FingerState> parked;
+  std::vector<bool> used(static_cast<std::size_t>(nf), false);
+  for (std::size_t p = 0; p < phases.size(); ++p)
+    for (const Contact& c : phases[p].contacts) used[static_cast<std::size_t>(c.finger)] = true;
   for (int fi = 0; fi < nf; ++fi) {
+    if (used[static_cast<std::size_t>(fi)]) continue;
+    Environment env;
+    env.scene = &scene;
+    env.profile = &profile;
+    env.phases = &phases;
+    env.finger = fi;
+    env.min_clearance = min_clearance;
+    env.handover_time = task.planner.handover_time;
+    env.parked = &parked;
+    if (!home_configuration(env, 0.0, D, out.rest[static_cast<std::size_t>(fi)])) {
+      out.error = "transit: finger \"" + scene.fingers[static_cast<std::size_t>(fi)].name +
+                  "\" is never used and has no rest configuration clear of the object and the other fingers";
+      out.blame_phase = -1;
+      return out;
+    }
+    FingerState st;
+    st.finger = fi;
+    st.q = out.rest[static_cast<std::size_t>(fi)];
+    st.in_contact = false;
+    parked.push_back(st);
+  }
+  for (int fi = 0; fi < nf; ++fi) {
+    if (!used[static_cast<std::size_t>(fi)]) continue;
     std::size_t p = 0;
-    bool used = false;
     while (p < phases.size()) {
       if (holds(p, fi, nullptr)) {
-        used = true;
         ++p;
         continue;
       }
@@ -485,24 +530,8 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       req.to_contact = q < phases.size();
       if (req.to_contact) holds(q, fi, &req.regrasp_point);
       req.t_end = req.to_contact ? windows[q - 1].t_contact : D;
-      if (!req.from_contact && !req.to_contact) {
-        // Never used: it waits out of the way, at a configuration clear of the object and of the
-        // holding fingers throughout the motion.
-        Environment env;
-        env.scene = &scene;
-        env.profile = &profile;
-        env.phases = &phases;
-        env.finger = fi;
-        env.min_clearance = min_clearance;
-        env.handover_time = task.planner.handover_time;
-        if (!home_configuration(env, 0.0, D, out.rest[static_cast<std::size_t>(fi)])) {
-          out.error = "transit: finger \"" + scene.fingers[static_cast<std::size_t>(fi)].name +
-                      "\" is never used and has no rest configuration clear of the object and the holding fingers";
-          out.blame_phase = -1;
-          return out;
-        }
-        break;
-      }
+      req.others = &out.motions;
+      req.parked = &parked;
       const TransitResult r = plan_transit(req);
       if (!r.ok && r.time_capped) {
         out.error = "transit: " + r.error;
@@ -521,7 +550,6 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       out.motions.push_back(r.motion);
       p = q;
     }
-    (void)used;
   }
   out.ok = true;
   return out;

@@ -26,6 +26,7 @@
 // The whole trajectory is re-checked at kTransitCheckStep; any failure is reported.
 #pragma once
 
+#include "core/collision.hpp"
 #include "core/model.hpp"
 #include "planner/schedule.hpp"
 
@@ -53,9 +54,12 @@ struct TransitRequest {
   double t_end = 0.0;
   double handover_time = 0.0;        // the task's planner.handover_time (who holds at t)
   double min_clearance = 0.0;
+  // Other free fingers to clear: transits already planned (while they last) and parked fingers.
+  const std::vector<FreeMotion>* others = nullptr;
+  const std::vector<FingerState>* parked = nullptr;
   // s per RRTConnect query: a safeguard only; a query it stops fails with time_capped.
-  double time_limit = 30.0;
-  unsigned max_iterations = 20000;   // RRTConnect iterations (repeatable termination)
+  double time_limit = 60.0;
+  unsigned max_iterations = 5000;    // RRTConnect iterations (repeatable termination)
 };
 
 struct TransitResult {
