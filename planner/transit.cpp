@@ -369,6 +369,18 @@ TransitResult plan_transit(const TransitRequest& req) {
     auto rrt = std::make_shared<og::RRTConnect>(si);
     rrt->setProblemDefinition(pdef);
     rrt->setup();
+    // A blocked end fails at once: RRTConnect would otherwise wait for a valid goal, sleeping
+    // between termination checks until the iterations run out.
+    const bool start_valid = si->satisfiesBounds(start.get()) && si->isValid(start.get());
+    const bool goal_valid = si->satisfiesBounds(goal.get()) && si->isValid(goal.get());
+    if (!start_valid || !goal_valid) {
+      res.start_blocked = !start_valid;
+      res.goal_blocked = !goal_valid;
+      res.error = "finger \"" + f.name + "\": no collision-free transit found" +
+                  (start_valid ? std::string() : std::string(" (its start configuration is in collision or out of bounds)")) +
+                  (goal_valid ? std::string() : std::string(" (its goal configuration is in collision or out of bounds)"));
+      return res;
+    }
     ob::IterationTerminationCondition iter(req.max_iterations);
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration<double>(req.time_limit * kWallClockScale);
