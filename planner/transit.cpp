@@ -400,14 +400,8 @@ TransitResult plan_transit(const TransitRequest& req) {
                   " iterations";
       return res;
     }
-    if (st != ob::PlannerStatus::EXACT_SOLUTION) {
-      const bool start_ok = si->satisfiesBounds(start.get()) && si->isValid(start.get());
-      const bool goal_ok = si->satisfiesBounds(goal.get()) && si->isValid(goal.get());
-      res.start_blocked = !start_ok;
-      res.goal_blocked = !goal_ok;
-      res.error = "finger \"" + f.name + "\": no collision-free transit found" +
-                  (start_ok ? std::string() : std::string(" (its start configuration is in collision or out of bounds)")) +
-                  (goal_ok ? std::string() : std::string(" (its goal configuration is in collision or out of bounds)"));
+    if (st != ob::PlannerStatus::EXACT_SOLUTION) {  // both ends valid (checked above)
+      res.error = "finger \"" + f.name + "\": no collision-free transit found";
       return res;
     }
     auto path = pdef->getSolutionPath()->as<og::PathGeometric>();

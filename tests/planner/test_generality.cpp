@@ -233,7 +233,7 @@ TEST(GraspSizeThree, SearchEqualsEnumeration) {
   Json j = small_json();
   Json f4 = j["hand"]["fingers"][1];
   f4["name"] = "f4";
-  f4["base"] = {0.5, -0.5};
+  f4["base"] = {0.0, 3.0};  // above the baton
   j["hand"]["fingers"].push_back(f4);
   j["grasp_size"] = 3;
   const Task task = io::parse_task(j);
@@ -244,9 +244,10 @@ TEST(GraspSizeThree, SearchEqualsEnumeration) {
   SearchSettings s;
   s.informed = true;
   const SequenceResult found = plan_sequence(model, s);
-  EXPECT_EQ(found.ok(), all.ok()) << found.message << " / " << all.message;
-  if (all.ok() && found.ok()) EXPECT_NEAR(found.cost, all.cost, 1e-12);
-  if (!all.ok()) EXPECT_EQ(all.status, SequenceStatus::Infeasible);
+  ASSERT_TRUE(all.ok()) << all.message;
+  ASSERT_TRUE(found.ok()) << found.message;
+  EXPECT_NEAR(found.cost, all.cost, 1e-12);
+  for (const GraspNode& g : found.grasps) EXPECT_EQ(g.count, 3);
 }
 
 }  // namespace
