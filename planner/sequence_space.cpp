@@ -114,6 +114,14 @@ SequenceModel::SequenceModel(const Task& task, SequenceOptions options, PlaceCon
     lo_t.push_back(profile.time_at(a.front()));
     hi_t.push_back(profile.time_at(a.back()));
   }
+  // Candidate codes are ints: a lattice too large for them (cells^grasp_size times the switch
+  // choices) is beyond any work budget anyway.
+  double codes = static_cast<double>(exit_choices(0));
+  for (int i = 0; i < grasp_size(); ++i) codes *= cell_count();
+  if (codes * std::max(1, max_choices()) > 2e9) {
+    options_.max_placements = 0;
+    budget_exhausted_ = true;
+  }
   const std::vector<double> h = handover_half_widths(lo_t, hi_t, profile.duration(), task_.planner.handover_time);
   half_.assign(static_cast<std::size_t>(P) + 1, 0.0);
   for (int s = 1; s < P; ++s) half_[static_cast<std::size_t>(s)] = h[static_cast<std::size_t>(s - 1)];

@@ -37,6 +37,7 @@
 #include "planner/contact_optimizer.hpp"
 #include "planner/grasp_check.hpp"
 
+#include <algorithm>
 #include <array>
 #include <functional>
 #include <map>
@@ -241,6 +242,11 @@ class SequenceModel {
 
  private:
   int exit_choices(int phase) const { return phase + 1 < phase_count() ? switch_choices(phase + 1) : 1; }
+  int max_choices() const {
+    int m = 1;
+    for (const auto& a : switch_angles_) m = std::max(m, static_cast<int>(a.size()));
+    return m;
+  }
   std::string node_key(const GraspNode& n) const;
   bool place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
              const std::vector<int>& fixed_cells, const std::vector<int>& free,
