@@ -227,6 +227,27 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
   EXPECT_TRUE(r.plan.samples.empty());
 }
 
+// Four fingers holding two at a time: a finger the sequence never uses, or two free fingers in
+// transit at once, must clear the rest. Before the transits cleared each other and an unused
+// finger parked out of the way, this task gave a plan that the verifier refused (finger f3 link
+// 2 vs finger f4 link 2 at -0.046 m).
+TEST(FreeFingers, FourFingerBatonPlansAndVerifies) {
+  (void)seed_ompl(1);
+  Json j = baton_json();
+  j.erase("description");
+  j["planner"] = Json{{"seed", 1}};
+  Json f4 = j["hand"]["fingers"][0];
+  f4["name"] = "f4";
+  f4["base"] = {0.5, -0.3};
+  j["hand"]["fingers"].push_back(f4);
+  const PlanTaskResult r = plan_task(io::parse_task(j), j);
+  ASSERT_TRUE(r.ok) << r.error;
+  const VerifyReport rep = verify_plan(io::plan_from_json(io::plan_to_json(r.plan)));
+  EXPECT_TRUE(rep.ok()) << format_report(rep);
+  for (const CheckResult& c : rep.checks)
+    if (c.name == "collision") EXPECT_GT(c.evaluated, 0);
+}
+
 // Grasp size 3: the search equals exhaustive enumeration on a small lattice with four fingers.
 TEST(GraspSizeThree, SearchEqualsEnumeration) {
   (void)seed_ompl(7);
