@@ -1,5 +1,5 @@
 // Immutable descriptions of the hand, the object and a grasp (the "Model" half of the
-// Model/Workspace split). Conventions: ../shared/spec/MODEL.md.
+// Model/Workspace split). Conventions: core/MODEL.md.
 //
 // Planar scenes (dimension 2): x_O = [x, y, phi] in R^3, fingers have 2 revolute joints.
 // Spatial scenes (dimension 3): x_O = [p; phi] in R^6 with phi a rotation vector in U,

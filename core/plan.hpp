@@ -1,5 +1,5 @@
 // The time-indexed plan: what `regrasp plan` produces and `regrasp replay` / `regrasp export`
-// consume. It mirrors the plan file of ../shared/spec/FORMATS.md ("Plan file", format
+// consume. It mirrors the plan file of core/io/FORMATS.md ("Plan file", format
 // "regrasp-plan/1") field for field; core/io/plan_io.hpp reads and writes it.
 //
 // File layout (required fields unless marked optional; SI units, radians, `_deg` in degrees):

@@ -12,7 +12,7 @@ namespace {
 
 void setup_measure(CLI::App& sub) {
   auto file = std::make_shared<std::string>();
-  sub.add_option("GRASP", *file, "grasp file (FORMATS.md)")->required();
+  sub.add_option("GRASP", *file, "grasp file (core/io/FORMATS.md)")->required();
   sub.callback([file]() {
     const io::GraspFile g = load_or_fail([&] { return io::read_grasp_file(*file); });
     MeasureWorkspace ws;

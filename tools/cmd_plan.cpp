@@ -57,7 +57,7 @@ void setup_plan(CLI::App& sub) {
     std::string objective;
   };
   auto o = std::make_shared<Options>();
-  sub.add_option("TASK", o->task_file, "task file (FORMATS.md)")->required();
+  sub.add_option("TASK", o->task_file, "task file (core/io/FORMATS.md)")->required();
   sub.add_option("-o,--output", o->out, "plan file to write");
   sub.add_flag("--compare-paper", o->compare_paper,
                "also evaluate the paper's fixed sequence (fingers 1-2, 2-3, 3-1, 1-2) and print both objectives");
