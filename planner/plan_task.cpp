@@ -236,7 +236,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
   // same with 1, 2, ... max_extra_regrasps regrasps inserted inside phases, in the order of
   // splits_of() (nearest to the phase where the sequences died out first); the first way that
   // plans is taken.
-  // Attempts stay where they are built: the transits' trajectories refer to their task's scene.
+  // Attempts stay where they are built: the schedule is built from their own task.
   auto best_ptr = std::make_unique<Attempt>();
   best_ptr->task = task;
   best_ptr->inserted.assign(task.phases.size(), false);
