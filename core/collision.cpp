@@ -154,13 +154,21 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
     if (c < out.clearance) out = ClearanceResult{c, sa, la, sb, lb};
   };
   // The part of link l of state i checked against the object (tip exclusion on the distal link).
+  // A tip touches when its finger is in contact, or when a free finger's tip (arriving at a
+  // contact or leaving one) is within the exclusion length of the object's surface:
+  // touching[i] is filled by each branch below with its shape's signed distance.
+  const auto exclusion = [&](std::size_t i) {
+    const LinkCapsule& L = links[i].back();
+    return options.tip_exclusion >= 0.0 ? options.tip_exclusion : kDefaultTipExclusionFraction * (L.b - L.a).norm();
+  };
+  std::vector<bool> touching(fingers.size(), false);
   auto object_part = [&](int i, int l, Vec3& a, Vec3& b) {
     const LinkCapsule& L = links[i][l];
     a = L.a;
     b = L.b;
-    if (!fingers[i].in_contact || l + 1 != static_cast<int>(links[i].size())) return true;
+    if (!touching[static_cast<std::size_t>(i)] || l + 1 != static_cast<int>(links[i].size())) return true;
     const double len = (L.b - L.a).norm();
-    const double ex = options.tip_exclusion >= 0.0 ? options.tip_exclusion : kDefaultTipExclusionFraction * len;
+    const double ex = exclusion(static_cast<std::size_t>(i));
     if (ex >= len) return false;
     b = L.b - ex * (L.b - L.a) / len;
     return true;
@@ -171,6 +179,9 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
     const Eigen::Rotation2Dd R_UO(pose.phi);
     const Vec2 p_UO = pose.position.head<2>();
     auto to_O = [&](const Vec3& p_U) -> Vec2 { return R_UO.inverse() * (p_U.head<2>() - p_UO); };
+    for (std::size_t i = 0; i < links.size(); ++i)
+      touching[i] = fingers[i].in_contact ||
+                    (!links[i].empty() && shape.signed_distance(to_O(links[i].back().b)) <= exclusion(i));
     for (std::size_t i = 0; i < links.size() && options.with_object; ++i)
       for (std::size_t l = 0; l < links[i].size(); ++l) {
         Vec3 a, b;
@@ -199,6 +210,10 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
   X_UO.linear() = pose.R;
   X_UO.translation() = pose.position;
   const fcl::CollisionObjectd object(fcl_object_geometry(shape), X_UO);
+  for (std::size_t i = 0; i < links.size(); ++i)
+    touching[i] = fingers[i].in_contact ||
+                  (!links[i].empty() &&
+                   shape.signed_distance(Vec3(pose.R.transpose() * (links[i].back().b - pose.position))) <= exclusion(i));
   auto capsule = [](const Vec3& a, const Vec3& b, double radius) {
     const double r = std::max(radius, kMinFclRadius);
     check_fcl_capsule(a, b, r);

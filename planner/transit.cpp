@@ -48,6 +48,36 @@ void hermite(int which, double u, double& h, double& hd, double& hdd) {
   }
 }
 
+// One segment of the middle piece at time t: the rest-to-rest quintic from (qa, ta) to (qb, tb)
+// along the straight joint-space line, plus, on the first segment (v0, a0 given), the quintic
+// Hermite terms that start it with the retreat's velocity and acceleration and, on the last
+// (v1, a1 given), those that end it with the approach's. The motion validator checks exactly this
+// curve, so the planned path and the executed one are the same (a check of the straight (q, t)
+// line would not be: the quintic reaches a point of the line at another time than the line does,
+// and the object has moved on by then).
+void segment_state(const FingerVec& qa, double ta, const FingerVec& qb, double tb, const FingerVec* v0,
+                   const FingerVec* a0, const FingerVec* v1, const FingerVec* a1, double t, JointState& js) {
+  const double L = tb - ta;
+  const double u = std::clamp((t - ta) / L, 0.0, 1.0);
+  const FingerVec dq = qb - qa;
+  js.q = qa + dq * quintic(u);
+  js.qd = dq * quintic_d(u) / L;
+  js.qdd = dq * quintic_dd(u) / (L * L);
+  double h, hd, hdd;
+  if (v0) {
+    hermite(2, u, h, hd, hdd);
+    js.q += *v0 * L * h; js.qd += *v0 * hd; js.qdd += *v0 * hdd / L;
+    hermite(3, u, h, hd, hdd);
+    js.q += *a0 * L * L * h; js.qd += *a0 * L * hd; js.qdd += *a0 * hdd;
+  }
+  if (v1) {
+    hermite(5, u, h, hd, hdd);
+    js.q += *v1 * L * h; js.qd += *v1 * hd; js.qdd += *v1 * hdd / L;
+    hermite(6, u, h, hd, hdd);
+    js.q += *a1 * L * L * h; js.qd += *a1 * L * hd; js.qdd += *a1 * hdd;
+  }
+}
+
 // The trajectory of one transit.
 // It outlives plan_transit (FreeMotion::state keeps it), so it owns a copy of the profile; the
 // scene must outlive the motion (FreeMotion's contract).
@@ -97,25 +127,8 @@ struct Trajectory {
     }
     std::size_t i = 0;
     while (i + 2 < wt.size() && t >= wt[i + 1]) ++i;
-    const double L = wt[i + 1] - wt[i];
-    const double u = std::clamp((t - wt[i]) / L, 0.0, 1.0);
-    const FingerVec dq = wq[i + 1] - wq[i];
-    js.q = wq[i] + dq * quintic(u);
-    js.qd = dq * quintic_d(u) / L;
-    js.qdd = dq * quintic_dd(u) / (L * L);
-    double h, hd, hdd;
-    if (i == 0) {
-      hermite(2, u, h, hd, hdd);
-      js.q += v0 * L * h; js.qd += v0 * hd; js.qdd += v0 * hdd / L;
-      hermite(3, u, h, hd, hdd);
-      js.q += a0 * L * L * h; js.qd += a0 * L * hd; js.qdd += a0 * hdd;
-    }
-    if (i + 2 == wt.size()) {
-      hermite(5, u, h, hd, hdd);
-      js.q += v1 * L * h; js.qd += v1 * hd; js.qdd += v1 * hdd / L;
-      hermite(6, u, h, hd, hdd);
-      js.q += a1 * L * L * h; js.qd += a1 * L * hd; js.qdd += a1 * hdd;
-    }
+    segment_state(wq[i], wt[i], wq[i + 1], wt[i + 1], i == 0 ? &v0 : nullptr, i == 0 ? &a0 : nullptr,
+                  i + 2 == wt.size() ? &v1 : nullptr, i + 2 == wt.size() ? &a1 : nullptr, t, js);
     return true;
   }
 };
@@ -134,7 +147,7 @@ struct Environment {
   const std::vector<FreeMotion>* others = nullptr;
   const std::vector<FingerState>* parked = nullptr;
 
-  double clearance_at(const FingerVec& q, double t, bool near_contact) const {
+  double clearance_at(const FingerVec& q, double t) const {
     const Finger& f = scene->fingers[finger];
     for (int j = 0; j < f.dofs(); ++j)
       if (!f.joint_limits.empty() && (q[j] < f.joint_limits[j].lo || q[j] > f.joint_limits[j].hi))
@@ -184,7 +197,9 @@ struct Environment {
     FingerState me;
     me.finger = finger;
     me.q = q;
-    me.in_contact = near_contact;
+    // Free: near the object its tip is excluded by the collision rule (core/collision.hpp), as in
+    // the verifier.
+    me.in_contact = false;
     states.push_back(me);
     // Only pairs that involve the free finger matter here: the grasp's own clearance was
     // checked by the grasp check. Compute the free finger against the object and each other.
@@ -207,22 +222,34 @@ struct Environment {
 
 class TimedMotionValidator : public ob::MotionValidator {
  public:
-  TimedMotionValidator(const ob::SpaceInformationPtr& si, const Environment* env, int dofs)
-      : ob::MotionValidator(si), env_(env), dofs_(dofs) {}
+  // The middle piece's ends: a motion that starts at the start state (time t_first) is a first
+  // segment, one that ends at the goal state (t_last) a last one (segment_state's Hermite terms).
+  struct Ends {
+    double t_first = 0.0, t_last = 0.0;
+    FingerVec v0 = FingerVec::Zero(), a0 = FingerVec::Zero(), v1 = FingerVec::Zero(), a1 = FingerVec::Zero();
+  };
+  TimedMotionValidator(const ob::SpaceInformationPtr& si, const Environment* env, int dofs, const Ends& ends)
+      : ob::MotionValidator(si), env_(env), dofs_(dofs), ends_(ends) {}
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const auto* a = s1->as<ob::RealVectorStateSpace::StateType>();
     const auto* b = s2->as<ob::RealVectorStateSpace::StateType>();
-    const double dt = b->values[dofs_] - a->values[dofs_];
+    const double ta = a->values[dofs_], tb = b->values[dofs_];
+    const double dt = tb - ta;
     if (!(dt > 0.0)) return false;
-    for (int j = 0; j < dofs_; ++j)
+    FingerVec qa = FingerVec::Zero(), qb = FingerVec::Zero();
+    for (int j = 0; j < dofs_; ++j) {
       if (std::abs(b->values[j] - a->values[j]) > kTransitJointSpeed * dt) return false;
+      qa[j] = a->values[j];
+      qb[j] = b->values[j];
+    }
+    const bool first = ta == ends_.t_first, last = tb == ends_.t_last;
     const int n = std::max(1, static_cast<int>(std::ceil(dt / kTransitCheckStep)));
+    JointState js;
     for (int i = 1; i <= n; ++i) {
-      const double u = static_cast<double>(i) / n;
-      FingerVec q = FingerVec::Zero();
-      for (int j = 0; j < dofs_; ++j) q[j] = a->values[j] + u * (b->values[j] - a->values[j]);
-      const double t = a->values[dofs_] + u * dt;
-      if (env_->clearance_at(q, t, false) <= env_->min_clearance) {
+      const double t = ta + dt * static_cast<double>(i) / n;
+      segment_state(qa, ta, qb, tb, first ? &ends_.v0 : nullptr, first ? &ends_.a0 : nullptr, last ? &ends_.v1 : nullptr,
+                    last ? &ends_.a1 : nullptr, t, js);
+      if (env_->clearance_at(js.q, t) <= env_->min_clearance) {
         ++invalid_;
         return false;
       }
@@ -242,6 +269,7 @@ class TimedMotionValidator : public ob::MotionValidator {
  private:
   const Environment* env_;
   int dofs_;
+  Ends ends_;
 };
 
 // A configuration clear of the object and the contacting fingers over [t0, t1]: the tip at
@@ -259,7 +287,7 @@ bool home_configuration(const Environment& env, double t0, double t1, FingerVec&
     bool clear = true;
     const int n = std::max(2, static_cast<int>(std::ceil((t1 - t0) / 0.01)));
     for (int i = 0; i <= n && clear; ++i)
-      clear = env.clearance_at(qq, t0 + (t1 - t0) * i / n, false) > env.min_clearance;
+      clear = env.clearance_at(qq, t0 + (t1 - t0) * i / n) > env.min_clearance;
     if (clear) {
       q = qq;
       return true;
@@ -338,6 +366,29 @@ TransitResult plan_transit(const TransitRequest& req) {
     } else {
       s1.q = home;
     }
+    // The retreat and the approach are fixed by the contacts: when either collides (with the
+    // object away from the tip, or with another finger) no middle piece can help, and the end is
+    // reported blocked before any search.
+    const auto piece_clear = [&](double t0, double t1) {
+      const int n = std::max(1, static_cast<int>(std::ceil((t1 - t0) / kTransitCheckStep)));
+      for (int i = 0; i <= n; ++i) {
+        const double t = t0 + (t1 - t0) * static_cast<double>(i) / n;
+        JointState js;
+        bool near = false;
+        if (!traj->eval(t, js, near) || env.clearance_at(js.q, t) <= env.min_clearance) return false;
+      }
+      return true;
+    };
+    const bool retreat_clear = !req.from_contact || piece_clear(req.t_start, traj->retreat_end);
+    const bool approach_clear = !req.to_contact || piece_clear(traj->approach_start, req.t_end);
+    if (!retreat_clear || !approach_clear) {
+      res.start_blocked = !retreat_clear;
+      res.goal_blocked = !approach_clear;
+      res.error = "finger \"" + f.name + "\": no collision-free transit found" +
+                  (retreat_clear ? std::string() : std::string(" (its retreat from the released contact collides)")) +
+                  (approach_clear ? std::string() : std::string(" (its approach to the new contact collides)"));
+      return res;
+    }
     auto space = std::make_shared<ob::RealVectorStateSpace>(dofs + 1);
     ob::RealVectorBounds bounds(dofs + 1);
     for (int j = 0; j < dofs; ++j) {
@@ -353,9 +404,20 @@ TransitResult plan_transit(const TransitRequest& req) {
       const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
       FingerVec q = FingerVec::Zero();
       for (int j = 0; j < dofs; ++j) q[j] = v->values[j];
-      return env.clearance_at(q, v->values[dofs], false) > env.min_clearance;
+      return env.clearance_at(q, v->values[dofs]) > env.min_clearance;
     });
-    si->setMotionValidator(std::make_shared<TimedMotionValidator>(si, &env, dofs));
+    TimedMotionValidator::Ends ends;
+    ends.t_first = traj->retreat_end;
+    ends.t_last = traj->approach_start;
+    if (req.from_contact) {
+      ends.v0 = s0.qd;
+      ends.a0 = s0.qdd;
+    }
+    if (req.to_contact) {
+      ends.v1 = s1.qd;
+      ends.a1 = s1.qdd;
+    }
+    si->setMotionValidator(std::make_shared<TimedMotionValidator>(si, &env, dofs, ends));
     si->setup();
     ob::ScopedState<ob::RealVectorStateSpace> start(space), goal(space);
     for (int j = 0; j < dofs; ++j) {
@@ -435,7 +497,7 @@ TransitResult plan_transit(const TransitRequest& req) {
       return res;
     }
     // The retreat and approach ends touch the object by design (tip exclusion applies there).
-    const double c = env.clearance_at(js.q, t, near);
+    const double c = env.clearance_at(js.q, t);
     res.min_clearance = std::min(res.min_clearance, c);
     if (c <= req.min_clearance) {
       res.error = "finger \"" + f.name + "\": transit collides at t = " + std::to_string(t) + " s";
@@ -512,51 +574,73 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
     st.in_contact = false;
     parked.push_back(st);
   }
-  for (int fi = 0; fi < nf; ++fi) {
-    if (!used[static_cast<std::size_t>(fi)]) continue;
-    std::size_t p = 0;
-    while (p < phases.size()) {
-      if (holds(p, fi, nullptr)) {
-        ++p;
-        continue;
+  // The transits in a finger order: each clears those planned before it. When one fails where
+  // an earlier-planned transit overlaps it in time, its finger goes first and all are planned
+  // again (once per finger; deterministic).
+  std::vector<int> order;
+  for (int fi = 0; fi < nf; ++fi)
+    if (used[static_cast<std::size_t>(fi)]) order.push_back(fi);
+  std::vector<bool> promoted(static_cast<std::size_t>(nf), false);
+  for (;;) {
+    out.motions.clear();
+    int failed = -1;
+    bool overlapped = false;
+    for (const int fi : order) {
+      std::size_t p = 0;
+      while (p < phases.size()) {
+        if (holds(p, fi, nullptr)) {
+          ++p;
+          continue;
+        }
+        // A free interval [p, q): released at the start of p (if p > 0), regrasped at q (if any).
+        std::size_t q = p;
+        while (q < phases.size() && !holds(q, fi, nullptr)) ++q;
+        TransitRequest req;
+        req.scene = &scene;
+        req.profile = &profile;
+        req.phases = &phases;
+        req.finger = fi;
+        req.min_clearance = min_clearance;
+        req.from_contact = p > 0;
+        if (req.from_contact) holds(p - 1, fi, &req.release_point);
+        req.handover_time = task.planner.handover_time;
+        req.t_start = p > 0 ? windows[p - 1].t_release : 0.0;
+        req.to_contact = q < phases.size();
+        if (req.to_contact) holds(q, fi, &req.regrasp_point);
+        req.t_end = req.to_contact ? windows[q - 1].t_contact : D;
+        req.others = &out.motions;
+        req.parked = &parked;
+        const TransitResult r = plan_transit(req);
+        if (!r.ok && r.time_capped) {
+          out.error = "transit: " + r.error;
+          out.time_capped = true;
+          return out;
+        }
+        if (!r.ok) {
+          out.error = "transit: " + r.error;
+          // Blame the release unless only the regrasp end is blocked: the grasp entered at the
+          // release can be entered from other grasps (another release point), whereas forbidding
+          // the regrasp removes it whatever the finger did before.
+          const bool blame_release = p > 0 && (r.start_blocked || !r.goal_blocked || q >= phases.size());
+          out.blame_phase = blame_release || q >= phases.size() ? static_cast<int>(p) : static_cast<int>(q);
+          failed = fi;
+          for (const FreeMotion& m : out.motions)
+            overlapped = overlapped || (m.t_start < req.t_end && m.t_end > req.t_start);
+          break;
+        }
+        out.motions.push_back(r.motion);
+        p = q;
       }
-      // A free interval [p, q): released at the start of p (if p > 0), regrasped at q (if any).
-      std::size_t q = p;
-      while (q < phases.size() && !holds(q, fi, nullptr)) ++q;
-      TransitRequest req;
-      req.scene = &scene;
-      req.profile = &profile;
-      req.phases = &phases;
-      req.finger = fi;
-      req.min_clearance = min_clearance;
-      req.from_contact = p > 0;
-      if (req.from_contact) holds(p - 1, fi, &req.release_point);
-      req.handover_time = task.planner.handover_time;
-      req.t_start = p > 0 ? windows[p - 1].t_release : 0.0;
-      req.to_contact = q < phases.size();
-      if (req.to_contact) holds(q, fi, &req.regrasp_point);
-      req.t_end = req.to_contact ? windows[q - 1].t_contact : D;
-      req.others = &out.motions;
-      req.parked = &parked;
-      const TransitResult r = plan_transit(req);
-      if (!r.ok && r.time_capped) {
-        out.error = "transit: " + r.error;
-        out.time_capped = true;
-        return out;
-      }
-      if (!r.ok) {
-        out.error = "transit: " + r.error;
-        // Blame the release unless only the regrasp end is blocked: the grasp entered at the
-        // release can be entered from other grasps (another release point), whereas forbidding
-        // the regrasp removes it whatever the finger did before.
-        const bool blame_release = p > 0 && (r.start_blocked || !r.goal_blocked || q >= phases.size());
-        out.blame_phase = blame_release || q >= phases.size() ? static_cast<int>(p) : static_cast<int>(q);
-        return out;
-      }
-      out.motions.push_back(r.motion);
-      p = q;
+      if (failed >= 0) break;
     }
+    if (failed < 0) break;
+    if (!overlapped || promoted[static_cast<std::size_t>(failed)]) return out;
+    promoted[static_cast<std::size_t>(failed)] = true;
+    order.erase(std::find(order.begin(), order.end(), failed));
+    order.insert(order.begin(), failed);
   }
+  out.error.clear();
+  out.blame_phase = -1;
   out.ok = true;
   return out;
 }
