@@ -232,8 +232,32 @@ bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
 // ---------------------------------------------------------------------------------------------
 // Holding.
 
+namespace {
+
+// The smallest grasp margin over the loads (columns of F) with the internal force lambda.
+GraspMargin worst_margin(const Eigen::Ref<const Eigen::MatrixXd>& F, const Eigen::Ref<const Eigen::MatrixXd>& E,
+                         const Eigen::VectorXd& lambda, const Eigen::Ref<const Eigen::MatrixXd>& normals,
+                         const ConeParams& p) {
+  GraspMargin worst;
+  for (Eigen::Index v = 0; v < F.cols(); ++v) {
+    const Eigen::VectorXd f = lambda.size() > 0 ? Eigen::VectorXd(F.col(v) + E * lambda) : Eigen::VectorXd(F.col(v));
+    GraspMargin g = grasp_margin(f, normals, p);
+    if (v == 0 || g.margin < worst.margin) worst = std::move(g);
+  }
+  return worst;
+}
+
+}  // namespace
+
 HoldingResult solve_holding(const Eigen::Ref<const Eigen::VectorXd>& f_m, const Eigen::Ref<const Eigen::MatrixXd>& E,
                             const Eigen::Ref<const Eigen::MatrixXd>& normals, const HoldingOptions& options) {
+  return solve_holding_robust(Eigen::MatrixXd(f_m), E, normals, options);
+}
+
+HoldingResult solve_holding_robust(const Eigen::Ref<const Eigen::MatrixXd>& F_m, const Eigen::Ref<const Eigen::MatrixXd>& E,
+                                   const Eigen::Ref<const Eigen::MatrixXd>& normals, const HoldingOptions& options) {
+  if (F_m.cols() < 1) throw std::invalid_argument("solve_holding: expected at least one load");
+  const Eigen::VectorXd f_m = F_m.col(0);
   const ConeParams& p = options.cone;
   check_params(p);
   const int c = static_cast<int>(normals.rows()), K = static_cast<int>(normals.cols());
@@ -242,12 +266,15 @@ HoldingResult solve_holding(const Eigen::Ref<const Eigen::VectorXd>& f_m, const 
     throw std::invalid_argument("solve_holding: expected f_m and E with " + std::to_string(c * K) +
                                 " rows, found " + std::to_string(f_m.size()) + " and " +
                                 std::to_string(E.rows()));
-  if (!f_m.allFinite() || !E.allFinite()) throw std::invalid_argument("solve_holding: non-finite input");
+  if (F_m.rows() != f_m.size()) throw std::invalid_argument("solve_holding: loads of different sizes");
+  if (!F_m.allFinite() || !E.allFinite()) throw std::invalid_argument("solve_holding: non-finite input");
   for (int k = 0; k < K; ++k) check_normal(normals.col(k));
   const int r = static_cast<int>(E.cols());
 
   HoldingResult res;
-  const double scale = std::max({f_m.norm(), p.f_min, 1.0});
+  double load = 0.0;
+  for (Eigen::Index v = 0; v < F_m.cols(); ++v) load = std::max(load, F_m.col(v).norm());
+  const double scale = std::max({load, p.f_min, 1.0});
   res.lambda_bound = options.lambda_bound > 0.0 ? options.lambda_bound : kLambdaBoundFactor * scale;
   const double L = res.lambda_bound;
   res.tolerance = options.tolerance > 0.0 ? options.tolerance
@@ -256,8 +283,8 @@ HoldingResult solve_holding(const Eigen::Ref<const Eigen::VectorXd>& f_m, const 
 
   auto finish = [&](const Eigen::VectorXd& lambda, double upper) {
     res.lambda = lambda;
-    res.f_C = f_m + E * lambda;
-    const GraspMargin gm = grasp_margin(res.f_C, normals, p);
+    res.f_C = lambda.size() > 0 ? Eigen::VectorXd(f_m + E * lambda) : f_m;
+    const GraspMargin gm = worst_margin(F_m, E, lambda, normals, p);
     res.margin = gm.margin;
     res.limiting_contact = gm.contact;
     res.upper_bound = std::max(upper, res.margin);
@@ -290,10 +317,11 @@ HoldingResult solve_holding(const Eigen::Ref<const Eigen::VectorXd>& f_m, const 
     for (int k = 0; k < K; ++k) {
       std::vector<Row> rows;
       linear_rows(normals.col(k), p, dirs[k], rows);
-      for (const Row& row : rows) {
-        a.push_back(E.middleRows(k * c, c).transpose() * row.w.head(c));
-        cc.push_back(row.w.head(c).dot(f_m.segment(k * c, c)) - row.o);
-      }
+      for (const Row& row : rows)
+        for (Eigen::Index v = 0; v < F_m.cols(); ++v) {
+          a.push_back(E.middleRows(k * c, c).transpose() * row.w.head(c));
+          cc.push_back(row.w.head(c).dot(F_m.col(v).segment(k * c, c)) - row.o);
+        }
     }
     // Shift lambda = mu - L 1 (mu in [0, 2L]) and t = tau - B with B chosen so that mu = 0,
     // tau = 0 is feasible (b >= 1): rows  tau - a_i.mu <= c_i - L a_i.1 + B,  mu_j <= 2L.
@@ -320,8 +348,7 @@ HoldingResult solve_holding(const Eigen::Ref<const Eigen::VectorXd>& f_m, const 
     const Eigen::VectorXd lambda = x.head(r).array() - L;
     const double t_lp = x[r] - B;
     upper = std::min(upper, t_lp);
-    const Eigen::VectorXd f = f_m + E * lambda;
-    const double m = grasp_margin(f, normals, p).margin;
+    const double m = worst_margin(F_m, E, lambda, normals, p).margin;
     if (m > best_margin) {
       best_margin = m;
       best_lambda = lambda;
@@ -332,7 +359,9 @@ HoldingResult solve_holding(const Eigen::Ref<const Eigen::VectorXd>& f_m, const 
     }
     // Cutting planes at u = f_t / |f_t| for the contacts whose lateral margin is short of t_lp.
     bool added = false;
+    for (Eigen::Index v = 0; v < F_m.cols(); ++v)
     for (int k = 0; k < K; ++k) {
+      const Eigen::VectorXd f = F_m.col(v) + E * lambda;
       const Vec3 fk = f.segment(k * c, c);
       const Vec3 nk = normals.col(k);
       const Vec3 ft = fk - fk.dot(nk) * nk;
@@ -453,11 +482,38 @@ double smallest_squeeze(const Eigen::Ref<const Eigen::VectorXd>& f_m,
                         const Eigen::Ref<const Eigen::VectorXd>& lambda,
                         const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& cone,
                         double target) {
+  return smallest_squeeze_robust(Eigen::MatrixXd(f_m), E, lambda, normals, cone, target);
+}
+
+double smallest_squeeze_robust(const Eigen::Ref<const Eigen::MatrixXd>& F_m,
+                               const Eigen::Ref<const Eigen::MatrixXd>& E,
+                               const Eigen::Ref<const Eigen::VectorXd>& lambda,
+                               const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& cone,
+                               double target) {
   if (lambda.size() == 0) return 0.0;
   auto margin_at = [&](double sc) {
-    const Eigen::VectorXd f = f_m + E * (sc * lambda);
-    return grasp_margin(f, normals, cone).margin;
+    return worst_margin(F_m, E, Eigen::VectorXd(sc * lambda), normals, cone).margin;
   };
+  if (normals.rows() == 2) {
+    // Planar: every margin term is linear in s, a_r + b_r s (the normal term and the two sides of
+    // the cone, at every load and contact), so the answer is exact: the largest s at which a
+    // rising term reaches the target (falling terms hold at s = 1, hence at every smaller s).
+    target = std::min(target, margin_at(1.0));
+    const Eigen::VectorXd d = E * lambda;
+    const double sq = std::sqrt(1.0 + cone.mu * cone.mu);
+    double s_min = 0.0;
+    for (Eigen::Index v = 0; v < F_m.cols(); ++v)
+      for (Eigen::Index k = 0; k < normals.cols(); ++k) {
+        const Eigen::Vector2d n = normals.col(k), t(-n.y(), n.x());
+        const Eigen::Vector2d f = F_m.col(v).segment<2>(2 * k), g = d.segment<2>(2 * k);
+        const double rows[3][2] = {{f.dot(n) - cone.f_min, g.dot(n)},
+                                   {(cone.mu * f.dot(n) - f.dot(t)) / sq, (cone.mu * g.dot(n) - g.dot(t)) / sq},
+                                   {(cone.mu * f.dot(n) + f.dot(t)) / sq, (cone.mu * g.dot(n) + g.dot(t)) / sq}};
+        for (const auto& r : rows)
+          if (r[1] > 0.0 && r[0] < target) s_min = std::max(s_min, (target - r[0]) / r[1]);
+      }
+    return std::min(s_min, 1.0);
+  }
   target = std::min(target, margin_at(1.0));
   if (margin_at(0.0) >= target) return 0.0;
   double lo = 0.0, hi = 1.0;
@@ -466,6 +522,27 @@ double smallest_squeeze(const Eigen::Ref<const Eigen::VectorXd>& f_m,
     (margin_at(mid) >= target ? hi : lo) = mid;
   }
   return hi;
+}
+
+Eigen::MatrixXd load_vertices(const Eigen::Ref<const Eigen::MatrixXd>& W_pinv, const Eigen::Ref<const Eigen::VectorXd>& wrench,
+                              double mass_margin) {
+  if (wrench.size() != 3 && wrench.size() != 6)
+    throw std::invalid_argument("load_vertices: expected a planar (3) or spatial (6) wrench, found " +
+                                std::to_string(wrench.size()));
+  if (W_pinv.cols() != wrench.size()) throw std::invalid_argument("load_vertices: W# and the wrench differ in size");
+  if (!(mass_margin >= 0.0 && mass_margin < 1.0))
+    throw std::invalid_argument("load_vertices: expected a mass margin in [0, 1), found " + std::to_string(mass_margin));
+  const int nt = wrench.size() == 3 ? 2 : 3;  // translational rows
+  const int corners = mass_margin > 0.0 ? 4 : 0;
+  Eigen::MatrixXd out(W_pinv.rows(), 1 + corners);
+  out.col(0) = W_pinv * wrench;
+  for (int v = 0; v < corners; ++v) {
+    Eigen::VectorXd w = wrench;
+    w.head(nt) *= (v & 1) ? 1.0 + mass_margin : 1.0 - mass_margin;
+    w.tail(wrench.size() - nt) *= (v & 2) ? 1.0 + mass_margin : 1.0 - mass_margin;
+    out.col(1 + v) = W_pinv * w;
+  }
+  return out;
 }
 
 }  // namespace regrasp

@@ -129,6 +129,28 @@ double smallest_squeeze(const Eigen::Ref<const Eigen::VectorXd>& f_m,
                         const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& cone,
                         double target);
 
+// Robust holding (MODEL.md "Robust holding"): several loads, the columns of F_m (cK x V, the
+// nominal one first), held with one internal force: the same problem with m_k(F_m.col(v) +
+// E lambda) >= t for every load v. f_C is the nominal load's force, margin and limiting_contact
+// the worst over the loads. One column is solve_holding.
+HoldingResult solve_holding_robust(const Eigen::Ref<const Eigen::MatrixXd>& F_m,
+                                   const Eigen::Ref<const Eigen::MatrixXd>& E,
+                                   const Eigen::Ref<const Eigen::MatrixXd>& normals,
+                                   const HoldingOptions& options);
+// smallest_squeeze with the margin the worst over the loads (columns of F_m).
+double smallest_squeeze_robust(const Eigen::Ref<const Eigen::MatrixXd>& F_m,
+                               const Eigen::Ref<const Eigen::MatrixXd>& E,
+                               const Eigen::Ref<const Eigen::VectorXd>& lambda,
+                               const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& cone,
+                               double target);
+// The loads of the mass margin: W# S w for the object wrench w = M_O x_O'' + g_O (planar 3: the
+// first 2 rows are forces; spatial 6: the first 3), S scaling the forces by s_m and the moments
+// by s_I, (s_m, s_I) = (1, 1) first, then the four corners of [1 - margin, 1 + margin]^2 (none
+// when margin is 0). The mass scales the force part (M_O's mass block and g_O) and the inertia
+// the moment part, exactly so when the wrench is taken at the mass centre (MODEL.md).
+Eigen::MatrixXd load_vertices(const Eigen::Ref<const Eigen::MatrixXd>& W_pinv, const Eigen::Ref<const Eigen::VectorXd>& wrench,
+                              double mass_margin);
+
 // Dense LP:  maximise c.x  subject to  A x <= b,  x >= 0, with b >= 0 (x = 0 feasible).
 // Bland's rule. Returns false when the LP is unbounded. Exposed for tests.
 bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A,

@@ -158,8 +158,26 @@ struct Phase {
   Eigen::VectorXd weights;   // T for the phase
 };
 
-// Cone margin (N) a plan's contact forces keep by default (PlannerSettings::squeeze_margin).
-inline constexpr double kDefaultSqueezeMargin = 5.0;
+// Cone margin (N) a plan's contact forces keep by default (PlannerSettings::squeeze_margin),
+// inside the friction cone narrowed by the friction margin, at the worst load of the mass margin:
+// a small floor that keeps every holding contact loaded. The margins that scale with the
+// uncertainty are the two fractions below.
+inline constexpr double kDefaultSqueezeMargin = 1.0;
+// Planned contact forces stay inside the cone of mu (1 - friction_margin) (PlannerSettings).
+inline constexpr double kDefaultFrictionMargin = 0.25;
+// Holding stays feasible, with the plan's internal force, for the object's mass and inertia each
+// scaled by any factor in [1 - mass_margin, 1 + mass_margin] (PlannerSettings).
+inline constexpr double kDefaultMassMargin = 0.15;
+
+// The margins the holding forces of a plan keep (core/MODEL.md "Robust holding"): contact forces
+// f_C = W# (S (M_O x_O'' + g_O)) + E lambda with one internal force lambda for every load scale
+// S = diag(s_m (translation), s_I (rotation)), s_m, s_I in {1 - mass, 1 + mass} and 1, inside the
+// cones of mu (1 - friction) with at least `squeeze` newtons of cone margin.
+struct ForceMargins {
+  double squeeze = kDefaultSqueezeMargin;  // N
+  double friction = kDefaultFrictionMargin;  // fraction of mu, in [0, 1)
+  double mass = kDefaultMassMargin;          // fraction of the mass and of the inertia, in [0, 1)
+};
 // Handover window length (s) by default (PlannerSettings::handover_time).
 inline constexpr double kDefaultHandoverTime = 0.1;
 
@@ -190,8 +208,13 @@ struct PlannerSettings {
   double servo_frequency = 0.0;
   double min_stiffness_ratio = 0.25;
   // Cone margin (N) of the plan's contact forces: the internal force is the smallest squeeze that
-  // reaches it (planner/schedule.hpp).
+  // reaches it (planner/schedule.hpp), in the narrowed cones at the worst load (ForceMargins).
   double squeeze_margin = kDefaultSqueezeMargin;
+  // Uncertainty the plan's holding forces are robust to (ForceMargins): the friction coefficient
+  // may be lower by this fraction, the object's mass and inertia off by this fraction.
+  double friction_margin = kDefaultFrictionMargin;
+  double mass_margin = kDefaultMassMargin;
+  ForceMargins force_margins() const { return ForceMargins{squeeze_margin, friction_margin, mass_margin}; }
 };
 
 struct Task {

@@ -103,17 +103,19 @@ ContactConditions contact_conditions(const Scene& scene, const Workspace& sys,
   const int n = sys.n, c = sys.c, k = sys.k;
   Eigen::VectorXd xdd = Eigen::VectorXd::Zero(n);
   if (options.object_acceleration.size() == n) xdd = options.object_acceleration;
-  const Eigen::VectorXd f_m = sys.W_pinv * (sys.M_O * xdd + sys.g_O);
+  const Eigen::MatrixXd loads = load_vertices(sys.W_pinv, sys.M_O * xdd + sys.g_O, options.mass_margin);
+  const Eigen::VectorXd f_m = loads.col(0);
+  const double mu = scene.object.friction * (1.0 - options.friction_margin);
   HoldingOptions ho;
-  ho.cone.mu = scene.object.friction;
+  ho.cone.mu = mu;
   ho.cone.f_min = options.f_min;
-  const HoldingResult h = solve_holding(f_m, sys.E, normals_U, ho);
+  const HoldingResult h = solve_holding_robust(loads, sys.E, normals_U, ho);
   cc.holding_margin = h.margin;
   cc.lambda = h.lambda;
   cc.contact_forces = h.f_C;
   if (options.servo_frequency > 0.0 && h.lambda.size() > 0 && h.f_C.allFinite())
-    cc.squeeze_forces = f_m + sys.E * (smallest_squeeze(f_m, sys.E, h.lambda, normals_U, ho.cone,
-                                                        options.squeeze_margin) * h.lambda);
+    cc.squeeze_forces = f_m + sys.E * (smallest_squeeze_robust(loads, sys.E, h.lambda, normals_U, ho.cone,
+                                                               options.squeeze_margin) * h.lambda);
   if (!(h.margin >= options.holding_margin)) {
     cc.failure = GraspFailure::NotHolding;
     cc.contact = h.limiting_contact;
@@ -122,7 +124,7 @@ ContactConditions contact_conditions(const Scene& scene, const Workspace& sys,
     Eigen::MatrixXd points(c, k);
     for (int i = 0; i < k; ++i) points.col(i) = sys.a[static_cast<std::size_t>(i)].head(c);
     ForceClosureOptions fo;
-    fo.mu = scene.object.friction;
+    fo.mu = mu;
     fo.characteristic_length = characteristic_length(scene.object.shape, scene.dimension);
     const ForceClosureResult fc = force_closure(points, normals_U, fo);
     cc.epsilon = fc.epsilon;

@@ -40,6 +40,12 @@ struct FeasibilityOptions {
   double servo_frequency = 0.0;
   double min_stiffness_ratio = 0.25;
   double squeeze_margin = kDefaultSqueezeMargin;  // N
+  // Robust holding (core/model.hpp ForceMargins; 0: the paper's nominal conditions, as in the
+  // optimiser's studies): holding and force closure are checked with the friction coefficient
+  // mu (1 - friction_margin), holding for the loads of the mass margin with one internal force.
+  double friction_margin = 0.0;
+  double mass_margin = 0.0;
+  ForceMargins force_margins() const { return ForceMargins{squeeze_margin, friction_margin, mass_margin}; }
 };
 
 enum class GraspFailure {

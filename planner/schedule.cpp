@@ -126,7 +126,9 @@ bool contact_joint_state(const Scene& scene, const RotationProfile& profile, con
 namespace {
 
 // The holding forces (3)-(4) of one grasp at t: f_C = W# (M_O x_O'' + g_O) + E lambda, with the
-// smallest squeeze along the LP's best internal force that reaches `squeeze_margin`.
+// smallest squeeze along the LP's best internal force that reaches margins.squeeze in the cones
+// of mu (1 - margins.friction) at every load of margins.mass (core/model.hpp ForceMargins).
+// `margin` is the nominal force's margin in the task's own cones.
 struct GraspForces {
   Eigen::VectorXd f_C;      // 2 per contact
   Eigen::MatrixXd normals;  // inward unit normals (U), one column per contact
@@ -135,7 +137,7 @@ struct GraspForces {
 };
 
 bool grasp_forces(const Scene& scene, const RotationProfile& profile, const std::vector<Contact>& contacts, double t,
-                  double squeeze_margin, GraspForces& out, std::string& error) {
+                  const ForceMargins& margins, GraspForces& out, std::string& error) {
   const Pose pose = profile.pose(t);
   Grasp grasp;
   grasp.pose = pose;
@@ -149,7 +151,9 @@ bool grasp_forces(const Scene& scene, const RotationProfile& profile, const std:
   }
   const Eigen::Vector3d xdd = profile.acceleration_vector(t);
   const Eigen::VectorXd wrench = ws.M_O * xdd + ws.g_O;
-  const Eigen::VectorXd f_m = ws.W_pinv * wrench;
+  // The loads of the mass margin (the nominal first) share one internal force.
+  const Eigen::MatrixXd loads = load_vertices(ws.W_pinv, wrench, margins.mass);
+  const Eigen::VectorXd f_m = loads.col(0);
   const Eigen::MatrixXd E = ws.E;
   out.normals.resize(2, k);
   for (int i = 0; i < k; ++i) {
@@ -157,8 +161,8 @@ bool grasp_forces(const Scene& scene, const RotationProfile& profile, const std:
     out.normals.col(i) = pose.R.topLeftCorner<2, 2>() * n_O;
   }
   HoldingOptions hold;
-  hold.cone.mu = scene.object.friction;
-  const HoldingResult h = solve_holding(f_m, E, out.normals, hold);
+  hold.cone.mu = scene.object.friction * (1.0 - margins.friction);
+  const HoldingResult h = solve_holding_robust(loads, E, out.normals, hold);
   if (!h.f_C.allFinite()) {
     error = "holding: no finite internal force";
     return false;
@@ -166,15 +170,18 @@ bool grasp_forces(const Scene& scene, const RotationProfile& profile, const std:
   // The squeeze. The LP maximises the margin, which for a force-closure grasp keeps growing with
   // the squeeze up to its box |lambda| <= 10 x load: hundreds of newtons on the baton, a squeeze
   // that a joint-space PD hand cannot hold stiffly (the MuJoCo replay diverged). The plan takes
-  // the smallest multiple s lambda* (s in [0, 1]) whose margin reaches kPlanHoldingMargin (or the
-  // LP's margin when that is lower): smallest_squeeze.
+  // the smallest multiple s lambda* (s in [0, 1]) whose worst margin over the loads, in the
+  // narrowed cones, reaches margins.squeeze (or the LP's when that is lower):
+  // smallest_squeeze_robust.
   out.lambda = h.lambda;
   out.f_C = h.f_C;
   out.margin = h.margin;
   if (out.lambda.size() > 0) {
-    out.lambda = smallest_squeeze(f_m, E, h.lambda, out.normals, hold.cone, squeeze_margin) * h.lambda;
+    out.lambda = smallest_squeeze_robust(loads, E, h.lambda, out.normals, hold.cone, margins.squeeze) * h.lambda;
     out.f_C = f_m + E * out.lambda;
-    out.margin = grasp_margin(out.f_C, out.normals, hold.cone).margin;
+    ConeParams cone;
+    cone.mu = scene.object.friction;
+    out.margin = grasp_margin(out.f_C, out.normals, cone).margin;
   }
   return true;
 }
@@ -262,9 +269,9 @@ bool measure_at(const Scene& scene, const RotationProfile& profile, const GraspP
 
 bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const GraspPhase& phase, double t,
                      const std::vector<const FreeMotion*>& free, const std::vector<FingerVec>& rest,
-                     SampleDynamics& out, std::string& error, double squeeze_margin) {
+                     SampleDynamics& out, std::string& error, const ForceMargins& margins) {
   GraspForces g;
-  if (!grasp_forces(scene, profile, phase.contacts, t, squeeze_margin, g, error)) return false;
+  if (!grasp_forces(scene, profile, phase.contacts, t, margins, g, error)) return false;
   std::vector<Eigen::Vector2d> forces, normals;
   for (std::size_t i = 0; i < phase.contacts.size(); ++i) {
     forces.push_back(g.f_C.segment<2>(2 * static_cast<Eigen::Index>(i)));
@@ -279,13 +286,13 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
 bool handover_dynamics(const Scene& scene, const RotationProfile& profile, const GraspPhase& before,
                        const GraspPhase& after, const HandoverWindow& window, double t,
                        const std::vector<const FreeMotion*>& free, const std::vector<FingerVec>& rest,
-                       SampleDynamics& out, std::string& error, double squeeze_margin) {
+                       SampleDynamics& out, std::string& error, const ForceMargins& margins) {
   GraspForces g_out, g_in;
-  if (!grasp_forces(scene, profile, before.contacts, t, squeeze_margin, g_out, error)) {
+  if (!grasp_forces(scene, profile, before.contacts, t, margins, g_out, error)) {
     error = "the outgoing grasp: " + error;
     return false;
   }
-  if (!grasp_forces(scene, profile, after.contacts, t, squeeze_margin, g_in, error)) {
+  if (!grasp_forces(scene, profile, after.contacts, t, margins, g_in, error)) {
     error = "the incoming grasp: " + error;
     return false;
   }
@@ -470,11 +477,11 @@ ScheduleResult build_schedule(const ScheduleInput& in) {
     std::string err;
     const bool ok = window < 0
                         ? sample_dynamics(scene, profile, in.phases[p], t, free, in.rest, sd, err,
-                                          in.feasibility.squeeze_margin)
+                                          in.feasibility.force_margins())
                         : handover_dynamics(scene, profile, in.phases[static_cast<std::size_t>(window)],
                                             in.phases[static_cast<std::size_t>(window) + 1],
                                             windows[static_cast<std::size_t>(window)], t, free, in.rest, sd, err,
-                                            in.feasibility.squeeze_margin);
+                                            in.feasibility.force_margins());
     if (!ok) {
       result.error = "plan: at t = " + std::to_string(t) + " s: " + err;
       return result;

@@ -11,8 +11,10 @@
 //   tip      p_k = p_O + a_k                                   -> q_k by IK on the finger's branch
 //   velocity v_k = p_O' + phi' z x a_k                         -> qd_k  = J_k^-1 v_k
 //   accel.   A_k = p_O'' + phi'' z x a_k - phi'^2 a_k          -> qdd_k = J_k^-1 (A_k - Jdot_k qd_k)
-// Forces (3)-(4): f_C = W# (M_O x_O'' + g_O) + E lambda, with lambda the internal force of largest
-// friction-cone margin (core/contact.hpp solve_holding). Torques from the full inverse dynamics of
+// Forces (3)-(4): f_C = W# (M_O x_O'' + g_O) + E lambda, with lambda the smallest squeeze along
+// the internal force of largest friction-cone margin that keeps the task's force margins (core/
+// model.hpp ForceMargins: the cones of mu (1 - friction_margin), every load of the mass margin,
+// squeeze_margin newtons; core/contact.hpp solve_holding_robust). Torques from the full inverse dynamics of
 // eq. (2) with Coriolis terms: tau_k = M_H qdd_k + h_H(q_k, qd_k) + g_H(q_k) + J_k^T f_k.
 // A free finger follows its transit trajectory (planner/transit.hpp) with tau = M_H qdd + h_H + g_H.
 //
@@ -118,11 +120,6 @@ struct FreeMotion {
   std::function<bool(double t)> moving;       // true when in transit (not idle)
 };
 
-// Cone margin (N) the plan's contact forces keep: the internal force is the smallest squeeze
-// along the LP's best direction that reaches it (schedule.cpp). 5 N is about 10 % of the baton's
-// weight; the grasps were placed with 2 N of static margin and checked with the acceleration.
-inline constexpr double kPlanHoldingMargin = kDefaultSqueezeMargin;
-
 // Result of one sample of the inverse dynamics.
 struct SampleDynamics {
   Eigen::VectorXd q, qd, qdd, tau;        // every joint of the hand (joint_names order)
@@ -140,7 +137,7 @@ struct SampleDynamics {
                                    const GraspPhase& phase, double t,
                                    const std::vector<const FreeMotion*>& free,
                                    const std::vector<FingerVec>& rest, SampleDynamics& out,
-                                   std::string& error, double squeeze_margin = kPlanHoldingMargin);
+                                   std::string& error, const ForceMargins& margins = ForceMargins{});
 
 // Inverse dynamics at time t inside the handover window between the grasps `before` and `after`
 // (the header comment): k+1 contacts, forces (1 - a) f_out + a f_in, mu_T of `before` until
@@ -151,7 +148,7 @@ struct SampleDynamics {
                                      const HandoverWindow& window, double t,
                                      const std::vector<const FreeMotion*>& free,
                                      const std::vector<FingerVec>& rest, SampleDynamics& out,
-                                     std::string& error, double squeeze_margin = kPlanHoldingMargin);
+                                     std::string& error, const ForceMargins& margins = ForceMargins{});
 
 // The switch times of a sequence of grasps (phases[1..].from through the profile) and their
 // handover windows for the task's planner.handover_time.

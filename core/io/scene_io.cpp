@@ -387,7 +387,13 @@ Task parse_task(const Json& doc) {
   if (auto pl = root.find("planner")) {
     pl->allow_only({"seed", "time_limit", "iterations", "sample_rate", "objective", "cells_per_face",
                     "require_improvement", "servo_frequency", "min_stiffness_ratio", "squeeze_margin",
-                    "handover_time", "max_extra_regrasps"});
+                    "friction_margin", "mass_margin", "handover_time", "max_extra_regrasps"});
+    for (const char* key : {"friction_margin", "mass_margin"})
+      if (auto s = pl->find(key)) {
+        const double v = s->number();
+        if (!(v >= 0.0 && v < 1.0)) s->fail("expected a fraction from 0 to below 1, found " + brief(s->value()));
+        (std::string(key) == "friction_margin" ? t.planner.friction_margin : t.planner.mass_margin) = v;
+      }
     if (auto s = pl->find("handover_time")) {
       const double v = s->number();
       if (!(v >= 0.0 && v <= 10.0)) s->fail("expected a time from 0 to 10 s, found " + brief(s->value()));
@@ -398,7 +404,11 @@ Task parse_task(const Json& doc) {
       if (n > 8) s->fail("expected a count from 0 to 8, found " + std::to_string(n));
       t.planner.max_extra_regrasps = static_cast<int>(n);
     }
-    if (auto s = pl->find("squeeze_margin")) t.planner.squeeze_margin = s->positive();
+    if (auto s = pl->find("squeeze_margin")) {
+      const double v = s->number();
+      if (!(v >= 0.0 && v <= 1e6)) s->fail("expected a force from 0 to 1e6 N, found " + brief(s->value()));
+      t.planner.squeeze_margin = v;
+    }
     if (auto s = pl->find("servo_frequency")) {
       if (t.scene.dimension != 2) s->fail("the servo stability check is planar only");
       t.planner.servo_frequency = s->positive();
