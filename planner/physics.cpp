@@ -1,6 +1,7 @@
 // Physics replay of a plan in MuJoCo; see physics.hpp for the model, the run and the criteria.
 #include "planner/physics.hpp"
 #include "planner/physics_handover.hpp"
+#include "planner/physics_random.hpp"
 
 #include "core/contact.hpp"
 #include "core/io/atomic_write.hpp"
@@ -12,6 +13,7 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -59,6 +61,11 @@ void install_handlers() {
 
 ModelPtr load_mjcf(const std::string& xml) {
   install_handlers();
+  // Replays may run in parallel (planner/physics_trials.hpp); MuJoCo's XML parser and compiler
+  // are not documented as thread-safe, so models are loaded one at a time (a small part of a
+  // replay's time).
+  static std::mutex parser;
+  const std::lock_guard<std::mutex> lock(parser);
   const char* name = "regrasp_physics.xml";
   auto vfs = std::make_unique<mjVFS>();
   mj_defaultVFS(vfs.get());
@@ -164,6 +171,9 @@ ModelSpec model_spec(const Plan& plan, const PhysicsOptions& o) {
   s.length = object_length(s.task.scene.object.shape);
   s.rho = o.tip_radius * s.length;
   if (!(s.rho > 0.0)) throw PhysicsError("physics: the fingertip radius must be > 0");
+  const PhysicsPerturbation& p = o.perturbation;
+  if (!(p.friction > -1.0 && p.mass > -1.0 && p.inertia > -1.0))
+    throw PhysicsError("physics: a perturbation scales friction, mass or inertia to zero or below");
   return s;
 }
 
@@ -233,7 +243,10 @@ void object_geom(const ModelSpec& s, std::string& asset, std::string& geom) {
 
 std::string mjcf_text(const Plan& plan, const ModelSpec& s, const PhysicsOptions& o) {
   const Scene& scene = s.task.scene;
-  const double mu = scene.object.friction;
+  const PhysicsPerturbation& pert = o.perturbation;  // scales of exactly 1 when unperturbed
+  const double mu = scene.object.friction * (1.0 + pert.friction);
+  const double mass = scene.object.mass * (1.0 + pert.mass);
+  const double inertia = scene.object.inertia_planar * (1.0 + pert.inertia);
   std::string asset, geom;
   object_geom(s, asset, geom);
   std::ostringstream x;
@@ -259,8 +272,8 @@ std::string mjcf_text(const Plan& plan, const ModelSpec& s, const PhysicsOptions
     << "      <joint name=\"object/x\" type=\"slide\" axis=\"1 0 0\"/>\n"
     << "      <joint name=\"object/y\" type=\"slide\" axis=\"0 1 0\"/>\n"
     << "      <joint name=\"object/phi\" type=\"hinge\" axis=\"0 0 1\"/>\n"
-    << "      <inertial pos=\"0 0 0\" mass=\"" << num(scene.object.mass) << "\" diaginertia=\""
-    << nums({scene.object.inertia_planar, scene.object.inertia_planar, scene.object.inertia_planar}) << "\"/>\n"
+    << "      <inertial pos=\"0 0 0\" mass=\"" << num(mass) << "\" diaginertia=\""
+    << nums({inertia, inertia, inertia}) << "\"/>\n"
     << "      " << geom << "\n"
     << "    </body>\n";
   std::ostringstream act;
@@ -325,6 +338,7 @@ struct HoldingPeriod {
   double loss_from = 0.0, loss_until = 0.0;
   double absence = 0.0;
   bool absence_counted = false;
+  bool touched = false;  // MuJoCo's contact has appeared (touch_offset is set)
   double force_sq = 0.0, plan_force_sq = 0.0;
 };
 
@@ -344,7 +358,44 @@ std::string fmt(const char* f, double v) {
 std::string mm(double v) { return std::abs(v) < 1.0 ? fmt("%.3g", v * 1e3) + " mm" : fmt("%.3g", v) + " m"; }
 std::string deg(double v) { return fmt("%.3g", v * 180.0 / kPi) + " deg"; }
 
+// ---- perturbations (PhysicsPerturbation) -------------------------------------------------------
+
+// Per holding period, the tip sphere's position in its last link's frame while the period holds:
+// the fingertip point plus contact_offset * L along the object's surface tangent at the planned
+// contact, the tangent taken at the planned configuration of the period's first sample. Empty
+// when no period is offset.
+std::vector<Eigen::Vector3d> offset_tips(const Plan& plan, const ModelSpec& spec, const std::vector<HoldingPeriod>& periods,
+                                         const std::vector<std::array<int, 2>>& finger_joints, const PhysicsOptions& o) {
+  const std::vector<double>& offset = o.perturbation.contact_offset;
+  if (std::none_of(offset.begin(), offset.end(), [](double v) { return v != 0.0; })) return {};
+  std::vector<Eigen::Vector3d> tips;
+  for (std::size_t pi = 0; pi < periods.size(); ++pi) {
+    const HoldingPeriod& hp = periods[pi];
+    const Finger& f = spec.task.scene.fingers[hp.finger];
+    const double delta = pi < offset.size() ? offset[pi] * spec.length : 0.0;
+    std::size_t k = 0;
+    while (k + 1 < plan.samples.size() && plan.samples[k].t + kTimeEps < hp.t_start) ++k;
+    const PlanSample& s = plan.samples[k];
+    const double link = f.base_angle + s.q[finger_joints[hp.finger][0]] + s.q[finger_joints[hp.finger][1]];
+    const double a = s.pose.phi - link;  // object frame -> last link frame
+    const Vec2 t(std::cos(a) * hp.tangent.x() - std::sin(a) * hp.tangent.y(),
+                 std::sin(a) * hp.tangent.x() + std::cos(a) * hp.tangent.y());
+    tips.emplace_back(f.planar_links[1].length + delta * t.x(), delta * t.y(), 0.0);
+  }
+  return tips;
+}
+
+// The noise of joint a over sample interval k, in [-1, 1): a hash of (seed, k, a).
+double torque_noise_unit(std::uint64_t seed, int k, int a) {
+  return symmetric_unit(splitmix64(splitmix64(seed ^ splitmix64(static_cast<std::uint64_t>(k))) + static_cast<std::uint64_t>(a)));
+}
+
 }  // namespace
+
+bool PhysicsPerturbation::none() const {
+  return friction == 0.0 && mass == 0.0 && inertia == 0.0 && start.isZero(0.0) && torque_noise == 0.0 &&
+         std::none_of(contact_offset.begin(), contact_offset.end(), [](double v) { return v != 0.0; });
+}
 
 std::string build_mjcf(const Plan& plan, const PhysicsOptions& options) {
   return mjcf_text(plan, model_spec(plan, options), options);
@@ -380,6 +431,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
   // Plan joint a <-> MuJoCo joint, dof, actuator; finger of each joint.
   const int nj = static_cast<int>(plan.joint_names.size());
   std::vector<int> qadr(nj), dadr(nj), act(nj), finger_of(nj, -1);
+  std::vector<std::array<int, 2>> finger_joints(nf);
   std::vector<double> tlim(nj, std::numeric_limits<double>::infinity());
   for (int j = 0; j < nf; ++j) {
     const Finger& f = scene.fingers[j];
@@ -393,6 +445,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       dadr[a] = m->jnt_dofadr[mj];
       act[a] = id(mjOBJ_ACTUATOR, jn);
       finger_of[a] = j;
+      finger_joints[j][i] = a;
       if (static_cast<int>(f.torque_limits.size()) > i) tlim[a] = f.torque_limits[i];
     }
   }
@@ -485,6 +538,16 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
   d->qvel[vx] = v0.x();
   d->qvel[vy] = v0.y();
   d->qvel[vphi] = v0.z();
+  const PhysicsPerturbation& pert = o.perturbation;
+  if (!pert.start.isZero(0.0)) {  // PhysicsPerturbation::start
+    d->qpos[ox] += pert.start.x() * spec.length;
+    d->qpos[oy] += pert.start.y() * spec.length;
+    d->qpos[ophi] += pert.start.z();
+  }
+  const std::vector<Eigen::Vector3d> tip_pos = offset_tips(plan, spec, periods, finger_joints, o);
+  std::vector<double> noise_scale(nj, 0.0);  // the plan's peak |tau| per joint
+  for (const PlanSample& s : plan.samples)
+    for (int a = 0; a < nj; ++a) noise_scale[a] = std::max(noise_scale[a], std::abs(s.tau[a]));
   for (int a = 0; a < nj; ++a) {
     d->qpos[qadr[a]] = s0.q[a];
     d->qvel[dadr[a]] = s0.qd[a];
@@ -578,6 +641,9 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     const bool ff_left = timeline.phase_at(sa.t) == phase;  // across a step: the side of t
     const std::vector<int> holding = timeline.holds(t);
     for (int j = 0; j < nf; ++j) m->geom_contype[tip_geom[j]] = holding[static_cast<std::size_t>(j)] ? 1 : 0;
+    for (std::size_t pi = 0; pi < tip_pos.size(); ++pi)  // PhysicsPerturbation::contact_offset
+      if (covers(periods[pi], t, t_final))
+        for (int i = 0; i < 3; ++i) m->geom_pos[3 * tip_geom[periods[pi].finger] + i] = tip_pos[pi][i];
 
     mj_step1(m, d);  // kinematics and collisions at the state of time t
 
@@ -628,6 +694,12 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
         const mjContact& con = d->contact[i];
         if ((con.geom1 == tip_geom[j] && con.geom2 == object_geom_id) ||
             (con.geom2 == tip_geom[j] && con.geom1 == object_geom_id)) {
+          if (!present && !hp.touched) {
+            hp.touched = true;
+            const Vec2 at(c * (con.pos[0] - sim_pose.x()) + s * (con.pos[1] - sim_pose.y()),
+                          -s * (con.pos[0] - sim_pose.x()) + c * (con.pos[1] - sim_pose.y()));
+            pc.touch_offset = (at - hp.contact).dot(hp.tangent);
+          }
           present = true;
           if (-con.dist > pc.max_penetration) {
             pc.max_penetration = -con.dist;
@@ -691,6 +763,11 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       r.torque_peak_t = t;
     }
     if (saturated) ++r.saturated_steps;
+    if (pert.torque_noise > 0.0)  // PhysicsPerturbation::torque_noise, on top of any controller
+      for (int a = 0; a < nj; ++a) {
+        const double noise = pert.torque_noise * noise_scale[a] * torque_noise_unit(pert.torque_noise_seed, k, a);
+        d->ctrl[act[a]] = std::clamp(d->ctrl[act[a]] + noise, -tlim[a], tlim[a]);
+      }
 
     mj_step2(m, d);  // constraint forces at t, then the state of t + dt
 
@@ -867,6 +944,7 @@ nlohmann::json physics_report_to_json(const PhysicsReport& r) {
                         {"max_offset", c.max_offset},
                         {"max_penetration", c.max_penetration},
                         {"max_penetration_t", c.max_penetration_t},
+                        {"touch_offset", c.touch_offset},
                         {"rolling_bound", c.rolling_bound},
                         {"losses", c.losses},
                         {"longest_absence", c.longest_absence},

@@ -66,6 +66,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -78,6 +79,44 @@ struct PhysicsError : std::runtime_error {
 };
 
 inline constexpr double kDefaultTrackingFrequency = 20.0;  // rad/s
+
+// One perturbed world for a replay (the Monte Carlo trials of planner/physics_trials.hpp draw one
+// per trial). Every field is a signed fraction, the realised draw rather than a range; the default
+// (all zero) is the nominal world, and a replay with it is the plain replay bit for bit (every
+// scale below is 1 + 0 exactly, and the remaining terms are skipped). L is the object length.
+//   friction, mass, inertia  the object's friction coefficient (on the object and fingertip
+//                    geoms alike), mass and planar inertia are multiplied by (1 + value) in the
+//                    MJCF (build_mjcf); the plan's own view (cone margins) keeps the task's.
+//   contact_offset   per holding period (PhysicsReport::contacts order; missing entries are 0):
+//                    the fingertip touches the object value * L along the surface from the planned
+//                    point (counter-clockwise tangent positive). Modelled as a calibration error
+//                    of the fingertip: while the period holds, the finger's tip sphere sits
+//                    value * L from the fingertip point along the object's surface tangent at the
+//                    planned contact, expressed in the last link's frame at the planned
+//                    configuration of the period's first sample (so at the planned pose the sphere
+//                    touches the flat face value * L away, with no normal offset). The joints
+//                    follow the plan unchanged; the site "<finger>/tip", on which the slips are
+//                    measured, stays on the modelled fingertip point.
+//   start            the object's start pose: x and y offsets in fractions of L, and an angle in
+//                    radians; the start velocity and the hand are the plan's.
+//   torque_noise     zero-mean noise on every joint's applied torque, uniform within +-value times
+//                    the joint's torque scale (the plan's peak |tau| of that joint over the
+//                    samples), held over each sample interval of the plan (the plan's control
+//                    rate) and redrawn for the next one from torque_noise_seed (a counter-based
+//                    hash of the seed, the interval and the joint: no sequential state). It is
+//                    added to whatever the controller commands, before the torque limit; the
+//                    report's torque-minus-feedforward figures are the controller's alone.
+struct PhysicsPerturbation {
+  double friction = 0.0;
+  double mass = 0.0;
+  double inertia = 0.0;
+  std::vector<double> contact_offset;
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();  // [dx / L, dy / L, dphi (rad)]
+  double torque_noise = 0.0;
+  std::uint64_t torque_noise_seed = 0;
+
+  bool none() const;
+};
 
 struct PhysicsOptions {
   // Integration. 0.5 ms: the contact time constant (below) spans 8 steps, well above MuJoCo's
@@ -127,6 +166,9 @@ struct PhysicsOptions {
   // (a few contact time constants: a regrasping fingertip arrives with zero penetration and
   // needs a few steps to build it up).
   double contact_loss_time = 0.01;  // s
+
+  // The world's deviations from the plan's model (default: none, the nominal world).
+  PhysicsPerturbation perturbation;
 };
 
 // One period during which a finger holds the object at one body-fixed point (consecutive phases
@@ -145,6 +187,10 @@ struct PhysicsContact {
   // on touching it earlier).
   double max_penetration = 0.0;
   double max_penetration_t = 0.0;
+  // m: where MuJoCo's contact first touched, along the CCW tangent from `contact` in O (0 when it
+  // never touched): the rolling of a ball of radius rho and the placement error of a perturbed
+  // fingertip (PhysicsPerturbation::contact_offset) show here.
+  double touch_offset = 0.0;
   double rolling_bound = 0.0;     // m: rho * max |rotation of the last link relative to the object|
   int losses = 0;                 // absences longer than contact_loss_time
   double longest_absence = 0.0;   // s: longest run of steps without a MuJoCo contact
