@@ -1,5 +1,6 @@
 # regrasp::planner: the Ipopt contact optimiser, the OMPL sequence planner and the MuJoCo physics
-# replay (physics.cpp; libmujoco is a private dependency: no MuJoCo header is in a public one).
+# replay (physics.cpp, and its Monte Carlo trials physics_trials.cpp, which run replays on
+# std::threads; libmujoco is a private dependency: no MuJoCo header is in a public one).
 find_package(mujoco REQUIRED)
 file(GLOB REGRASP_PLANNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(regrasp_planner ${REGRASP_PLANNER_SOURCES})
