@@ -1,6 +1,8 @@
 // `regrasp replay PLAN.json [--report OUT.json] [--html OUT.html] [--figures DIR] [--no-verify]
 //                 [--physics [--angle-tol DEG] [--position-tol FRACTION] [--slip-tol FRACTION]
-//                  [--timestep S] [--tracking-frequency W]] [--mjcf OUT.xml]`
+//                  [--timestep S] [--tracking-frequency W]
+//                  [--trials N [--seed S] [--perturb SPEC] [--min-success R] [--threads T]
+//                   [--trials-report OUT.json] [--trials-figure OUT.svg|OUT.png|DIR]]] [--mjcf OUT.xml]`
 //
 // Reads a plan file (FORMATS.md "Plan file", strict: a bad plan, a NaN included, is one line on
 // stderr with the JSON path, exit 1, no output), verifies it against the model (core/verify.hpp:
@@ -23,12 +25,31 @@
 //                      summary is printed after the verification's; with --report the JSON report
 //                      gets a "physics" member (the whole report is {"physics": ...} with
 //                      --no-verify). Planar plans only.
+//   --trials N         with --physics: after the plain replay, N Monte Carlo replays in perturbed
+//                      worlds (planner/physics_trials.hpp), run on every core (--threads T to
+//                      choose; the results do not depend on it). Trial i's world is drawn from a
+//                      seed derived from --seed S (default 1) and i. --perturb SPEC gives the
+//                      ranges, each drawn uniformly within +-value: "friction=0.2,mass=0.15,
+//                      inertia=0.2,contact=0.005,start=0.002,torque_noise=0.02" (the default; keys
+//                      may be left out, meaning 0): friction coefficient, object mass and inertia
+//                      scaled by 1 + u (values < 1), each contact placed u * L along the surface
+//                      from the planned point, the start position off by u * L in x and y and the
+//                      start angle by 2u rad, joint torque noise of that fraction of each joint's
+//                      peak planned |tau| (L: the object length). A bad SPEC is one line naming the
+//                      key, exit 1, before anything runs. Prints the success rate, percentiles of
+//                      the final errors and slips and the failed trials; --trials-report writes all
+//                      of it with every trial's draws as JSON (FORMATS.md "Physics trials report"),
+//                      --trials-figure the histogram and worst-trial error figure (tools/
+//                      figures.hpp), both atomically. --min-success R (default 0.95): the trials'
+//                      verdict, a success rate below R fails the command.
 //   --mjcf OUT.xml     write the MJCF model the physics replay uses (open it in MuJoCo's viewer),
 //                      atomically; with or without --physics
 //
 // Order and exit code: load, verify, simulate, write every requested output, then exit 1 when the
 // verification found a violation ("regrasp: plan violates ..." on stderr) or the physics check
-// failed ("regrasp: plan fails the physics check: ..."). A plan that loads but
+// failed ("regrasp: plan fails the physics check: ...") or, with --trials, when the success rate
+// is below --min-success ("regrasp: plan passes N of M physics trials (..%) < min-success .."):
+// the nominal replay's verdict counts as without --trials. A plan that loads but
 // fails verification still gets its report, viewer and figures (they are how one looks at what
 // is wrong); a plan that does not load gets nothing. A plan whose embedded task is not a valid
 // task file cannot be verified (exit 1, "cannot verify: task...: <cause>"); it still gets its
@@ -37,10 +58,13 @@
 #include "core/io/plan_io.hpp"
 #include "core/verify.hpp"
 #include "planner/physics.hpp"
+#include "planner/physics_trials.hpp"
 #include "tools/cli.hpp"
 #include "tools/figures.hpp"
 #include "tools/viewer_html.hpp"
 
+#include <cstdint>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -58,6 +82,15 @@ struct ReplayOptions {
   bool physics = false;
   std::string mjcf;  // --mjcf: model output, empty = none
   planner::PhysicsOptions physics_options;
+  // --trials
+  int trials = 0;  // 0: none
+  std::uint64_t seed = 1;
+  std::string perturb = kDefaultPerturb;
+  double min_success = 0.95;
+  int threads = 0;
+  std::string trials_report, trials_figure;
+
+  static constexpr const char* kDefaultPerturb = "friction=0.2,mass=0.15,inertia=0.2,contact=0.005,start=0.002,torque_noise=0.02";
 };
 
 // The validated plan, both as the struct and as the canonical document.
@@ -148,6 +181,40 @@ void write_figures(const LoadedPlan& p, const std::string& dir) {
   }
 }
 
+// The trials (the nominal replay is theirs); `error` is set instead when the plan cannot be
+// simulated.
+std::optional<planner::TrialsReport> simulate_trials(const LoadedPlan& p, const ReplayOptions& o, std::string& error) {
+  planner::TrialsOptions to;
+  to.trials = o.trials;
+  to.seed = o.seed;
+  to.ranges = planner::parse_perturbation_ranges(o.perturb);  // checked in the callback already
+  to.threads = o.threads;
+  to.min_success = o.min_success;
+  try {
+    return planner::run_physics_trials(p.plan, o.physics_options, to);
+  } catch (const planner::PhysicsError& e) {
+    error = e.what();
+  } catch (const io::InputError& e) {
+    error = std::string("cannot simulate: ") + e.what();
+  } catch (const std::invalid_argument& e) {
+    error = std::string("cannot simulate: ") + e.what();
+  }
+  return std::nullopt;
+}
+
+void write_trials_outputs(const planner::TrialsReport& t, const ReplayOptions& o) {
+  try {
+    if (!o.trials_report.empty())
+      io::write_file_atomic(o.trials_report, io::dump_json_checked(planner::trials_report_to_json(t), 1));
+    if (!o.trials_figure.empty())
+      for (const std::string& f : write_trials_figure(t, o.trials_figure)) std::cout << "wrote " << f << "\n";
+  } catch (const io::OutputError& e) {
+    throw Failure(e.what());
+  } catch (const FigureError& e) {
+    throw Failure(std::string("trials figure: ") + e.what());
+  }
+}
+
 void run_replay(const ReplayOptions& o) {
   const LoadedPlan p = load_plan(o.plan);
   VerifyReport report;
@@ -159,16 +226,24 @@ void run_replay(const ReplayOptions& o) {
   }
   std::optional<planner::PhysicsReport> physics;
   std::string physics_error;
+  std::optional<planner::TrialsReport> trials;
   if (o.physics && error.empty()) {
-    physics = simulate(p, o.physics_options, physics_error);
+    if (o.trials > 0) {
+      trials = simulate_trials(p, o, physics_error);
+      if (trials) physics = trials->nominal;
+    } else {
+      physics = simulate(p, o.physics_options, physics_error);
+    }
     if (physics) std::cout << planner::format_physics_report(*physics) << std::flush;
     else std::cout << "physics: " << physics_error << "\n" << std::flush;
+    if (trials) std::cout << planner::format_trials_report(*trials) << std::flush;
   }
   if (!o.report.empty() && error.empty() && (!o.no_verify || physics))
     write_report(o.no_verify ? nullptr : &report, physics ? &*physics : nullptr, o.report);
   if (!o.mjcf.empty()) write_mjcf(p, o.physics_options, o.mjcf);
   if (!o.html.empty()) write_html(p, o.html);
   if (!o.figures.empty() && error.empty()) write_figures(p, o.figures);
+  if (trials) write_trials_outputs(*trials, o);
   if (!error.empty()) throw Failure(o.plan + ": " + error);
   std::string failure;
   if (!o.no_verify && !report.ok()) {
@@ -181,6 +256,12 @@ void run_replay(const ReplayOptions& o) {
   else if (physics && !physics->ok())
     failure += (failure.empty() ? "" : "; ") + std::string("plan fails the physics check: ") + physics->failures.front() +
                (physics->failures.size() > 1 ? " (and " + std::to_string(physics->failures.size() - 1) + " more)" : "");
+  if (trials && !trials->passed_threshold()) {
+    char rate[160];
+    std::snprintf(rate, sizeof rate, "plan passes %d of %d physics trials (%.1f %%) < min-success %.3g %%", trials->passed,
+                  o.trials, 100.0 * trials->success_rate, 100.0 * o.min_success);
+    failure += (failure.empty() ? "" : "; ") + std::string(rate);
+  }
   if (!failure.empty()) throw Failure(o.plan + ": " + failure);
 }
 
@@ -204,7 +285,32 @@ void setup_replay(CLI::App& sub) {
   sub.add_option("--tracking-frequency", po.tracking_frequency,
                  "physics: natural frequency of the joints' PD tracking (rad/s; default: the task's planner.servo_frequency, else 20)")
       ->check(CLI::PositiveNumber)->needs(ph);
+  auto* tr = sub.add_option("--trials", o->trials, "physics: also replay in N perturbed worlds (Monte Carlo; see --perturb)")
+                 ->check(CLI::PositiveNumber)->needs(ph);
+  sub.add_option("--seed", o->seed, "physics trials: seed of the draws (trial i's from (seed, i))")->capture_default_str()->needs(tr);
+  sub.add_option("--perturb", o->perturb,
+                 "physics trials: ranges key=value,...: friction, mass, inertia (scales 1 + u, value < 1), contact "
+                 "(placement along the surface, fraction of the object length L), start (position, fraction of L, and "
+                 "angle up to 2 value rad), torque_noise (fraction of each joint's peak planned |tau|); each drawn uniformly "
+                 "within +-value, missing keys 0")
+      ->capture_default_str()->needs(tr);
+  sub.add_option("--min-success", o->min_success, "physics trials: fail when the success rate is below this (0-1)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0))->needs(tr);
+  sub.add_option("--threads", o->threads, "physics trials: threads (default: one per core; the results do not depend on it)")
+      ->check(CLI::PositiveNumber)->needs(tr);
+  sub.add_option("--trials-report", o->trials_report, "physics trials: write the trials report as JSON to this file")->needs(tr);
+  sub.add_option("--trials-figure", o->trials_figure,
+                 "physics trials: write the error histograms and worst trials' traces to this .svg / .png file, or as "
+                 "trials.png and trials.svg into this directory")
+      ->needs(tr);
   sub.callback([o]() {
+    if (o->trials > 0) {
+      try {
+        (void)planner::parse_perturbation_ranges(o->perturb);
+      } catch (const std::invalid_argument& e) {
+        throw Failure(e.what());
+      }
+    }
     // The verification report needs the verification; the physics one can stand alone.
     if (o->no_verify && !o->report.empty() && !o->physics)
       throw Failure("--report needs the verification or --physics (drop --no-verify)");

@@ -341,7 +341,135 @@ void run_gnuplot(const WorkDir& w, const std::string& script) {
   }
 }
 
+// Histogram data block with logarithmic bins over [lo, hi] (values below lo count in the first):
+// geometric bin centre, count, bin edges; `scale` converts the values to the axis unit. The errors
+// of a trial that drops the object are metres where a held one's are millimetres.
+std::string histogram(const std::string& name, const std::vector<double>& values, double scale, double lo, double hi,
+                      int bins) {
+  std::vector<int> count(static_cast<std::size_t>(bins), 0);
+  const double w = std::log(hi / lo) / bins;
+  for (double v : values) {
+    const double x = std::max(v * scale, lo);
+    const int b = std::clamp(static_cast<int>(std::floor(std::log(x / lo) / w)), 0, bins - 1);
+    ++count[static_cast<std::size_t>(b)];
+  }
+  std::ostringstream d;
+  d << "$" << name << " << EOD\n";
+  for (int b = 0; b < bins; ++b)
+    d << fmt(lo * std::exp((b + 0.5) * w)) << " " << count[static_cast<std::size_t>(b)] << " " << fmt(lo * std::exp(b * w))
+      << " " << fmt(lo * std::exp((b + 1) * w)) << "\n";
+  d << "EOD\n";
+  return d.str();
+}
+
+// gnuplot's enhanced text reads _ as a subscript.
+std::string escape_enhanced(const std::string& s) {
+  std::string out;
+  for (char c : s) out += c == '_' ? std::string("\\_") : std::string(1, c);
+  return out;
+}
+
+// Histograms of the final errors (top) and the worst trials' error traces (bottom).
+std::string trials_script(const planner::TrialsReport& r, const std::vector<std::pair<std::string, std::string>>& outputs) {
+  const double to_deg = 180.0 / kPi;
+  std::vector<double> pos, ang;
+  for (const planner::TrialResult& t : r.trials)
+    if (t.error.empty()) {
+      pos.push_back(t.final_position_error);
+      ang.push_back(t.final_angle_error);
+    }
+  const int bins = std::clamp(static_cast<int>(std::lround(std::sqrt(static_cast<double>(pos.size())))) * 2, 5, 40);
+  const double pos_tol = r.nominal.position_tolerance * 1e3, ang_tol = r.nominal.angle_tolerance * to_deg;
+  // From a thousandth of the tolerance (smaller errors count in the first bin) to the largest.
+  const double pos_lo = 1e-3 * pos_tol, ang_lo = 1e-3 * ang_tol;
+  const double pos_hi = 1.5 * std::max(2.0 * pos_tol, pos.empty() ? 0.0 : *std::max_element(pos.begin(), pos.end()) * 1e3);
+  const double ang_hi = 1.5 * std::max(2.0 * ang_tol, ang.empty() ? 0.0 : *std::max_element(ang.begin(), ang.end()) * to_deg);
+  std::ostringstream d, s;
+  d << histogram("pos", pos, 1e3, pos_lo, pos_hi, bins) << histogram("ang", ang, to_deg, ang_lo, ang_hi, bins);
+  auto trace = [&](const std::string& name, const std::vector<std::pair<double, Vec2>>& pts) {
+    d << "$" << name << " << EOD\n";
+    for (const auto& p : pts) d << fmt(p.first) << " " << fmt(p.second.x()) << " " << fmt(p.second.y()) << "\n";
+    if (pts.empty()) d << "NaN NaN NaN\n";
+    d << "EOD\n";
+  };
+  std::vector<std::pair<double, Vec2>> nominal;
+  for (const planner::PhysicsTraceSample& t : r.nominal.trace)
+    nominal.emplace_back(t.t, Vec2((t.pose.head<2>() - t.plan_pose.head<2>()).norm() * 1e3, std::abs(t.pose.z() - t.plan_pose.z()) * to_deg));
+  trace("nominal", nominal);
+  // Zero errors (the start of an unperturbed run) are left out of the logarithmic axis.
+  std::string pos_plot = "plot " + fmt(pos_tol) + " with lines dt (6,4) lw 1.5 lc rgb '#c0392b' title 'final tolerance', "
+                         "$nominal using 1:($2 > 0 ? $2 : NaN) with lines lw 3 lc rgb '#999999' title 'nominal'",
+              ang_plot = "plot " + fmt(ang_tol) + " with lines dt (6,4) lw 1.5 lc rgb '#c0392b' title 'final tolerance', "
+                         "$nominal using 1:($3 > 0 ? $3 : NaN) with lines lw 3 lc rgb '#999999' title 'nominal'";
+  const char* colours[] = {"#c0392b", "#d35400", "#8e44ad", "#1f4e9c", "#16a085", "#2c3e50", "#7f8c8d", "#27ae60"};
+  for (std::size_t w = 0; w < r.worst.size(); ++w) {
+    const planner::TrialResult& t = r.trials[static_cast<std::size_t>(r.worst[w])];
+    std::vector<std::pair<double, Vec2>> pts;
+    for (const planner::TrialTracePoint& p : t.trace) pts.emplace_back(p.t, Vec2(p.position_error * 1e3, p.angle_error * to_deg));
+    const std::string name = "trial" + std::to_string(t.index);
+    trace(name, pts);
+    const std::string style = " with lines lw 1.6 lc rgb '" + std::string(colours[w % 8]) + "' title 'trial " +
+                              std::to_string(t.index) + (t.ok ? "" : " (fails)") + "'";
+    pos_plot += ", $" + name + " using 1:($2 > 0 ? $2 : NaN)" + style;
+    ang_plot += ", $" + name + " using 1:($3 > 0 ? $3 : NaN)" + style;
+  }
+  char title[200];
+  std::snprintf(title, sizeof title, "%d trials, %d passed (%.1f %%), perturb %s", r.options.trials, r.passed,
+                100.0 * r.success_rate, escape_enhanced(planner::format_perturbation_ranges(r.options.ranges)).c_str());
+  s << d.str();
+  for (const auto& [terminal, file] : outputs) {
+    s << terminal << "\nset output '" << file << "'\n"
+      << "set multiplot layout 2,2 title '" << title << "' font ',11'\nset grid lc rgb '#dddddd'\n"
+      << "set key top left font ',9'\nset style fill solid 0.7 border lc rgb '#1f4e9c'\nset yrange [0:*]\n"
+      << "set logscale x\nset format x '10^{%L}'\nset offsets 0, 0, graph 0.1, 0\n"
+      << "set xrange [" << fmt(pos_lo) << ":" << fmt(pos_hi) << "]\nset xlabel 'final position error (mm)'\nset ylabel 'trials'\n"
+      << "set arrow 1 from " << fmt(pos_tol) << ", graph 0 to " << fmt(pos_tol)
+      << ", graph 1 nohead dt (6,4) lw 1.5 lc rgb '#c0392b'\n"
+      << "plot $pos using 1:2:3:4:(0):2 with boxxyerror lc rgb '#1f4e9c' title 'trials', NaN with lines dt (6,4) lw 1.5 lc rgb '#c0392b' title 'tolerance'\n"
+      << "set xrange [" << fmt(ang_lo) << ":" << fmt(ang_hi) << "]\nset xlabel 'final angle error (deg)'\n"
+      << "set arrow 1 from " << fmt(ang_tol) << ", graph 0 to " << fmt(ang_tol)
+      << ", graph 1 nohead dt (6,4) lw 1.5 lc rgb '#c0392b'\n"
+      << "plot $ang using 1:2:3:4:(0):2 with boxxyerror lc rgb '#1f4e9c' title 'trials', NaN with lines dt (6,4) lw 1.5 lc rgb '#c0392b' title 'tolerance'\n"
+      << "unset arrow 1\nset offsets 0, 0, 0, 0\nunset logscale x\nset format x '%g'\nset xrange [*:*]\nset logscale y\nset format y '10^{%L}'\n"
+      << "set yrange [" << fmt(pos_lo) << ":*]\nset xlabel 't (s)'\nset ylabel 'position error (mm)'\n"
+      << pos_plot << "\nset yrange [" << fmt(ang_lo) << ":*]\nset ylabel 'angle error (deg)'\n" << ang_plot
+      << "\nunset multiplot\nunset logscale y\nset format y '%g'\nset output\n";
+  }
+  return s.str();
+}
+
 }  // namespace
+
+std::vector<std::string> write_trials_figure(const planner::TrialsReport& report, const std::string& out) {
+  const std::string png = "set terminal pngcairo size 1200,850 enhanced font 'DejaVu Sans,11' linewidth 1.2";
+  const std::string svg = "set terminal svg size 1200,850 dynamic enhanced font 'DejaVu Sans,11' linewidth 1.2 background '#ffffff'";
+  const std::string ext = fs::path(out).extension().string();
+  std::vector<std::pair<std::string, std::string>> outputs;  // terminal, file in the work directory
+  std::vector<std::string> names;
+  if (ext == ".png" || ext == ".svg") {
+    outputs.emplace_back(ext == ".png" ? png : svg, "trials" + ext);
+    names.push_back(out);
+  } else {
+    outputs = {{png, "trials.png"}, {svg, "trials.svg"}};
+    names = {(fs::path(out) / "trials.png").string(), (fs::path(out) / "trials.svg").string()};
+  }
+  WorkDir w;
+  std::ofstream(w.path / "trials.gp") << trials_script(report, outputs);
+  run_gnuplot(w, "trials.gp");
+  if (names.size() == 2) {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec) throw io::OutputError(out + ": cannot create the figure directory: " + ec.message());
+  }
+  std::vector<std::pair<std::string, std::string>> files;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const std::string contents = slurp(w.path / outputs[i].second);
+    if (contents.empty()) throw FigureError("gnuplot wrote no " + outputs[i].second);
+    files.emplace_back(names[i], contents);
+  }
+  io::write_files_atomic(files);
+  return names;
+}
 
 std::vector<std::string> write_plan_figures(const Plan& plan, const std::string& dir) {
   if (plan.dimension != 2) throw FigureError("the strobe and mu_T(phi) figures are drawn for planar plans only");

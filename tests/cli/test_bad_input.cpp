@@ -122,6 +122,28 @@ INSTANTIATE_TEST_SUITE_P(Catalogue, BadInput, ::testing::ValuesIn(catalogue()),
                            return info.param.kind + "_" + info.param.name;
                          });
 
+// `replay --physics --trials N --perturb SPEC`: a bad SPEC is one line on stderr naming the key,
+// exit 1, before the plan is even loaded (nothing on stdout, no output file).
+TEST(BadPerturbCli, OneLineNamingTheKey) {
+  const std::string plan = std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json";
+  const std::pair<const char*, const char*> cases[] = {
+      {"fricton=0.2", "--perturb: unknown key 'fricton'"}, {"mass=-0.1", "--perturb: mass: -0.1 must be >= 0"},
+      {"friction=abc", "--perturb: friction: 'abc' is not a number"}, {"friction=1", "--perturb: friction: 1 must be < 1"},
+      {"mass=1.5", "--perturb: mass: 1.5 must be < 1"},   {"start=", "--perturb: start: '' is not a number"},
+      {"contact", "--perturb: contact: no value"}};
+  for (const auto& [spec, expect] : cases) {
+    ScratchDir dir;
+    const CommandResult r = run_regrasp("replay '" + plan + "' --physics --trials 2 --perturb '" + spec + "' --trials-report '" +
+                                        dir.file("t.json") + "'");
+    EXPECT_EQ(r.code, 1) << spec;
+    EXPECT_EQ(r.err.rfind(std::string("regrasp: ") + expect, 0), 0u) << spec << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << spec << ": " << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << spec << ": " << r.err;
+    EXPECT_EQ(r.out, "") << spec;
+    expect_empty_dir(dir, spec);
+  }
+}
+
 TEST(MeasureCli, PrintsTheReferenceValue) {
   const CommandResult r = run_regrasp("measure '" + std::string(REGRASP_SOURCE_DIR) + "/tasks/peg_in_hole_grasp.json'");
   ASSERT_EQ(r.code, 0) << r.err;

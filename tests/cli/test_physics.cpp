@@ -202,3 +202,52 @@ TEST(PhysicsCli, BatonPlanIsReplayed) {
   EXPECT_EQ(ph.at("gains").at("tracking_frequency").get<double>(), 100.0);
   EXPECT_EQ(ph.at("trace").size(), 300u);  // every sample but the last, where the run ends
 }
+
+// Monte Carlo trials (--trials): the summary, the JSON report with every trial and the figure
+// are written, and the exit code follows --min-success. The example plan's start offsets of up to
+// 0.2 % of L open a gap at a fingertip in some trials that lasts longer than the contact-loss
+// time, so some of the four trials fail (asserted from the report, so that the exit codes below
+// test the threshold both ways).
+TEST(PhysicsCli, TrialsReportFigureAndThreshold) {
+  ScratchDir dir;
+  const std::string report = dir.file("trials.json"), figures = dir.file("figs");
+  const std::string run = "replay " + q(kFixture) + " --physics --trials 4 --seed 1 --threads 2 --perturb start=0.002";
+  const CommandResult r = run_regrasp(run + " --min-success 1 --trials-report " + q(report) + " --trials-figure " + q(figures));
+  std::cout << r.out << r.err;
+  EXPECT_NE(r.out.find("physics: passed"), std::string::npos);  // the nominal replay
+  EXPECT_NE(r.out.find("physics trials: 4 trials, seed 1, perturb friction=0,mass=0,inertia=0,contact=0,start=0.002"),
+            std::string::npos);
+  const Json rep = regrasp::io::read_file_strict(report);
+  EXPECT_EQ(rep.at("format"), "regrasp-physics-trials/1");
+  EXPECT_EQ(rep.at("trials").get<int>(), 4);
+  EXPECT_EQ(rep.at("seed").get<int>(), 1);
+  EXPECT_EQ(rep.at("threads").get<int>(), 2);
+  EXPECT_TRUE(rep.at("nominal").at("ok").get<bool>());
+  const Json& trials = rep.at("trial_results");
+  ASSERT_EQ(trials.size(), 4u);
+  int passed = 0;
+  for (const Json& t : trials) passed += t.at("ok").get<bool>() ? 1 : 0;
+  EXPECT_EQ(rep.at("passed").get<int>(), passed);
+  EXPECT_EQ(rep.at("success_rate").get<double>(), passed / 4.0);
+  ASSERT_LT(passed, 4) << "no trial failed: the threshold is not tested";
+  EXPECT_EQ(rep.at("failed").size(), static_cast<std::size_t>(4 - passed));
+  for (const Json& f : rep.at("failed")) {
+    const Json& t = trials.at(f.at("index").get<std::size_t>());
+    EXPECT_FALSE(t.at("ok").get<bool>());
+    EXPECT_EQ(f.at("seed"), t.at("seed"));
+    EXPECT_EQ(f.at("first_failure"), t.at("failures").at(0));
+  }
+  for (const char* k : {"final_position_error", "final_angle_error_deg", "max_slip"})
+    for (const char* p : {"p50", "p90", "p99", "max"}) EXPECT_TRUE(rep.at("percentiles").at(k).at(p).is_number()) << k << p;
+  EXPECT_EQ(rep.at("trial_results")[0].at("drawn").at("start").size(), 3u);
+  EXPECT_EQ(rep.at("worst").size(), 4u);
+  EXPECT_FALSE(rep.at("worst")[0].at("trace").empty());
+  for (const char* f : {"trials.png", "trials.svg"}) EXPECT_GT(fs::file_size(fs::path(figures) / f), 1000u) << f;
+  EXPECT_NE(read_text(figures + "/trials.svg").find("<svg"), std::string::npos);
+  // Below --min-success 1: exit 1, one line naming the rate; at exactly the rate: exit 0.
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("plan passes " + std::to_string(passed) + " of 4 physics trials"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  const CommandResult at_rate = run_regrasp(run + " --min-success " + std::to_string(passed / 4.0));
+  EXPECT_EQ(at_rate.code, 0) << at_rate.err;
+}
