@@ -59,6 +59,11 @@
 // when the final pose is farther from the plan's than the tolerance, a slip exceeds its threshold,
 // a contact is lost, MuJoCo warns about the integration (inertia, bad qpos / qvel / qacc / ctrl,
 // full contact or constraint buffers), or the run stops early.
+//
+// Perturbed worlds (PhysicsOptions::perturbation, below): friction, object mass and inertia
+// scaled, contacts placed off the planned points, the start pose off, noise on the joint
+// torques; planner/physics_trials.hpp draws them for Monte Carlo trials. The default is the
+// nominal world.
 #pragma once
 
 #include "core/plan.hpp"
@@ -98,7 +103,10 @@ inline constexpr double kDefaultTrackingFrequency = 20.0;  // rad/s
 //                    follow the plan unchanged; the site "<finger>/tip", on which the slips are
 //                    measured, stays on the modelled fingertip point.
 //   start            the object's start pose: x and y offsets in fractions of L, and an angle in
-//                    radians; the start velocity and the hand are the plan's.
+//                    radians; the start velocity and the hand are the plan's. An offset that moves
+//                    the object away from a holding fingertip opens a gap that the squeeze of the
+//                    others must close; open longer than contact_loss_time, it is a contact loss
+//                    like any other absence.
 //   torque_noise     zero-mean noise on every joint's applied torque, uniform within +-value times
 //                    the joint's torque scale (the plan's peak |tau| of that joint over the
 //                    samples), held over each sample interval of the plan (the plan's control
