@@ -124,7 +124,7 @@ ContactConditions contact_conditions(const Scene& scene, const Workspace& sys,
     Eigen::MatrixXd points(c, k);
     for (int i = 0; i < k; ++i) points.col(i) = sys.a[static_cast<std::size_t>(i)].head(c);
     ForceClosureOptions fo;
-    fo.mu = mu;
+    fo.mu = scene.object.friction;  // a property of the grasp: the nominal cones (MODEL.md)
     fo.characteristic_length = characteristic_length(scene.object.shape, scene.dimension);
     const ForceClosureResult fc = force_closure(points, normals_U, fo);
     cc.epsilon = fc.epsilon;

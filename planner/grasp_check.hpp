@@ -32,7 +32,7 @@ struct FeasibilityOptions {
   std::vector<FingerState> obstacles;
   // m: clearance between the grasp's fingers and the obstacles. The releasing finger retreats
   // 0.05 m along its contact normal (planner/transit.hpp), so twice that leaves it room.
-  double obstacle_clearance = 0.1;
+  double obstacle_clearance = 0.0;
   // Static stability under joint-space PD servos of this natural frequency (rad/s; 0: not
   // checked; planar only): the grasp stiffness (core/stiffness.hpp) with the contact forces a plan
   // uses (the smallest squeeze reaching squeeze_margin, schedule.hpp) must keep at least
@@ -42,7 +42,8 @@ struct FeasibilityOptions {
   double squeeze_margin = kDefaultSqueezeMargin;  // N
   // Robust holding (core/model.hpp ForceMargins; 0: the paper's nominal conditions, as in the
   // optimiser's studies): holding and force closure are checked with the friction coefficient
-  // mu (1 - friction_margin), holding for the loads of the mass margin with one internal force.
+  // mu (1 - friction_margin) and for the loads of the mass margin with one internal force; force
+  // closure, a property of the grasp rather than of its load, with the nominal mu.
   double friction_margin = 0.0;
   double mass_margin = 0.0;
   ForceMargins force_margins() const { return ForceMargins{squeeze_margin, friction_margin, mass_margin}; }

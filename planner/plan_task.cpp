@@ -218,6 +218,10 @@ std::vector<std::vector<int>> splits_of(int phases, int extra, int failing) {
   return out;
 }
 
+// The finest lattice a task file may ask for (core/io/scene_io.cpp), also the cap of the
+// refinement in plan_task.
+constexpr int kMaxCellsPerFace = 64;
+
 }  // namespace
 
 SequenceOptions sequence_options(const Task& task) {
@@ -234,20 +238,37 @@ SequenceOptions sequence_options(const Task& task) {
 }
 
 PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
-  // The task's own switches first; only when they admit no sequence (proved on the lattice), the
-  // same with 1, 2, ... max_extra_regrasps regrasps inserted inside phases, in the order of
-  // splits_of() (nearest to the phase where the sequences died out first); the first way that
-  // plans is taken.
+  // The task's own switches first, on the task's lattice and then on one twice as fine (a grasp
+  // that only holds near a corner or an edge may have no cell centre there); only when both
+  // admit no sequence (proved on the lattice), the same with 1, 2, ... max_extra_regrasps
+  // regrasps inserted inside phases, in the order of splits_of() (nearest to the phase where the
+  // sequences died out first), on each lattice in turn; the first way that plans is taken.
   // Attempts stay where they are built: the schedule is built from their own task.
-  auto best_ptr = std::make_unique<Attempt>();
-  best_ptr->task = task;
-  best_ptr->inserted.assign(task.phases.size(), false);
+  std::vector<int> lattices{task.planner.cells_per_face};
+  if (task.planner.cells_per_face * 2 <= kMaxCellsPerFace) lattices.push_back(task.planner.cells_per_face * 2);
+  const auto at_lattice = [](Task t, int cells) {
+    t.planner.cells_per_face = cells;
+    return t;
+  };
   // One placement budget for the whole call, shared by the attempts in turn.
   int budget = kPlacementBudget;
-  search_attempt(*best_ptr, budget, task_json);
-  budget -= best_ptr->result.model ? best_ptr->result.model->placements() : 0;
-  const int failing = std::clamp(best_ptr->result.model ? best_ptr->result.model->deepest_phase() : 0, 0,
-                                 static_cast<int>(task.phases.size()) - 1);
+  std::unique_ptr<Attempt> best_ptr;
+  int failing = 0;
+  std::size_t tried_lattices = 0;
+  for (std::size_t li = 0; li < lattices.size(); ++li) {
+    auto at = std::make_unique<Attempt>();
+    at->task = at_lattice(task, lattices[li]);
+    at->inserted.assign(task.phases.size(), false);
+    search_attempt(*at, budget, task_json);
+    budget -= at->result.model ? at->result.model->placements() : 0;
+    if (li == 0)
+      failing = std::clamp(at->result.model ? at->result.model->deepest_phase() : 0, 0,
+                           static_cast<int>(task.phases.size()) - 1);
+    tried_lattices = li + 1;
+    const bool infeasible = at->status == SequenceStatus::Infeasible;
+    if (!best_ptr || !infeasible) best_ptr = std::move(at);
+    if (!infeasible) break;
+  }
   int tried = 0, attempts = 0;
   for (int extra = 1; best_ptr->status == SequenceStatus::Infeasible &&
                       extra <= task.planner.max_extra_regrasps;
@@ -262,15 +283,20 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
                                  best_ptr->result.sequence.message + ")";
         break;
       }
-      auto at = std::make_unique<Attempt>();
-      at->task = with_inserted(task, splits, at->inserted);
-      search_attempt(*at, budget, task_json);
-      budget -= at->result.model ? at->result.model->placements() : 0;
-      if (at->result.sequence.ok() || at->status == SequenceStatus::TimeLimit ||
-          at->status == SequenceStatus::BudgetExhausted) {
-        best_ptr = std::move(at);
-        break;
+      bool done = false;
+      for (const int cells : lattices) {
+        auto at = std::make_unique<Attempt>();
+        at->task = at_lattice(with_inserted(task, splits, at->inserted), cells);
+        search_attempt(*at, budget, task_json);
+        budget -= at->result.model ? at->result.model->placements() : 0;
+        if (at->result.sequence.ok() || at->status == SequenceStatus::TimeLimit ||
+            at->status == SequenceStatus::BudgetExhausted) {
+          best_ptr = std::move(at);
+          done = true;
+          break;
+        }
       }
+      if (done) break;
     }
   }
   Attempt& best = *best_ptr;
@@ -280,7 +306,9 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
     if (out.error.empty()) out.error = "plan: " + out.sequence.message;
     out.plan = Plan();
     if (best.status == SequenceStatus::Infeasible) {
-      out.error += "; with " + std::to_string(task.planner.cells_per_face) + " cells per face";
+      out.error += "; with " + std::to_string(task.planner.cells_per_face) +
+                   (tried_lattices > 1 ? " and " + std::to_string(lattices.back()) : std::string()) +
+                   " cells per face";
       if (tried > 0) out.error += " and up to " + std::to_string(tried) + " inserted regrasps";
       // What would widen the search.
       std::vector<std::string> widen;
@@ -289,7 +317,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
       bool movable = false;
       for (const Phase& p : task.phases) movable = movable || p.movable();
       if (!movable && task.phases.size() > 1) widen.push_back("switch ranges from_deg [lo, hi]");
-      if (task.planner.cells_per_face < 24) widen.push_back("more planner.cells_per_face");
+      if (lattices.back() < 48) widen.push_back("more planner.cells_per_face");
       if (task.planner.servo_frequency > 0.0) widen.push_back("stiffer servos (planner.servo_frequency)");
       if (!widen.empty()) {
         out.error += "; might widen it: ";

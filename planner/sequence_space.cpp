@@ -659,7 +659,7 @@ OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
   // Two planar point contacts are force closure exactly when the segment between them lies
   // inside both friction cones (Nguyen): a necessary test that costs no hull.
   if (contacts.size() == 2 && r.feasibility.check_force_closure) {
-    const double mu = r.scene->object.friction * (1.0 - r.feasibility.friction_margin);
+    const double mu = r.scene->object.friction;
     const double cos_cone = 1.0 / std::sqrt(1.0 + mu * mu);
     const Vec2 p0 = contacts[0].p_OC.head<2>(), p1 = contacts[1].p_OC.head<2>();
     const Vec2 d = (p1 - p0).normalized();

@@ -257,6 +257,106 @@ TEST(HoldingPlanar, TwoDimensionalLambdaMatchesGrid) {
   EXPECT_LE(r.margin, grid_best + std::sqrt(2.0) * 8.0 / N + 1e-9);
 }
 
+// Robust holding (MODEL.md "Robust holding"): the loads of the mass margin held with one
+// internal force. The LP's optimum against a dense grid of the worst margin over the loads.
+TEST(HoldingRobust, WorstLoadMarginMatchesGridOverLambda) {
+  Eigen::MatrixXd a(2, 2), normals(2, 2);
+  a << -0.6, 0.6, 0.05, -0.05;  // two side contacts, slightly skewed
+  normals << 1, -1, 0, 0;
+  const Eigen::MatrixXd W = grasp_matrix(a);
+  const Eigen::MatrixXd W_pinv = W.transpose() * (W * W.transpose()).inverse();
+  Eigen::VectorXd wrench(3);
+  wrench << 1.5, 2.0 * 9.81, 0.8;  // m (x'' - g) and I phi'' at the mass centre
+  const Eigen::MatrixXd loads = load_vertices(W_pinv, wrench, 0.2);
+  ASSERT_EQ(loads.cols(), 5);
+  // Each column carries its scaled wrench exactly: W f = S w.
+  const double s[4][2] = {{0.8, 0.8}, {1.2, 0.8}, {0.8, 1.2}, {1.2, 1.2}};
+  EXPECT_LT((W * loads.col(0) - wrench).norm(), 1e-12);
+  for (int v = 0; v < 4; ++v) {
+    Eigen::VectorXd w = wrench;
+    w.head(2) *= s[v][0];
+    w[2] *= s[v][1];
+    EXPECT_LT((W * loads.col(1 + v) - w).norm(), 1e-12) << v;
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(W, Eigen::ComputeFullV);
+  const Eigen::MatrixXd E = svd.matrixV().rightCols(1);
+  HoldingOptions o;
+  o.cone.mu = 0.9;
+  o.lambda_bound = 200.0;
+  const HoldingResult r = solve_holding_robust(loads, E, normals, o);
+  const auto worst = [&](double lam) {
+    double m = 1e300;
+    for (int v = 0; v < loads.cols(); ++v)
+      m = std::min(m, grasp_margin(loads.col(v) + E.col(0) * lam, normals, o.cone).margin);
+    return m;
+  };
+  const int N = 400000;
+  double best = -1e300;
+  for (int i = 0; i <= N; ++i) best = std::max(best, worst(-200.0 + 400.0 * i / N));
+  EXPECT_GE(r.margin, best - 1e-9);
+  EXPECT_LE(r.margin, best + 400.0 / N + 1e-9);
+  EXPECT_NEAR(r.margin, worst(r.lambda[0]), 1e-9);
+  // The nominal load alone admits at least this margin; with the loads it is smaller here.
+  const HoldingResult nominal = solve_holding(Eigen::VectorXd(loads.col(0)), E, normals, o);
+  EXPECT_GE(nominal.margin, r.margin - 1e-9);
+  EXPECT_LT(r.margin, nominal.margin - 1e-3);
+  // f_C is the nominal load's force.
+  EXPECT_LT((r.f_C - (loads.col(0) + E * r.lambda)).norm(), 1e-9);
+}
+
+// The planar smallest squeeze is computed in closed form; a bisection on the worst margin is the
+// independent reference, on random grasps and loads.
+TEST(HoldingRobust, SmallestSqueezeMatchesBisection) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  int reached = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Eigen::MatrixXd a(2, 3), normals(2, 3);
+    for (int k = 0; k < 3; ++k) {
+      const double ang = 3.14159265358979 * U(rng);
+      normals.col(k) << std::cos(ang), std::sin(ang);
+      a.col(k) = -0.5 * normals.col(k) + 0.1 * Eigen::Vector2d(U(rng), U(rng));
+    }
+    const Eigen::MatrixXd W = grasp_matrix(a);
+    const Eigen::MatrixXd W_pinv = W.transpose() * (W * W.transpose()).inverse();
+    Eigen::VectorXd wrench(3);
+    wrench << 5 * U(rng), 20 + 5 * U(rng), U(rng);
+    const Eigen::MatrixXd loads = load_vertices(W_pinv, wrench, 0.15);
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(W, Eigen::ComputeFullV);
+    const Eigen::MatrixXd E = svd.matrixV().rightCols(3);
+    ConeParams cone;
+    cone.mu = 0.5 + 0.5 * (U(rng) + 1.0);
+    HoldingOptions o;
+    o.cone = cone;
+    const HoldingResult h = solve_holding_robust(loads, E, normals, o);
+    const double target = 2.0;
+    const double s = smallest_squeeze_robust(loads, E, h.lambda, normals, cone, target);
+    const auto worst = [&](double sc) {
+      double m = 1e300;
+      for (int v = 0; v < loads.cols(); ++v)
+        m = std::min(m, grasp_margin(loads.col(v) + E * (sc * h.lambda), normals, cone).margin);
+      return m;
+    };
+    const double goal = std::min(target, worst(1.0));
+    double lo = 0.0, hi = 1.0;
+    if (worst(0.0) >= goal) hi = 0.0;
+    else
+      for (int it = 0; it < 100; ++it) (worst(0.5 * (lo + hi)) >= goal ? hi : lo) = 0.5 * (lo + hi);
+    EXPECT_NEAR(s, hi, 1e-9) << "trial " << trial;
+    EXPECT_GE(worst(s), goal - 1e-9 * std::max(1.0, std::abs(goal)));
+    reached += s > 0.0 && s < 1.0;
+  }
+  EXPECT_GT(reached, 20);  // the interior case (0 < s < 1) is exercised, not only the ends
+}
+
+TEST(HoldingRobust, BadLoadArguments) {
+  const Eigen::MatrixXd W_pinv = Eigen::MatrixXd::Identity(3, 3);
+  EXPECT_THROW((void)load_vertices(W_pinv, Eigen::VectorXd::Zero(4), 0.1), std::invalid_argument);
+  EXPECT_THROW((void)load_vertices(W_pinv, Eigen::VectorXd::Zero(3), 1.0), std::invalid_argument);
+  EXPECT_THROW((void)load_vertices(W_pinv, Eigen::VectorXd::Zero(3), -0.1), std::invalid_argument);
+  EXPECT_EQ(load_vertices(W_pinv, Eigen::VectorXd::Ones(3), 0.0).cols(), 1);
+}
+
 // Local optimality on a fine grid around lambda*: for a concave objective this is global.
 void expect_locally_optimal(const Load& l, const Eigen::MatrixXd& normals, const HoldingOptions& o,
                             const HoldingResult& r, double radius, int N) {

@@ -104,7 +104,10 @@ write(T, "initial_unknown_finger", mutate(task, lambda d: d.__setitem__("initial
 write(T, "unreachable_baton", mutate(task, lambda d: d["motion"].__setitem__("start", [0, 6.0, 0])), "infeasible")
 write(T, "servo_frequency_negative", mutate(task, lambda d: d["planner"].__setitem__("servo_frequency", -20)), "planner.servo_frequency: expected a number > 0")
 write(T, "stiffness_ratio_above_one", mutate(task, lambda d: d["planner"].__setitem__("min_stiffness_ratio", 1.5)), "planner.min_stiffness_ratio: expected a number from 0 to 1")
-write(T, "squeeze_margin_zero", mutate(task, lambda d: d["planner"].__setitem__("squeeze_margin", 0)), "planner.squeeze_margin: expected a number > 0")
+write(T, "squeeze_margin_negative", mutate(task, lambda d: d["planner"].__setitem__("squeeze_margin", -5)), "planner.squeeze_margin: expected a force from 0 to 1e6 N, found -5")
+write(T, "friction_margin_one", mutate(task, lambda d: d["planner"].__setitem__("friction_margin", 1)), "planner.friction_margin: expected a fraction from 0 to below 1, found 1")
+write(T, "mass_margin_negative", mutate(task, lambda d: d["planner"].__setitem__("mass_margin", -0.1)), "planner.mass_margin: expected a fraction from 0 to below 1, found -0.1")
+write(T, "friction_margin_text", mutate(task, lambda d: d["planner"].__setitem__("friction_margin", "0.2")), "planner.friction_margin: expected a number")
 write(T, "servos_too_soft", mutate(task, lambda d: d["planner"].__setitem__("servo_frequency", 20)), "unstable")
 
 # ---- plan files -----------------------------------------------------------------------------
