@@ -238,11 +238,11 @@ SequenceOptions sequence_options(const Task& task) {
 }
 
 PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
-  // The task's own switches first, on the task's lattice and then on one twice as fine (a grasp
-  // that only holds near a corner or an edge may have no cell centre there); only when both
-  // admit no sequence (proved on the lattice), the same with 1, 2, ... max_extra_regrasps
-  // regrasps inserted inside phases, in the order of splits_of() (nearest to the phase where the
-  // sequences died out first), on each lattice in turn; the first way that plans is taken.
+  // On the task's lattice, then (when that admits no sequence) on one twice as fine, since a grasp
+  // that only holds near a corner or an edge may have no cell centre there: the task's own
+  // switches first; only when they admit no sequence (proved on the lattice), the same with 1,
+  // 2, ... max_extra_regrasps regrasps inserted inside phases, in the order of splits_of()
+  // (nearest to the phase where the sequences died out first). The first way that plans is taken.
   // Attempts stay where they are built: the schedule is built from their own task.
   std::vector<int> lattices{task.planner.cells_per_face};
   if (task.planner.cells_per_face * 2 <= kMaxCellsPerFace) lattices.push_back(task.planner.cells_per_face * 2);
@@ -253,51 +253,54 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
   // One placement budget for the whole call, shared by the attempts in turn.
   int budget = kPlacementBudget;
   std::unique_ptr<Attempt> best_ptr;
-  int failing = 0;
+  int failing = 0, tried = 0;
   std::size_t tried_lattices = 0;
+  const auto settled = [](const Attempt& at) {
+    return at.result.sequence.ok() || at.status == SequenceStatus::TimeLimit ||
+           at.status == SequenceStatus::BudgetExhausted;
+  };
   for (std::size_t li = 0; li < lattices.size(); ++li) {
-    auto at = std::make_unique<Attempt>();
-    at->task = at_lattice(task, lattices[li]);
-    at->inserted.assign(task.phases.size(), false);
-    search_attempt(*at, budget, task_json);
-    budget -= at->result.model ? at->result.model->placements() : 0;
-    if (li == 0)
-      failing = std::clamp(at->result.model ? at->result.model->deepest_phase() : 0, 0,
-                           static_cast<int>(task.phases.size()) - 1);
     tried_lattices = li + 1;
-    const bool infeasible = at->status == SequenceStatus::Infeasible;
-    if (!best_ptr || !infeasible) best_ptr = std::move(at);
+    auto own = std::make_unique<Attempt>();
+    own->task = at_lattice(task, lattices[li]);
+    own->inserted.assign(task.phases.size(), false);
+    search_attempt(*own, budget, task_json);
+    budget -= own->result.model ? own->result.model->placements() : 0;
+    if (li == 0)
+      failing = std::clamp(own->result.model ? own->result.model->deepest_phase() : 0, 0,
+                           static_cast<int>(task.phases.size()) - 1);
+    const bool infeasible = own->status == SequenceStatus::Infeasible;
+    if (!best_ptr || !infeasible) best_ptr = std::move(own);
     if (!infeasible) break;
-  }
-  int tried = 0, attempts = 0;
-  for (int extra = 1; best_ptr->status == SequenceStatus::Infeasible &&
-                      extra <= task.planner.max_extra_regrasps;
-       ++extra) {
-    tried = extra;
-    for (const auto& splits : splits_of(static_cast<int>(task.phases.size()), extra, failing)) {
-      if (++attempts > kMaxInsertionAttempts) {
-        best_ptr->status = SequenceStatus::BudgetExhausted;
-        best_ptr->result.error = "plan: no sequence with the task's switches; the budget of " +
-                                 std::to_string(kMaxInsertionAttempts) +
-                                 " ways to insert regrasps ran out before every way was tried (" +
-                                 best_ptr->result.sequence.message + ")";
-        break;
-      }
-      bool done = false;
-      for (const int cells : lattices) {
+    bool done = false;
+    int attempts = 0;
+    for (int extra = 1; !done && extra <= task.planner.max_extra_regrasps; ++extra) {
+      tried = std::max(tried, extra);
+      for (const auto& splits : splits_of(static_cast<int>(task.phases.size()), extra, failing)) {
+        if (++attempts > kMaxInsertionAttempts) {
+          if (li + 1 == lattices.size()) {
+            best_ptr->status = SequenceStatus::BudgetExhausted;
+            best_ptr->result.error = "plan: no sequence with the task's switches; the budget of " +
+                                     std::to_string(kMaxInsertionAttempts) +
+                                     " ways to insert regrasps ran out before every way was tried (" +
+                                     best_ptr->result.sequence.message + ")";
+            done = true;
+          }
+          extra = task.planner.max_extra_regrasps;  // on to the next lattice
+          break;
+        }
         auto at = std::make_unique<Attempt>();
-        at->task = at_lattice(with_inserted(task, splits, at->inserted), cells);
+        at->task = at_lattice(with_inserted(task, splits, at->inserted), lattices[li]);
         search_attempt(*at, budget, task_json);
         budget -= at->result.model ? at->result.model->placements() : 0;
-        if (at->result.sequence.ok() || at->status == SequenceStatus::TimeLimit ||
-            at->status == SequenceStatus::BudgetExhausted) {
+        if (settled(*at)) {
           best_ptr = std::move(at);
           done = true;
           break;
         }
       }
-      if (done) break;
     }
+    if (done) break;
   }
   Attempt& best = *best_ptr;
   PlanTaskResult out = std::move(best.result);

@@ -34,8 +34,10 @@ inline constexpr int kMaxTransitRepairs = 24;
 // with "budget ran out".
 inline constexpr int kMaxInsertionAttempts = 24;
 // Work budget of one plan_task call: lattice placements (each a full grasp check across a phase)
-// over all its attempts. The baton takes about 1,000.
-inline constexpr int kPlacementBudget = 40000;
+// over all its attempts, on the task's lattice and on the finer one. The baton takes about 1,000;
+// proving a 3-finger box task infeasible on both lattices with its insertions takes tens of
+// thousands.
+inline constexpr int kPlacementBudget = 160000;
 
 // The sequence options a task asks for (objective, cells per face, require_improvement).
 SequenceOptions sequence_options(const Task& task);

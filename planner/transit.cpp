@@ -91,6 +91,8 @@ struct Trajectory {
   bool from_contact = false, to_contact = false;
   Vec3 p_release = Vec3::Zero(), n_release = Vec3::Zero();
   Vec3 p_regrasp = Vec3::Zero(), n_regrasp = Vec3::Zero();
+  // d_off of the retreat and of the approach (the first candidate that works, plan_transit).
+  double d_release = kTransitOffset, d_regrasp = kTransitOffset;
   // Middle: waypoints and times, boundary velocity / acceleration.
   std::vector<FingerVec> wq;
   std::vector<double> wt;
@@ -109,21 +111,21 @@ struct Trajectory {
       const double L = retreat_end - t_a;
       const double u = (t - t_a) / L;
       near_contact = true;
-      return offset_state(p_release, n_release, kTransitOffset * quintic(u), kTransitOffset * quintic_d(u) / L,
-                          kTransitOffset * quintic_dd(u) / (L * L), t, js);
+      return offset_state(p_release, n_release, d_release * quintic(u), d_release * quintic_d(u) / L,
+                          d_release * quintic_dd(u) / (L * L), t, js);
     }
     if (to_contact && t >= approach_start) {
       const double L = t_b - approach_start;
       const double u = (t - approach_start) / L;
       near_contact = true;
-      return offset_state(p_regrasp, n_regrasp, kTransitOffset * (1.0 - quintic(u)),
-                          -kTransitOffset * quintic_d(u) / L, -kTransitOffset * quintic_dd(u) / (L * L), t, js);
+      return offset_state(p_regrasp, n_regrasp, d_regrasp * (1.0 - quintic(u)),
+                          -d_regrasp * quintic_d(u) / L, -d_regrasp * quintic_dd(u) / (L * L), t, js);
     }
     if (!has_middle) {
       // Following the object at the offset: of the new contact (free at t = 0) or of the
       // released one (free to the end).
-      if (to_contact) return offset_state(p_regrasp, n_regrasp, kTransitOffset, 0.0, 0.0, t, js);
-      return offset_state(p_release, n_release, kTransitOffset, 0.0, 0.0, t, js);
+      if (to_contact) return offset_state(p_regrasp, n_regrasp, d_regrasp, 0.0, 0.0, t, js);
+      return offset_state(p_release, n_release, d_release, 0.0, 0.0, t, js);
     }
     std::size_t i = 0;
     while (i + 2 < wt.size() && t >= wt[i + 1]) ++i;
@@ -350,6 +352,57 @@ TransitResult plan_transit(const TransitRequest& req) {
       res.error = "finger \"" + f.name + "\": no collision-free home configuration";
       return res;
     }
+    // The retreat and the approach: the first of a few directions and lengths (kOffsetCandidates)
+    // along which the tip leaves (reaches) its contact within reach, clear of the object away
+    // from the tip and of the other fingers. A finger stretched at its contact may not reach
+    // 5 cm out along the normal, but can back off towards its base.
+    const auto piece_clear = [&](double t0, double t1) {
+      const int n = std::max(1, static_cast<int>(std::ceil((t1 - t0) / kTransitCheckStep)));
+      for (int i = 0; i <= n; ++i) {
+        const double t = t0 + (t1 - t0) * static_cast<double>(i) / n;
+        JointState js;
+        bool near = false;
+        if (!traj->eval(t, js, near) || env.clearance_at(js.q, t) <= env.min_clearance) return false;
+      }
+      return true;
+    };
+    const auto choose = [&](const Vec3& p, double t_at, Vec3& dir, double& d, double t0, double t1) {
+      const Vec3 n_out = dir;
+      // Towards the finger's base, in the object frame at t_at, kept outward of the surface.
+      const Pose pose = req.profile->pose(t_at);
+      const Vec3 tip_U = pose.position + pose.R * p;
+      Vec3 b = pose.R.transpose() * (f.base_position - tip_U);
+      b.z() = 0.0;
+      if (b.norm() > 0.0) b.normalize();
+      std::vector<Vec3> dirs{n_out};
+      for (const double w : {1.0, 3.0}) {
+        Vec3 v = n_out + w * b;
+        if (v.norm() > 1e-9 && v.normalized().dot(n_out) > 0.2) dirs.push_back(v.normalized());
+      }
+      for (const double len : {kTransitOffset, 0.5 * kTransitOffset})
+        for (const Vec3& v : dirs) {
+          dir = v;
+          d = len;
+          if (piece_clear(t0, t1)) return true;
+        }
+      dir = n_out;
+      d = kTransitOffset;
+      return false;
+    };
+    const bool retreat_clear =
+        !req.from_contact || choose(req.release_point, req.t_start, traj->n_release, traj->d_release, req.t_start,
+                                    traj->retreat_end);
+    const bool approach_clear =
+        !req.to_contact || choose(req.regrasp_point, req.t_end, traj->n_regrasp, traj->d_regrasp,
+                                  traj->approach_start, req.t_end);
+    if (!retreat_clear || !approach_clear) {
+      res.start_blocked = !retreat_clear;
+      res.goal_blocked = !approach_clear;
+      res.error = "finger \"" + f.name + "\": no collision-free transit found" +
+                  (retreat_clear ? std::string() : std::string(" (no retreat from the released contact is reachable and clear)")) +
+                  (approach_clear ? std::string() : std::string(" (no approach to the new contact is reachable and clear)"));
+      return res;
+    }
     if (req.from_contact) {
       if (!traj->eval(traj->retreat_end, s0, nc)) {
         res.error = "retreat unreachable";
@@ -365,29 +418,6 @@ TransitResult plan_transit(const TransitRequest& req) {
       }
     } else {
       s1.q = home;
-    }
-    // The retreat and the approach are fixed by the contacts: when either collides (with the
-    // object away from the tip, or with another finger) no middle piece can help, and the end is
-    // reported blocked before any search.
-    const auto piece_clear = [&](double t0, double t1) {
-      const int n = std::max(1, static_cast<int>(std::ceil((t1 - t0) / kTransitCheckStep)));
-      for (int i = 0; i <= n; ++i) {
-        const double t = t0 + (t1 - t0) * static_cast<double>(i) / n;
-        JointState js;
-        bool near = false;
-        if (!traj->eval(t, js, near) || env.clearance_at(js.q, t) <= env.min_clearance) return false;
-      }
-      return true;
-    };
-    const bool retreat_clear = !req.from_contact || piece_clear(req.t_start, traj->retreat_end);
-    const bool approach_clear = !req.to_contact || piece_clear(traj->approach_start, req.t_end);
-    if (!retreat_clear || !approach_clear) {
-      res.start_blocked = !retreat_clear;
-      res.goal_blocked = !approach_clear;
-      res.error = "finger \"" + f.name + "\": no collision-free transit found" +
-                  (retreat_clear ? std::string() : std::string(" (its retreat from the released contact collides)")) +
-                  (approach_clear ? std::string() : std::string(" (its approach to the new contact collides)"));
-      return res;
     }
     auto space = std::make_shared<ob::RealVectorStateSpace>(dofs + 1);
     ob::RealVectorBounds bounds(dofs + 1);

@@ -8,9 +8,13 @@
 // holding at t, both grasps' inside a window:
 //   retreat  [t_a, t_a + delta], delta = min(0.1 s, (t_b - t_a) / 6) (a sixth, so that the
 //            middle keeps two thirds of a span that the handover windows have shortened)
-//            the tip leaves its contact along the outward normal, in the
-//            object frame: r(t) = p_OC + d(t) n_out, d = d_off s(u) (quintic), so the relative
-//            velocity is zero at the release;
+//            the tip leaves its contact along a fixed direction v of the object frame:
+//            r(t) = p_OC + d(t) v, d = d_off s(u) (quintic), so the relative velocity is zero at
+//            the release. v and d_off are the first of: the outward normal, then the normal
+//            tilted towards the finger's base (n + b and n + 3 b, normalised, kept at least 0.2
+//            outward), each with d_off = kTransitOffset and then half of it, whose whole piece is
+//            reachable and clear (a finger stretched at its contact cannot back off along the
+//            normal);
 //   middle   [t_a + delta, t_b - delta]  a joint path planned by OMPL RRTConnect in (q, t) space:
 //            a motion is valid when time increases, every joint speed stays below
 //            kTransitJointSpeed, the joints stay within their limits and the finger clears the
@@ -20,7 +24,9 @@
 //            Hermite terms on the first and last segments that match the retreat's and the
 //            approach's velocity and acceleration, so q, qd, qdd are continuous;
 //   approach [t_b - delta, t_b]  the mirror of the retreat: d = d_off (1 - s(u)), so the tip
-//            arrives with zero velocity relative to the contact point.
+//            arrives with zero velocity relative to the contact point (v and d_off chosen in
+//            the same way). When no candidate works for either piece, the transit fails at
+//            once with its end blocked, before any search.
 // A finger free at t = 0 starts at its approach offset (following the object, at rest at t = 0);
 // a finger released for good retreats and then follows the object at the offset until D.
 // The whole trajectory is re-checked at kTransitCheckStep; any failure is reported.
