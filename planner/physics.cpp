@@ -12,6 +12,7 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -380,6 +381,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
   // Plan joint a <-> MuJoCo joint, dof, actuator; finger of each joint.
   const int nj = static_cast<int>(plan.joint_names.size());
   std::vector<int> qadr(nj), dadr(nj), act(nj), finger_of(nj, -1);
+  std::vector<std::array<int, 2>> finger_joints(nf);  // plan joints of each finger's q1, q2
   std::vector<double> tlim(nj, std::numeric_limits<double>::infinity());
   for (int j = 0; j < nf; ++j) {
     const Finger& f = scene.fingers[j];
@@ -393,6 +395,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       dadr[a] = m->jnt_dofadr[mj];
       act[a] = id(mjOBJ_ACTUATOR, jn);
       finger_of[a] = j;
+      finger_joints[j][i] = a;
       if (static_cast<int>(f.torque_limits.size()) > i) tlim[a] = f.torque_limits[i];
     }
   }
@@ -506,6 +509,9 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
   r.tracking_frequency = o.tracking_frequency > 0.0                   ? o.tracking_frequency
                          : spec.task.planner.servo_frequency > 0.0 ? spec.task.planner.servo_frequency
                                                                      : kDefaultTrackingFrequency;
+  // The object controller's PD only drives fingers that touch nothing (physics_controller.hpp).
+  if (o.controller == PhysicsController::Object && !(o.tracking_frequency > 0.0))
+    r.tracking_frequency = o.object_control.free_frequency;
   for (const HoldingPeriod& hp : periods) {  // r.contacts[i] reports periods[i]
     PhysicsContact c;
     c.finger = scene.fingers[hp.finger].name;
@@ -563,6 +569,38 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
   r.torque_peak = Eigen::VectorXd::Zero(nj);
   Eigen::VectorXd torque_sq = Eigen::VectorXd::Zero(nj);
   Eigen::VectorXd ff(nj), qref(nj), qdref(nj);
+
+  // MuJoCo's contact force of each fingertip on the object (hand order), after mj_step2.
+  auto tip_forces = [&]() {
+    std::vector<Vec2> force(nf, Vec2::Zero());
+    for (int i = 0; i < d->ncon; ++i) {
+      const mjContact& con = d->contact[i];
+      for (int j = 0; j < nf; ++j) {
+        const bool tip_first = con.geom1 == tip_geom[j] && con.geom2 == object_geom_id;
+        const bool tip_second = con.geom2 == tip_geom[j] && con.geom1 == object_geom_id;
+        if (!tip_first && !tip_second) continue;
+        mjtNum local[6];
+        mj_contactForce(m, d, i, local);
+        Vec2 world = Vec2::Zero();
+        for (int row = 0; row < 3; ++row) world += local[row] * Vec2(con.frame[3 * row], con.frame[3 * row + 1]);
+        // The force acts on geom2 along the frame's normal (geom1 -> geom2), on geom1 opposite.
+        force[j] += tip_first ? world : Vec2(-world);
+      }
+    }
+    return force;
+  };
+  Eigen::VectorXd cmd(nj);
+  r.controller = controller_name(o.controller);
+  std::unique_ptr<ObjectControlHook> object_hook;
+  ObjectControlHook::Step control_step;
+  if (o.controller == PhysicsController::Object) {
+    object_hook = std::make_unique<ObjectControlHook>(plan, scene, o.object_control, finger_joints);
+    control_step.q.resize(nj);
+    control_step.qd.resize(nj);
+    control_step.touching.assign(nf, 0);
+    control_step.points.assign(nf, Vec2::Zero());
+    control_step.f_meas.assign(nf, Vec2::Zero());
+  }
 
   int k = 0;  // interpolation interval [t_k, t_k+1]
   for (long n = 0; n <= steps; ++n) {
@@ -671,7 +709,37 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
         r.max_tracking_error_joint = a;
         r.max_tracking_error_t = t;
       }
-      double tau = ff[a] + r.kp[a] * e + r.kd[a] * (qdref[a] - d->qvel[dadr[a]]);
+      cmd[a] = ff[a] + r.kp[a] * e + r.kd[a] * (qdref[a] - d->qvel[dadr[a]]);  // joint PD
+    }
+    if (object_hook) {  // the fingers in the grasp: the object controller (physics_controller.hpp)
+      ObjectControlHook::Step& cs = control_step;
+      cs.k = k;
+      cs.dt = o.timestep;
+      cs.u = u;
+      cs.ff_steps = ff_steps;
+      cs.ff_left = ff_left;
+      for (int a = 0; a < nj; ++a) {
+        cs.q[a] = d->qpos[qadr[a]];
+        cs.qd[a] = d->qvel[dadr[a]];
+      }
+      cs.q_ref = qref;
+      cs.qd_ref = qdref;
+      cs.tau_ff = ff;
+      cs.x = sim_pose;
+      cs.xd = Eigen::Vector3d(d->qvel[vx], d->qvel[vy], d->qvel[vphi]);
+      cs.holding = holding;
+      for (int j = 0; j < nf; ++j) cs.touching[j] = 0;
+      for (int i = 0; i < d->ncon; ++i)
+        for (int j = 0; j < nf; ++j)
+          if ((d->contact[i].geom1 == tip_geom[j] && d->contact[i].geom2 == object_geom_id) ||
+              (d->contact[i].geom2 == tip_geom[j] && d->contact[i].geom1 == object_geom_id))
+            cs.touching[j] = 1;
+      for (const HoldingPeriod& hp : periods)
+        if (covers(hp, t, t_final)) cs.points[hp.finger] = hp.contact;
+      object_hook->apply(cs, cmd);
+    }
+    for (int a = 0; a < nj; ++a) {
+      double tau = cmd[a];
       if (std::abs(tau) >= tlim[a]) {
         tau = std::copysign(tlim[a], tau);
         saturated = true;
@@ -693,6 +761,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     if (saturated) ++r.saturated_steps;
 
     mj_step2(m, d);  // constraint forces at t, then the state of t + dt
+    if (object_hook) control_step.f_meas = tip_forces();  // the fingertip force sensors
 
     // Contact forces against the plan's at the sample times (efc_force now solves the state of t).
     if (std::abs(t - sa.t) < 0.5 * o.timestep) {
@@ -700,22 +769,8 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       ts.t = t;
       ts.pose = sim_pose;
       ts.plan_pose = pose3(k);
-      ts.force.assign(nf, Vec2::Zero());
+      ts.force = object_hook ? control_step.f_meas : tip_forces();
       ts.plan_force = sample_force[k];
-      for (int i = 0; i < d->ncon; ++i) {
-        const mjContact& con = d->contact[i];
-        for (int j = 0; j < nf; ++j) {
-          const bool tip_first = con.geom1 == tip_geom[j] && con.geom2 == object_geom_id;
-          const bool tip_second = con.geom2 == tip_geom[j] && con.geom1 == object_geom_id;
-          if (!tip_first && !tip_second) continue;
-          mjtNum local[6];
-          mj_contactForce(m, d, i, local);
-          Vec2 world = Vec2::Zero();
-          for (int row = 0; row < 3; ++row) world += local[row] * Vec2(con.frame[3 * row], con.frame[3 * row + 1]);
-          // The force acts on geom2 along the frame's normal (geom1 -> geom2), on geom1 opposite.
-          ts.force[j] += tip_first ? world : Vec2(-world);
-        }
-      }
       for (std::size_t pi = 0; pi < periods.size(); ++pi) {
         HoldingPeriod& hp = periods[pi];
         const int j = hp.finger;
@@ -750,6 +805,8 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     x.force_rms_error = std::sqrt(periods[pi].force_sq / x.force_samples);
     x.plan_force_rms = std::sqrt(periods[pi].plan_force_sq / x.force_samples);
   }
+
+  if (object_hook) r.object_control = object_hook->report;
 
   // Verdict.
   if (!r.stopped.empty()) r.failures.push_back("run stopped: " + r.stopped);
@@ -840,10 +897,23 @@ nlohmann::json physics_report_to_json(const PhysicsReport& r) {
                      {"angle_deg", r.angle_tolerance * 180.0 / kPi},
                      {"slip", r.slip_tolerance},
                      {"contact_loss_time", r.contact_loss_time}};
-  j["gains"] = {{"tracking_frequency", r.tracking_frequency},
+  j["controller"] = r.controller;
+  j["gains"] = {{"controller", r.controller},
+                {"tracking_frequency", r.tracking_frequency},
                 {"joint_names", r.joint_names},
                 {"kp", vec(r.kp)},
                 {"kd", vec(r.kd)}};
+  if (r.controller == controller_name(PhysicsController::Object)) {
+    const ObjectControlReport& c = r.object_control;
+    j["gains"]["object"] = {{"frequency", c.gains.frequency},
+                            {"damping", c.gains.damping},
+                            {"force_gain", c.gains.force_gain},
+                            {"steps", c.steps},
+                            {"no_grasp_steps", c.no_grasp_steps},
+                            {"lambda_min", vec(c.lambda_min)},
+                            {"lambda_max", vec(c.lambda_max)},
+                            {"max_wrench", vec(c.max_wrench)}};
+  }
   j["tracking_error"] = {{"max", r.max_tracking_error},
                          {"joint", r.max_tracking_error_joint >= 0 ? r.joint_names[r.max_tracking_error_joint] : ""},
                          {"t", r.max_tracking_error_t}};
@@ -935,6 +1005,17 @@ std::string format_physics_report(const PhysicsReport& r) {
   if (r.max_tracking_error_joint >= 0)
     o << " (" << r.joint_names[r.max_tracking_error_joint] << ", t = " << fmt("%.3g", r.max_tracking_error_t) << " s)";
   o << ", gains w = " << fmt("%.3g", r.tracking_frequency) << " rad/s\n";
+  o << "  controller  " << r.controller;
+  if (r.controller == controller_name(PhysicsController::Object)) {
+    const ObjectControlReport& c = r.object_control;
+    o << ": w_o = " << fmt("%.3g", c.gains.frequency) << " rad/s, zeta " << fmt("%.3g", c.gains.damping)
+      << ", force gain " << fmt("%.3g", c.gains.force_gain) << "; Lambda diag " << fmt("%.3g", c.lambda_min[0]) << "-"
+      << fmt("%.3g", c.lambda_max[0]) << " kg, " << fmt("%.3g", c.lambda_min[2]) << "-" << fmt("%.3g", c.lambda_max[2])
+      << " kg m^2; " << c.steps << " steps with a grasp, " << c.no_grasp_steps << " without"
+      << "; fingers out of the grasp on joint PD\n";
+  } else {
+    o << ": every joint on PD\n";
+  }
   o << "  torque - feedforward  peak " << fmt("%.3g", r.torque_peak_all) << " N m";
   if (r.torque_peak_joint >= 0) o << " (" << r.joint_names[r.torque_peak_joint] << ", t = " << fmt("%.3g", r.torque_peak_t) << " s)";
   o << ", rms " << fmt("%.3g", r.torque_rms_all) << " N m";

@@ -62,6 +62,7 @@
 #pragma once
 
 #include "core/plan.hpp"
+#include "planner/physics_controller.hpp"
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
@@ -90,6 +91,11 @@ struct PhysicsOptions {
   // or kDefaultTrackingFrequency when the task names none.
   double tracking_frequency = 0.0;
   double tracking_damping = 1.0;     // zeta
+
+  // Which controller drives the hand (planner/physics_controller.hpp): the object-level one, or
+  // joint PD for every joint (the fingers that do not hold always track with joint PD).
+  PhysicsController controller = PhysicsController::Object;
+  ObjectControlOptions object_control;
 
   // Contact softness (MuJoCo solref = (timeconst, dampratio), solimp = (dmin, dmax, width)).
   // timeconst 4 ms, critically damped: a contact settles within ~10 ms, and the penetration that
@@ -194,6 +200,8 @@ struct PhysicsReport {
   double slip_tolerance = 0.0;      // m
   double contact_loss_time = 0.0;   // s
   std::vector<std::string> joint_names;
+  std::string controller;           // controller_name(): "joint-pd" or "object"
+  ObjectControlReport object_control;  // the object controller's gains and figures (object only)
   double tracking_frequency = 0.0;  // rad/s
   Eigen::VectorXd kp, kd;  // N m / rad, N m s / rad, joint_names order
   double max_tracking_error = 0.0;  // rad: max |q - q_plan| over joints and steps

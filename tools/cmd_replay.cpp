@@ -1,6 +1,7 @@
 // `regrasp replay PLAN.json [--report OUT.json] [--html OUT.html] [--figures DIR] [--no-verify]
 //                 [--physics [--angle-tol DEG] [--position-tol FRACTION] [--slip-tol FRACTION]
-//                  [--timestep S] [--tracking-frequency W]] [--mjcf OUT.xml]`
+//                  [--timestep S] [--tracking-frequency W] [--controller object|joint-pd]
+//                  [--object-frequency W] [--force-gain K]] [--mjcf OUT.xml]`
 //
 // Reads a plan file (FORMATS.md "Plan file", strict: a bad plan, a NaN included, is one line on
 // stderr with the JSON path, exit 1, no output), verifies it against the model (core/verify.hpp:
@@ -13,13 +14,18 @@
 //                      SVG, via gnuplot (tools/figures.hpp), atomically into DIR
 //   --no-verify        skip the verification (outputs of hand-made, non-physical plans)
 //   --physics          after the verification, replay the plan in MuJoCo (planner/physics.hpp):
-//                      the plan's torques plus PD tracking drive a simulated hand, and the object
+//                      the plan's torques plus feedback drive a simulated hand, and the object
 //                      must end within --angle-tol (default 2 deg) and --position-tol (default
 //                      0.02 of the object's length) of the planned final pose, no contact may slip
 //                      more than --slip-tol (default 0.01 of the length) or be lost, MuJoCo must not
 //                      warn. --timestep overrides the integration step (default 0.5 ms),
 //                      --tracking-frequency the PD gains' natural frequency (default: the task's
-//                      planner.servo_frequency, else 20 rad/s). The
+//                      planner.servo_frequency, else 20 rad/s; with the object controller it
+//                      drives the fingers out of the grasp). --controller picks the hand's
+//                      controller (planner/physics_controller.hpp): object (default: the loop is
+//                      closed on the object's pose through the holding fingers, natural frequency
+//                      --object-frequency, default 30 rad/s, internal-force feedback gain
+//                      --force-gain, default 0.5) or joint-pd (every joint on PD). The
 //                      summary is printed after the verification's; with --report the JSON report
 //                      gets a "physics" member (the whole report is {"physics": ...} with
 //                      --no-verify). Planar plans only.
@@ -57,6 +63,7 @@ struct ReplayOptions {
   bool no_verify = false;
   bool physics = false;
   std::string mjcf;  // --mjcf: model output, empty = none
+  std::string controller = "object";  // --controller
   planner::PhysicsOptions physics_options;
 };
 
@@ -204,7 +211,19 @@ void setup_replay(CLI::App& sub) {
   sub.add_option("--tracking-frequency", po.tracking_frequency,
                  "physics: natural frequency of the joints' PD tracking (rad/s; default: the task's planner.servo_frequency, else 20)")
       ->check(CLI::PositiveNumber)->needs(ph);
+  sub.add_option("--controller", o->controller,
+                 "physics: object (closes the loop on the object's pose through the holding fingers, default) or joint-pd")
+      ->needs(ph);
+  sub.add_option("--object-frequency", po.object_control.frequency,
+                 "physics: natural frequency of the object controller's loop (rad/s)")
+      ->capture_default_str()->check(CLI::PositiveNumber)->needs(ph);
+  sub.add_option("--force-gain", po.object_control.force_gain,
+                 "physics: the object controller's internal-force feedback gain (0: none)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber)->needs(ph);
   sub.callback([o]() {
+    const auto controller = planner::parse_controller(o->controller);
+    if (!controller) throw Failure("--controller: expected joint-pd or object, found '" + o->controller + "'");
+    o->physics_options.controller = *controller;
     // The verification report needs the verification; the physics one can stand alone.
     if (o->no_verify && !o->report.empty() && !o->physics)
       throw Failure("--report needs the verification or --physics (drop --no-verify)");

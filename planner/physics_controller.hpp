@@ -1,0 +1,200 @@
+// Controllers of the physics replay (planner/physics.hpp, `regrasp replay PLAN --physics
+// --controller joint-pd|object`), and the object-level controller's math.
+//
+// joint-pd (the baseline): every joint tracks the plan,
+//   tau = tau_ff + Kp (q_ref - q) + Kd (qd_ref - qd),   Kp = w^2 M_ii, Kd = 2 zeta w M_ii
+// (physics.hpp: M_ii the joint's diagonal of the hand's inertia with every joint at zero).
+//
+// object (the default): the loop is closed on the object's measured pose x = [x, y, phi] and
+// velocity xd (MuJoCo's object qpos / qvel), through the fingers that hold it. Everything it
+// uses is in the exported plan (`regrasp export`, core/io/FORMATS.md "Exports") and the task:
+//   x_ref, xd_ref   the plan's object pose (samples[].pose) and velocity, a cubic Hermite between
+//                   samples with the sample velocities v_k of plan_object_velocities (central
+//                   differences, one-sided second order at the ends); exported as `velocity`
+//   q_ref, qd_ref   the plan's joint path (cubic Hermite of samples[].q, qd, as for joint-pd)
+//   tau_ff          the plan's joint torques (samples[].tau), linear between samples
+//   f_ref,i         the plan's contact force of finger i on the object (samples[].contact_forces,
+//                   in U), linear between samples like tau_ff; inside a handover window both the
+//                   regrasping and the releasing finger have one (k + 1 contacts)
+//   holding set     the fingers that hold at t (the phase's, plus the window's regrasping finger
+//                   from t_contact and releasing finger until t_release: the holds' t_contact /
+//                   t_release of the contact schedule); a finger of the set is "in the grasp"
+//                   below while its fingertip touches the object (a MuJoCo contact: a
+//                   regrasping fingertip arrives with zero penetration and joins when it
+//                   touches), and leaves it when the contact has been absent for longer than
+//                   ObjectControlOptions::absence (a contact that bounces for a step or two
+//                   stays in; a lost one returns to joint-pd about its planned path, which
+//                   leads it back to the surface, instead of pushing into the void).
+// With, for the k fingers in the grasp (i = 1..k) at the measured state:
+//   a_i       = p_tip,i(q_i) - p_O: the measured fingertip (forward kinematics) from the object's
+//               mass centre
+//   W         = [W_1 ... W_k], W_i = [[1, 0], [0, 1], [-a_i,y, a_i,x]] (MODEL.md's grasp matrix:
+//               the wrench about the mass centre of a force at a_i)
+//   W#        = W^T (W W^T)^-1, P = I - W# W (projector onto the internal forces, null W;
+//               MODEL.md's E E^T)
+//   J_i, M_i  = fingertip Jacobian and joint-space inertia of finger i at q_i (core/kinematics.hpp)
+//   Lambda    = M_O + sum_i W_i J_i^-T M_i J_i^-1 W_i^T: the object-space inertia seen through
+//               the grasp (object plus the fingers moving with it; equal to (Lambda_O J^T W#)^-1
+//               with MODEL.md's Lambda_O, tests/planner/test_physics_controller.cpp), M_O =
+//               diag(m, m, I)
+//   e = x_ref - x, e_dot = xd_ref - xd
+//   w_plan    = sum_i W_i(x_ref) f_ref,i: the plan's wrench on the object (M_O xdd + g_O, eq. 3),
+//               every holding finger's force at its planned point R(phi_ref) r_i
+//   R_d       = rotation by phi - phi_ref: the plan's forces carried with the object
+// the controller commands
+//   w_c   = Lambda w_o^2 e + M_O 2 zeta w_o e_dot                  corrective wrench
+//   f_d   = W# (w_plan + w_c) + P R_d f_ref                        desired contact forces
+//   tau_i = [tau_ff,i - J_i(q_ref,i)^T f_ref,i]                    the plan's finger dynamics
+//         + J_i^T f_d,i                                            the forces, at the measured q
+//         + k_f J_i^T [P (R_d f_ref - f_meas)]_i                   internal-force regulation
+//         + 2 zeta w_o M_i (qd_ref,i - qd_i)                       joint-space damping
+// and every other finger (in transit, parked, or holding but not yet touching) keeps joint-pd.
+// The damping is split where the masses are: M_O 2 zeta w_o on the object, each finger's own
+// inertia on its joints; while the fingertips stick the joint velocity error is J_i^-1 W_i^T
+// e_dot, so the two add up to Lambda 2 zeta w_o on the object, and the linearised object loop is
+// Lambda e'' + 2 zeta w_o Lambda e' + w_o^2 Lambda e = 0: a critically damped oscillator of
+// natural frequency w_o in every direction of x, whatever the grasp's inertia.
+//
+// Why the forces are applied this way: joint-pd holds the plan's joint torques fixed, so the
+// contact forces keep their directions in U while the contact points turn with the object; a
+// squeeze (forces towards the mass centre) then makes the negative rotational stiffness
+// sum_i a_i . f_i of core/stiffness.hpp. Here the internal part of the plan's forces turns with
+// the object (P R_d f_ref) and lies in null W at the measured grasp, so it exerts no wrench
+// whatever the pose error, and the forces are mapped through J at the measured q (no finger
+// geometric stiffness K(f) either): what is left is the loop's own stiffness Lambda w_o^2.
+//
+// Internal-force measurement: f_meas,i is MuJoCo's contact force of fingertip i on the object
+// (mj_contactForce, summed over the fingertip's contacts) of the previous step, i.e. a fingertip
+// force sensor with one step of delay. Measured rather than estimated because a model-based
+// estimate (J^-T (tau - M qdd - h - g)) needs the joint accelerations, and because a measured
+// force also sees what the model leaves out (the fingertip's rolling, the contacts' softness).
+// Only the internal part is fed back: the manipulating part is set by the pose loop.
+//
+// Gains (defaults, ObjectControlOptions): w_o = 30 rad/s, zeta = 1, k_f = 0.5. w_o must keep
+// w_o^2 Lambda well above the squeeze's stiffness the grasp still sees (on the baton the
+// largest |sum a_i . f_i| is ~130 N m / rad against Lambda_phi ~ 1.5-3.5 kg m^2, i.e. w_o above
+// ~9 rad/s) and well below the contacts' own bandwidth (1 / timeconst = 250 rad/s); the
+// measurements that picked 30 are in physics.hpp. Fewer than two fingers in the grasp, or a
+// singular J_i or W W^T, is no grasp: every finger then keeps joint-pd for that step.
+#pragma once
+
+#include "core/model.hpp"
+#include "core/plan.hpp"
+
+#include <Eigen/Core>
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace regrasp::planner {
+
+enum class PhysicsController { JointPd, Object };
+
+// "joint-pd", "object".
+const char* controller_name(PhysicsController c);
+// The controller of a name, nullopt for an unknown one.
+std::optional<PhysicsController> parse_controller(const std::string& name);
+
+inline constexpr double kDefaultObjectFrequency = 30.0;  // rad/s
+inline constexpr double kDefaultForceGain = 0.5;
+inline constexpr double kDefaultFreeFrequency = 100.0;  // rad/s
+
+struct ObjectControlOptions {
+  double frequency = kDefaultObjectFrequency;  // w_o, rad/s
+  double damping = 1.0;                        // zeta
+  double force_gain = kDefaultForceGain;       // k_f (dimensionless)
+  // Joint PD of the fingers out of the grasp, unless PhysicsOptions::tracking_frequency is set
+  // (see the file comment).
+  double free_frequency = kDefaultFreeFrequency;  // rad/s
+  double absence = 0.01;  // s: a holding finger's contact absent this long leaves the grasp (the replay's contact_loss_time)
+};
+
+// Planar grasp matrix of forces at a_i (columns of `a`, relative to the mass centre, in U):
+// 3 x 2k, block i = [[1, 0], [0, 1], [-a_i,y, a_i,x]].
+Eigen::MatrixXd planar_grasp_matrix(const Eigen::Ref<const Eigen::Matrix2Xd>& a);
+
+// Lambda = M_O + sum_i W_i J_i^-T M_i J_i^-1 W_i^T (J, M: 2x2 per finger, in the order of a).
+Eigen::Matrix3d object_space_inertia(const Eigen::Matrix3d& M_O, const Eigen::Ref<const Eigen::Matrix2Xd>& a,
+                                     const std::vector<Eigen::Matrix2d>& J, const std::vector<Eigen::Matrix2d>& M);
+
+// The plan's object velocity at every sample: central differences of the poses, one-sided
+// second-order differences at the first and last sample (planar: [xd, yd, phid]).
+std::vector<Eigen::Vector3d> plan_object_velocities(const Plan& plan);
+
+// One finger in the grasp at the current step (planar, 2 joints).
+struct ObjectControlFinger {
+  int finger = -1;  // index into Scene::fingers
+  Eigen::Vector2d q, qd, q_ref, qd_ref, tau_ff;
+  Eigen::Vector2d f_ref = Eigen::Vector2d::Zero();   // plan's force on the object, U
+  Eigen::Vector2d f_meas = Eigen::Vector2d::Zero();  // measured force on the object, U
+};
+
+struct ObjectControlInput {
+  Eigen::Vector3d x, xd, x_ref, xd_ref;  // measured and planned object pose / velocity
+  Eigen::Vector3d w_plan = Eigen::Vector3d::Zero();  // the plan's wrench on the object
+  std::vector<ObjectControlFinger> fingers;          // the grasp
+};
+
+struct ObjectControlOutput {
+  bool ok = false;  // false: no grasp (see the file comment); tau is then empty
+  std::vector<Eigen::Vector2d> tau;           // per finger of the input, its two joint torques
+  Eigen::Matrix3d Lambda = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d w_c = Eigen::Vector3d::Zero();
+  Eigen::VectorXd f_d;                        // desired contact forces, 2k
+};
+
+// What the report says about the object controller's run.
+struct ObjectControlReport {
+  ObjectControlOptions gains;
+  long steps = 0;          // steps at which it commanded a grasp
+  long no_grasp_steps = 0; // steps with a holding finger but no grasp (every finger on joint-pd)
+  // Range of the diagonal of Lambda over those steps (kg, kg, kg m^2) and the largest |w_c|
+  // components (N, N, N m).
+  Eigen::Vector3d lambda_min = Eigen::Vector3d::Zero(), lambda_max = Eigen::Vector3d::Zero();
+  Eigen::Vector3d max_wrench = Eigen::Vector3d::Zero();
+};
+
+// The object controller's torques of the fingers in the grasp (the file comment's equations).
+ObjectControlOutput object_control(const Scene& scene, const ObjectControlOptions& options,
+                                   const ObjectControlInput& input);
+
+// The replay's per-step hook (physics.cpp): the plan's references at t and the measured state
+// in, the torques of the fingers in the grasp out.
+class ObjectControlHook {
+ public:
+  // finger_joints[j]: the plan joint indices (joint_names order) of finger j's q1 and q2.
+  ObjectControlHook(const Plan& plan, const Scene& scene, const ObjectControlOptions& options,
+                    std::vector<std::array<int, 2>> finger_joints);
+
+  struct Step {
+    int k = 0;         // interpolation interval [t_k, t_k+1]
+    double dt = 0.0;   // s: the step
+    double u = 0.0;    // (t - t_k) / (t_k+1 - t_k)
+    bool ff_steps = false, ff_left = false;  // as the feedforward: each side keeps its sample
+    Eigen::VectorXd q, qd, q_ref, qd_ref, tau_ff;  // joint_names order
+    Eigen::Vector3d x, xd;                         // measured object pose, velocity
+    std::vector<int> holding;                      // per finger: holds at t (the schedule)
+    std::vector<int> touching;                     // per finger: its fingertip touches now
+    std::vector<Eigen::Vector2d> points;           // per holding finger: body-fixed contact point
+    std::vector<Eigen::Vector2d> f_meas;           // per finger: measured force on the object
+  };
+  // Overwrites `tau` (joint_names order) for the fingers in the grasp; false when there is none
+  // (tau untouched).
+  bool apply(const Step& step, Eigen::VectorXd& tau);
+
+  ObjectControlReport report;
+
+ private:
+  const Plan& plan_;
+  const Scene& scene_;
+  ObjectControlOptions options_;
+  std::vector<std::array<int, 2>> joints_;
+  std::vector<Eigen::Vector3d> velocity_;                  // plan_object_velocities
+  std::vector<std::vector<Eigen::Vector2d>> force_;        // [sample][finger] plan force
+  std::vector<int> joined_;                                // per finger: in the grasp
+  std::vector<double> absent_;                             // per finger: s without a contact
+};
+
+}  // namespace regrasp::planner
