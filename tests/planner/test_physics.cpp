@@ -257,9 +257,24 @@ const Plan& baton_plan() {
   return plan;
 }
 
+// The baseline: every joint on PD (the tests of the servos the plan was checked against).
+PhysicsOptions joint_pd() {
+  PhysicsOptions o;
+  o.controller = PhysicsController::JointPd;
+  return o;
+}
+
 const PhysicsReport& baton_report() {
-  static const PhysicsReport r = simulate_plan(baton_plan());
+  static const PhysicsReport r = simulate_plan(baton_plan(), joint_pd());
   return r;
+}
+
+// The baton with its embedded task's object mass scaled: the replay rebuilds the world from the
+// task, so the plan's torques and forces are those of the nominal baton.
+Plan baton_with_mass(double factor) {
+  Plan plan = baton_plan();
+  plan.task["object"]["mass"] = factor * plan.task["object"]["mass"].get<double>();
+  return plan;
 }
 
 }  // namespace
@@ -269,6 +284,7 @@ const PhysicsReport& baton_report() {
 TEST(PhysicsBaton, PlanPasses) {
   const PhysicsReport& r = baton_report();
   std::cout << format_physics_report(r);
+  EXPECT_EQ(r.controller, "joint-pd");
   EXPECT_DOUBLE_EQ(r.tracking_frequency, io::parse_task(baton_plan().task).planner.servo_frequency);
   EXPECT_TRUE(r.ok());
   EXPECT_TRUE(r.warnings.empty());
@@ -290,7 +306,7 @@ TEST(PhysicsBaton, InstantaneousRegraspsPass) {
   const PlanTaskResult plan = plan_task(io::parse_task(doc), doc);
   ASSERT_TRUE(plan.ok) << plan.error;
   for (const PlanEvent& e : plan.plan.events) EXPECT_FALSE(e.t_contact || e.t_release);
-  const PhysicsReport r = simulate_plan(plan.plan);
+  const PhysicsReport r = simulate_plan(plan.plan, joint_pd());
   const PhysicsReport& w = baton_report();
   for (const PlanEvent& e : baton_plan().events) EXPECT_TRUE(e.t_contact && e.t_release);
   const auto max_slip = [](const PhysicsReport& x) {
@@ -309,7 +325,7 @@ TEST(PhysicsBaton, InstantaneousRegraspsPass) {
 // The same plan under the default 20 rad/s servos, against which its squeezed grasps are not
 // stable (core/stiffness.hpp): it fails. This is what planner.servo_frequency guards against.
 TEST(PhysicsBaton, SofterServosFail) {
-  PhysicsOptions o;
+  PhysicsOptions o = joint_pd();
   o.tracking_frequency = 20.0;
   const PhysicsReport r = simulate_plan(baton_plan(), o);
   std::cout << format_physics_report(r);
@@ -333,7 +349,7 @@ TEST(PhysicsBaton, HalvedFrictionFails) {
 // their tolerances.
 TEST(PhysicsBaton, HalvingTheTimestepChangesLittle) {
   const PhysicsReport& a = baton_report();
-  PhysicsOptions o;
+  PhysicsOptions o = joint_pd();
   o.timestep = 0.5 * a.timestep;
   const PhysicsReport b = simulate_plan(baton_plan(), o);
   std::cout << "final position error " << a.final_position_error * 1e3 << " -> " << b.final_position_error * 1e3
@@ -342,4 +358,57 @@ TEST(PhysicsBaton, HalvingTheTimestepChangesLittle) {
   EXPECT_TRUE(b.ok());
   EXPECT_LT(std::abs(a.final_position_error - b.final_position_error), 0.05 * a.position_tolerance);
   EXPECT_LT(std::abs(a.final_angle_error - b.final_angle_error), 0.05 * a.angle_tolerance);
+}
+
+// ---- The object-level controller (planner/physics_controller.hpp) on the baton. ---------------
+
+// The default controller carries the baton to within half the tolerances, every contact held,
+// and the report says which controller ran with which gains.
+TEST(PhysicsBaton, ObjectControllerWithinHalfTolerance) {
+  const PhysicsReport r = simulate_plan(baton_plan());
+  std::cout << format_physics_report(r);
+  EXPECT_EQ(r.controller, "object");
+  EXPECT_TRUE(r.ok());
+  EXPECT_LE(r.final_position_error, 0.5 * r.position_tolerance);
+  EXPECT_LE(r.final_angle_error, 0.5 * r.angle_tolerance);
+  EXPECT_GT(r.object_control.steps, r.steps / 2);
+  EXPECT_DOUBLE_EQ(r.object_control.gains.frequency, kDefaultObjectFrequency);
+  EXPECT_NE(format_physics_report(r).find("controller  object: w_o = 30 rad/s"), std::string::npos);
+  const Json j = physics_report_to_json(r);
+  EXPECT_EQ(j.at("controller"), "object");
+  EXPECT_EQ(j.at("gains").at("controller"), "object");
+  EXPECT_DOUBLE_EQ(j.at("gains").at("object").at("frequency").get<double>(), kDefaultObjectFrequency);
+  const Json jp = physics_report_to_json(baton_report());
+  EXPECT_EQ(jp.at("controller"), "joint-pd");
+  EXPECT_FALSE(jp.at("gains").contains("object"));
+}
+
+// The same perturbed world for both controllers: a baton 30 % lighter than the one the plan's
+// torques were computed for. The object controller ends closer to the plan than joint PD does.
+TEST(PhysicsBaton, ObjectControllerBeatsJointPdOnALighterBaton) {
+  const Plan plan = baton_with_mass(0.7);
+  const PhysicsReport obj = simulate_plan(plan), pd = simulate_plan(plan, joint_pd());
+  std::cout << "baton mass x0.7: object " << obj.final_position_error * 1e3 << " mm, "
+            << obj.final_angle_error * 180 / M_PI << " deg; joint-pd " << pd.final_position_error * 1e3 << " mm, "
+            << pd.final_angle_error * 180 / M_PI << " deg\n";
+  EXPECT_TRUE(obj.ok()) << format_physics_report(obj);
+  EXPECT_LT(obj.final_position_error, 0.5 * pd.final_position_error);
+  EXPECT_LT(obj.final_angle_error, 0.5 * pd.final_angle_error);
+}
+
+// Softer servos (40 rad/s, against which the last grasp's squeeze is not stable under joint PD):
+// joint PD fails, the object controller, whose loop does not rely on the servos' stiffness to
+// hold the squeeze, passes (its free fingers at the same 40 rad/s).
+TEST(PhysicsBaton, ObjectControllerPassesWhereSofterServosFail) {
+  PhysicsOptions o = joint_pd();
+  o.tracking_frequency = 40.0;
+  const PhysicsReport pd = simulate_plan(baton_plan(), o);
+  o.controller = PhysicsController::Object;
+  const PhysicsReport obj = simulate_plan(baton_plan(), o);
+  std::cout << "40 rad/s: joint-pd " << pd.final_angle_error * 180 / M_PI << " deg, object "
+            << obj.final_angle_error * 180 / M_PI << " deg\n";
+  EXPECT_FALSE(pd.ok());
+  EXPECT_GT(pd.final_angle_error, pd.angle_tolerance);
+  EXPECT_TRUE(obj.ok()) << format_physics_report(obj);
+  EXPECT_DOUBLE_EQ(obj.tracking_frequency, 40.0);
 }
