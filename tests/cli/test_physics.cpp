@@ -113,9 +113,10 @@ TEST(PhysicsCli, HalvedFrictionFails) {
   EXPECT_NE(r.out.find(" slips "), std::string::npos);
 }
 
-// A tolerance is a flag: the example plan's final error (about 1.2 mm, 0.08 deg) fails 0.01 deg.
+// A tolerance is a flag: the example plan's final error under joint PD (about 1.2 mm, 0.08 deg)
+// fails 0.01 deg.
 TEST(PhysicsCli, ToleranceFlags) {
-  const CommandResult tight = run_regrasp("replay " + q(kFixture) + " --physics --angle-tol 0.01");
+  const CommandResult tight = run_regrasp("replay " + q(kFixture) + " --physics --controller joint-pd --angle-tol 0.01");
   EXPECT_EQ(tight.code, 1);
   EXPECT_NE(tight.err.find("final angle error"), std::string::npos) << tight.err;
   const CommandResult loose = run_regrasp("replay " + q(kFixture) + " --physics --position-tol 0.05 --slip-tol 0.02");
@@ -128,6 +129,29 @@ TEST(PhysicsCli, ToleranceFlags) {
   // The verification report alone still needs the verification.
   ScratchDir dir;
   EXPECT_NE(run_regrasp("replay " + q(kFixture) + " --no-verify --report " + q(dir.file("r.json"))).code, 0);
+}
+
+// --controller: object by default, joint-pd on request, both named in the summary and the JSON
+// report; an unknown name is one line on stderr and exit 1, before anything runs.
+TEST(PhysicsCli, ControllerFlag) {
+  ScratchDir dir;
+  const std::string report = dir.file("r.json");
+  const CommandResult obj = run_regrasp("replay " + q(kFixture) + " --no-verify --physics --report " + q(report));
+  EXPECT_EQ(obj.code, 0) << obj.err;
+  EXPECT_NE(obj.out.find("controller  object: w_o = 30 rad/s"), std::string::npos) << obj.out;
+  const Json rep = regrasp::io::read_file_strict(report);
+  EXPECT_EQ(rep.at("physics").at("controller"), "object");
+  EXPECT_EQ(rep.at("physics").at("gains").at("object").at("frequency").get<double>(), 30.0);
+  const CommandResult pd =
+      run_regrasp("replay " + q(kFixture) + " --no-verify --physics --controller joint-pd --object-frequency 10");
+  EXPECT_EQ(pd.code, 0) << pd.err;
+  EXPECT_NE(pd.out.find("controller  joint-pd: every joint on PD"), std::string::npos) << pd.out;
+  const CommandResult bad = run_regrasp("replay " + q(kFixture) + " --no-verify --physics --controller pid");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_EQ(bad.err, "regrasp: --controller: expected joint-pd or object, found 'pid'\n");
+  EXPECT_EQ(bad.out.find("physics:"), std::string::npos) << bad.out;
+  EXPECT_NE(run_regrasp("replay " + q(kFixture) + " --controller object").code, 0);  // needs --physics
+  EXPECT_NE(run_regrasp("replay " + q(kFixture) + " --physics --object-frequency 0").code, 0);
 }
 
 TEST(PhysicsCli, TimestepFlagIsUsed) {
@@ -199,6 +223,7 @@ TEST(PhysicsCli, BatonPlanIsReplayed) {
   EXPECT_TRUE(rep.at("ok").get<bool>());
   EXPECT_TRUE(ph.at("ok").get<bool>()) << ph.at("failures").dump();
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(ph.at("gains").at("tracking_frequency").get<double>(), 100.0);
+  EXPECT_EQ(ph.at("controller"), "object");
+  EXPECT_EQ(ph.at("gains").at("tracking_frequency").get<double>(), 100.0);  // its free fingers
   EXPECT_EQ(ph.at("trace").size(), 300u);  // every sample but the last, where the run ends
 }
