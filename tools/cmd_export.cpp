@@ -1,4 +1,4 @@
-// `regrasp export PLAN.json --format joint-trajectory|csv -o OUT [--contacts FILE]`
+// `regrasp export PLAN.json --format joint-trajectory|csv -o OUT [--contacts FILE] [--object FILE]`
 //
 // Turns a plan file (FORMATS.md "Plan file") into what a joint controller consumes, plus the
 // contact-mode schedule in a stream of its own.
@@ -28,10 +28,25 @@
 //   CSV  `finger,mode,t_start,t_end,point_x,point_y[,point_z]`, mode `hold` or `transit` (a
 //     transit row leaves the point cells empty).
 //
+// Object stream (default file: OUT with its extension replaced by `.object.json`, or
+// `.object.csv` for --format csv; --object overrides): what an object-level controller needs
+// besides the joint trajectory and the schedule (planner/physics_controller.hpp):
+//   JSON {format "regrasp-object/1", dimension, fingers (hand order),
+//         samples [{t, pose, velocity, contact_forces [{finger, force, normal?}]}]}
+//     one per plan sample: pose as in the plan (planar [x, y, phi]; spatial {position,
+//     quaternion}), velocity (planar only) [xd, yd, phid] by central differences of the poses
+//     (one-sided second order at the ends), the plan's contact forces on the object in U
+//     (inside a handover window k + 1 of them).
+//   CSV  `t,x,y,phi,xd,yd,phid,<finger>/fx,<finger>/fy,...` (spatial: `t,x,y,z,qw,qx,qy,qz` and
+//     `/fx,/fy,/fz`), one row per sample; a finger that does not hold has empty force cells.
+// The contact schedule's holds also carry t_contact / t_release: when the fingertip touches and
+// leaves the object (a handover window's bounds; t_start / t_end without one).
+//
 // Every file is written atomically (core/io/atomic_write.hpp); a bad plan is one line on stderr
 // with the JSON path, exit 1, and no output file.
 #include "core/io/atomic_write.hpp"
 #include "core/io/plan_io.hpp"
+#include "planner/physics_controller.hpp"
 #include "tools/cli.hpp"
 
 #include <algorithm>
@@ -52,6 +67,7 @@ struct ExportOptions {
   std::string format = "joint-trajectory";
   std::string out;
   std::string contacts;
+  std::string object;
   std::string frame_id = "world";
 };
 
@@ -209,10 +225,28 @@ std::vector<Transit> transits(const Plan& plan) {
   return out;
 }
 
+// When the fingertip of a hold actually touches and leaves: the handover window's t_contact of
+// the regrasp that starts it, t_release of the release that ends it (t_start, t_end otherwise).
+std::pair<double, double> touch_times(const Plan& plan, const Hold& h) {
+  double t_contact = h.t_start, t_release = h.t_end;
+  for (const PlanEvent& e : plan.events) {
+    if (e.t == h.t_start && e.regrasp == h.finger) t_contact = e.window_start();
+    if (e.t == h.t_end && e.release == h.finger) t_release = e.window_end();
+  }
+  return {t_contact, t_release};
+}
+
 Json contacts_json(const Plan& plan, const Json& plan_doc) {
   Json h = Json::array(), tr = Json::array();
-  for (const Hold& x : holds(plan))
-    h.push_back({{"finger", x.finger}, {"point", vec(x.point)}, {"t_start", x.t_start}, {"t_end", x.t_end}});
+  for (const Hold& x : holds(plan)) {
+    const auto [t_contact, t_release] = touch_times(plan, x);
+    h.push_back({{"finger", x.finger},
+                 {"point", vec(x.point)},
+                 {"t_start", x.t_start},
+                 {"t_end", x.t_end},
+                 {"t_contact", t_contact},
+                 {"t_release", t_release}});
+  }
   for (const Transit& x : transits(plan))
     tr.push_back({{"finger", x.finger}, {"t_start", x.t_start}, {"t_end", x.t_end}});
   return Json{{"format", "regrasp-contacts/1"},
@@ -251,6 +285,66 @@ std::string contacts_csv(const Plan& plan) {
   return out;
 }
 
+// The object stream: per sample the object's pose (and, planar, its velocity) and the contact
+// forces of the fingers that hold.
+Json object_json(const Plan& plan) {
+  const std::vector<Eigen::Vector3d> v =
+      plan.dimension == 2 ? planner::plan_object_velocities(plan) : std::vector<Eigen::Vector3d>();
+  Json samples = Json::array();
+  for (std::size_t i = 0; i < plan.samples.size(); ++i) {
+    const PlanSample& s = plan.samples[i];
+    Json forces = Json::array();
+    for (const PlanContactForce& c : s.contact_forces) {
+      Json f = {{"finger", c.finger}, {"force", vec(c.force)}};
+      if (c.normal) f["normal"] = vec(*c.normal);
+      forces.push_back(std::move(f));
+    }
+    Json x = {{"t", s.t}};
+    if (plan.dimension == 2) {
+      x["pose"] = {s.pose.position.x(), s.pose.position.y(), s.pose.phi};
+      x["velocity"] = {v[i].x(), v[i].y(), v[i].z()};
+    } else {
+      x["pose"] = {{"position", vec(s.pose.position)}, {"quaternion", vec(s.pose.quaternion)}};
+    }
+    x["contact_forces"] = std::move(forces);
+    samples.push_back(std::move(x));
+  }
+  return Json{{"format", "regrasp-object/1"},
+              {"dimension", plan.dimension},
+              {"fingers", plan.finger_names()},
+              {"samples", std::move(samples)}};
+}
+
+std::string object_csv(const Plan& plan) {
+  const bool planar = plan.dimension == 2;
+  const auto fingers = plan.finger_names();
+  const std::vector<std::string> axes = planar ? std::vector<std::string>{"fx", "fy"}
+                                               : std::vector<std::string>{"fx", "fy", "fz"};
+  std::string out = planar ? "t,x,y,phi,xd,yd,phid" : "t,x,y,z,qw,qx,qy,qz";
+  for (const auto& f : fingers)
+    for (const auto& a : axes) out += "," + f + "/" + a;
+  out += "\n";
+  const std::vector<Eigen::Vector3d> v = planar ? planner::plan_object_velocities(plan) : std::vector<Eigen::Vector3d>();
+  for (std::size_t i = 0; i < plan.samples.size(); ++i) {
+    const PlanSample& s = plan.samples[i];
+    out += num(s.t);
+    if (planar) {
+      for (double x : {s.pose.position.x(), s.pose.position.y(), s.pose.phi, v[i].x(), v[i].y(), v[i].z()}) out += "," + num(x);
+    } else {
+      for (int k = 0; k < 3; ++k) out += "," + num(s.pose.position[k]);
+      for (int k = 0; k < 4; ++k) out += "," + num(s.pose.quaternion[k]);
+    }
+    for (const auto& f : fingers) {
+      const auto it = std::find_if(s.contact_forces.begin(), s.contact_forces.end(),
+                                   [&](const PlanContactForce& c) { return c.finger == f; });
+      for (std::size_t k = 0; k < axes.size(); ++k)
+        out += "," + (it == s.contact_forces.end() ? std::string() : num(it->force[static_cast<Eigen::Index>(k)]));
+    }
+    out += "\n";
+  }
+  return out;
+}
+
 void run_export(const ExportOptions& o) {
   Plan plan;
   try {
@@ -264,13 +358,18 @@ void run_export(const ExportOptions& o) {
     files.emplace_back(o.out, io::dump_json_checked(joint_trajectory(plan, o.frame_id), 1));
     files.emplace_back(o.contacts.empty() ? replace_extension(o.out, ".contacts.json") : o.contacts,
                        io::dump_json_checked(contacts_json(plan, plan_doc), 1));
+    files.emplace_back(o.object.empty() ? replace_extension(o.out, ".object.json") : o.object,
+                       io::dump_json_checked(object_json(plan), 1));
   } else {
     files.emplace_back(o.out, csv_trajectory(plan));
     files.emplace_back(o.contacts.empty() ? replace_extension(o.out, ".contacts.csv") : o.contacts,
                        contacts_csv(plan));
+    files.emplace_back(o.object.empty() ? replace_extension(o.out, ".object.csv") : o.object, object_csv(plan));
   }
   if (files[0].first == files[1].first)
     throw Failure("--contacts: the contact schedule would overwrite the trajectory '" + files[0].first + "'");
+  if (files[2].first == files[0].first || files[2].first == files[1].first)
+    throw Failure("--object: the object stream would overwrite '" + files[2].first + "'");
   try {
     io::write_files_atomic(files);
   } catch (const io::OutputError& e) {
@@ -286,6 +385,8 @@ void setup_export(CLI::App& sub) {
   sub.add_option("-o,--output", o->out, "output file")->required();
   sub.add_option("--contacts", o->contacts,
                  "contact schedule file (default: OUT with extension .contacts.json / .contacts.csv)");
+  sub.add_option("--object", o->object,
+                 "object stream file: poses, velocities, contact forces (default: OUT with extension .object.json / .object.csv)");
   sub.add_option("--frame-id", o->frame_id, "header.frame_id of the joint trajectory (default world)");
   sub.callback([o]() { run_export(*o); });
 }

@@ -142,6 +142,52 @@ TEST(Export, CsvHasOneColumnPerJointQuantityAndOneRowPerSample) {
   for (std::size_t i = 1; i < crows.size(); ++i) EXPECT_EQ(split(crows[i], ',').size(), 6u) << crows[i];
 }
 
+// The object stream: per sample the plan's pose, its central-difference velocity and the contact
+// forces; the schedule's holds say when each fingertip touches and leaves (no handover windows in
+// the fixture: t_contact = t_start, t_release = t_end).
+TEST(Export, ObjectStreamCarriesPosesVelocitiesAndForces) {
+  TempDir dir;
+  const regrasp::Plan plan = regrasp::io::read_plan_file(kFixture);
+  const Result r = run("export '" + kFixture + "' -o '" + dir.file("traj.json") + "'", dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json o = regrasp::io::read_file_strict(dir.file("traj.object.json"));
+  EXPECT_EQ(o.at("format"), "regrasp-object/1");
+  const Json& samples = o.at("samples");
+  ASSERT_EQ(samples.size(), plan.samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const regrasp::PlanSample& s = plan.samples[i];
+    EXPECT_EQ(samples[i].at("t").get<double>(), s.t);
+    EXPECT_EQ(samples[i].at("pose")[2].get<double>(), s.pose.phi);
+    ASSERT_EQ(samples[i].at("contact_forces").size(), s.contact_forces.size());
+    for (std::size_t c = 0; c < s.contact_forces.size(); ++c) {
+      EXPECT_EQ(samples[i].at("contact_forces")[c].at("finger"), s.contact_forces[c].finger);
+      EXPECT_EQ(samples[i].at("contact_forces")[c].at("force")[1].get<double>(), s.contact_forces[c].force[1]);
+    }
+    if (i > 0 && i + 1 < samples.size()) {
+      const double v = (plan.samples[i + 1].pose.phi - plan.samples[i - 1].pose.phi) / (plan.samples[i + 1].t - plan.samples[i - 1].t);
+      EXPECT_NEAR(samples[i].at("velocity")[2].get<double>(), v, 1e-12);
+    }
+  }
+  const Json c = regrasp::io::read_file_strict(dir.file("traj.contacts.json"));
+  for (const Json& h : c.at("holds")) {
+    EXPECT_EQ(h.at("t_contact").get<double>(), h.at("t_start").get<double>());
+    EXPECT_EQ(h.at("t_release").get<double>(), h.at("t_end").get<double>());
+  }
+  // CSV: one row per sample, empty force cells for a finger that does not hold.
+  const Result rc = run("export '" + kFixture + "' --format csv -o '" + dir.file("t.csv") + "' --object '" + dir.file("obj.csv") + "'", dir);
+  ASSERT_EQ(rc.code, 0) << rc.err;
+  EXPECT_FALSE(fs::exists(dir.file("t.object.csv")));
+  const auto rows = lines(regrasp::test::read_text(dir.file("obj.csv")));
+  ASSERT_EQ(rows.size(), plan.samples.size() + 1);
+  EXPECT_EQ(rows[0], "t,x,y,phi,xd,yd,phid,f1/fx,f1/fy,f2/fx,f2/fy,f3/fx,f3/fy");
+  const auto first = split(rows[1], ',');
+  ASSERT_EQ(first.size(), 13u);
+  EXPECT_EQ(first[11], "");  // f3 does not hold at t = 0
+  EXPECT_EQ(std::stod(first[7]), plan.samples[0].contact_forces[0].force[0]);
+  // The object stream may not overwrite another output.
+  EXPECT_NE(run("export '" + kFixture + "' -o '" + dir.file("a.json") + "' --object '" + dir.file("a.json") + "'", dir).code, 0);
+}
+
 TEST(Export, BadPlanIsOneLineWithThePathAndNoOutput) {
   TempDir dir;
   Json doc = regrasp::io::read_file_strict(kFixture);
@@ -157,6 +203,8 @@ TEST(Export, BadPlanIsOneLineWithThePathAndNoOutput) {
     EXPECT_FALSE(fs::exists(dir.file("out.x")));
     EXPECT_FALSE(fs::exists(dir.file("out.contacts.json")));
     EXPECT_FALSE(fs::exists(dir.file("out.contacts.csv")));
+    EXPECT_FALSE(fs::exists(dir.file("out.object.json")));
+    EXPECT_FALSE(fs::exists(dir.file("out.object.csv")));
   }
   const Result r = run("export '" + dir.file("bad.json") + "' -o '" + dir.file("keep.json") + "'", dir);
   EXPECT_NE(r.code, 0);
