@@ -26,8 +26,9 @@
 //           the task's friction coefficient on both geoms, solref / solimp / impratio below.
 //
 // The run (simulate_plan): the state starts at the first sample (object velocity from the
-// first three sample poses), then every step applies
-//   tau = tau_ff(t) + Kp (q_plan(t) - q) + Kd (qd_plan(t) - qd)   (clamped to torque limits)
+// first three sample poses), then every step applies the controller's torques (clamped to torque
+// limits; the object controller below is the default), with joint-pd
+//   tau = tau_ff(t) + Kp (q_plan(t) - q) + Kd (qd_plan(t) - qd)
 // with q_plan, qd_plan a cubic Hermite interpolation of the samples' q, qd and tau_ff the samples'
 // tau, linear in time between two samples of the same phase; between two samples on either side
 // of an instantaneous event each side keeps the torque of its own sample, because every holding
@@ -50,6 +51,45 @@
 // stiffness of about the squeeze times their distance from it, which MODEL.md's G leaves out):
 // the baton twirl is planned for, and passes at, w = 100 rad/s (w dt = 0.05, inside the explicit
 // integrator's stability limit; halving dt changes its final angle error by 0.06 deg).
+//
+// The object controller (PhysicsOptions::controller, planner/physics_controller.hpp has the
+// derivation, the gains and the measurements behind them): for the fingers that hold the object
+// and touch it, at the measured object pose x, velocity xd (MuJoCo's object qpos / qvel) and
+// joint state q, qd, and for every other finger joint-pd as above (default 100 rad/s),
+//   w_c   = Lambda w_o^2 (x_ref - x) + M_O 2 zeta w_o (xd_ref - xd)
+//   f_d   = W# (w_plan + w_c) + P R_d f_ref
+//   tau_i = tau_ff,i - J_i(q_ref,i)^T f_ref,i + J_i(q_i)^T (f_d,i + k_f [P (R_d f_ref - f_meas)]_i)
+//           + 2 zeta w_o M_i(q_i) (qd_ref,i - qd_i)
+// with, from the export (`regrasp export`, core/io/FORMATS.md "Exports") and the task:
+//   x_ref, xd_ref  object stream's pose and velocity, cubic Hermite between samples
+//   q_ref, qd_ref, tau_ff  joint trajectory's positions, velocities (Hermite) and effort (linear)
+//   f_ref,i   object stream's contact_forces (linear between samples, as tau_ff), force on the
+//             object in U; w_plan = sum_i W_i(x_ref) f_ref,i with the holds' body-fixed points
+//   holding   the contact schedule's holds between t_contact and t_release (k + 1 fingers in a
+//             handover window); a finger is in the grasp while its fingertip touches (MuJoCo
+//             contact; absent longer than 10 ms: back to joint-pd)
+//   W, W#, P  MODEL.md's grasp matrix at the measured fingertips a_i = p_tip,i(q_i) - p_O, its
+//             pseudo-inverse W^T (W W^T)^-1 and P = I - W# W (internal forces)
+//   J_i, M_i  fingertip Jacobian and joint-space inertia of finger i (core/kinematics.hpp)
+//   Lambda    M_O + sum_i W_i J_i^-T M_i J_i^-1 W_i^T = (Lambda_O J^T W#)^-1 with MODEL.md's
+//             Lambda_O: the object-space inertia through the grasp, so the loop is a critically
+//             damped oscillator of natural frequency w_o (default 50 rad/s) in every direction
+//   R_d       rotation by phi - phi_ref; f_meas the fingertips' measured contact forces
+//             (mj_contactForce of the previous step), k_f = 0.25.
+// Why it holds what joint-pd cannot: joint-pd's fixed torques keep the squeeze's forces fixed in
+// U while the contacts turn, a negative rotational stiffness (core/stiffness.hpp) that only stiff
+// servos overcome. On the baton's last grasp (t > 2.2 s: both contacts on one end, 330-400 N)
+// core/stiffness's H (smallest eigenvalue, sampled every 0.2 s) goes from -7 to -58 N/m at 40
+// rad/s (+670 to +990 at 100): the grasp diverges statically under 40 rad/s joint servos (the
+// replay ends 119 mm, 13.2 deg off, the error doubling every ~0.15 s from t = 2.2 s), and no
+// way of applying joint PD repairs that: forces re-applied at the measured joint angles
+// (J(q)^T f instead of fixed torques) still leave +23 to -48 N/m, gains w^2 M_H(q) with the full
+// current inertia +10 to +40 N/m (the replay then ends 40 mm, 5.2 deg off). It needs another
+// plan: planned for 40 rad/s servos (planner.servo_frequency 40, with squeeze_margin 30 or 5 N)
+// the baton has no grasp for its last phase ("no valid grasp for phase 3", the planner hinting at
+// stiffer servos). The object controller turns the plan's internal force with the object and
+// maps it through the measured J, so the squeeze exerts no wrench whatever the pose error, and
+// passes at 40 rad/s as at 100 (tests/planner/test_physics.cpp).
 //
 // Reported (PhysicsReport): object pose error against the plan (max over the run, final at the
 // last sample), per holding period the fingertip's slip (tangential displacement of the fingertip
@@ -87,8 +127,10 @@ struct PhysicsOptions {
   double timestep = 5e-4;  // s
 
   // Joint tracking (PD about the planned path, on top of the plan's feedforward torque).
-  // w in rad/s; 0: the task's planner.servo_frequency (the servos the plan was checked against),
-  // or kDefaultTrackingFrequency when the task names none.
+  // w in rad/s; 0: with joint-pd the task's planner.servo_frequency (the servos the plan was
+  // checked against), or kDefaultTrackingFrequency when the task names none; with the object
+  // controller (which drives only the fingers out of the grasp with it)
+  // object_control.free_frequency.
   double tracking_frequency = 0.0;
   double tracking_damping = 1.0;     // zeta
 

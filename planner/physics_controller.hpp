@@ -70,12 +70,37 @@
 // force also sees what the model leaves out (the fingertip's rolling, the contacts' softness).
 // Only the internal part is fed back: the manipulating part is set by the pose loop.
 //
-// Gains (defaults, ObjectControlOptions): w_o = 30 rad/s, zeta = 1, k_f = 0.5. w_o must keep
-// w_o^2 Lambda well above the squeeze's stiffness the grasp still sees (on the baton the
-// largest |sum a_i . f_i| is ~130 N m / rad against Lambda_phi ~ 1.5-3.5 kg m^2, i.e. w_o above
-// ~9 rad/s) and well below the contacts' own bandwidth (1 / timeconst = 250 rad/s); the
-// measurements that picked 30 are in physics.hpp. Fewer than two fingers in the grasp, or a
-// singular J_i or W W^T, is no grasp: every finger then keeps joint-pd for that step.
+// Gains (defaults, ObjectControlOptions): w_o = 50 rad/s, zeta = 1, k_f = 0.25; fingers out of
+// the grasp on joint-pd at 100 rad/s. w_o must keep w_o^2 Lambda well above the squeeze's
+// stiffness that the grasp still sees (on the baton the largest |sum a_i . f_i| is ~130 N m / rad
+// against Lambda_phi ~ 1.5-3.5 kg m^2, i.e. w_o above ~9 rad/s) and well below the contacts'
+// own bandwidth (1 / timeconst = 250 rad/s). Measured on the seven plans that plan today (the
+// baton and tasks/suite/: box_cw_signed_180, box_heavy_ccw_120, box_movable_switch_ccw_180,
+// irregular_polygon_ccw_120_asym4, pentagon_handover_ccw_150_arc4,
+// square_grasp3_cw_signed_120_ring4), passing the replay's check out of 7:
+//   w_o [rad/s]                    5    10    20    30    50    80   120   200   (joint-pd)
+//   nominal                        5     7     7     7     7     7     7     7     (2)
+//   object 30 % lighter than
+//   the plan's (task mass x 0.7)   -     0     5     6     7     7     7     7     (1)
+//   10 % heavier (mass x 1.1)      -     1     3     3     4     4     -     -     (1)
+//   friction x 0.85                -     2     2     2     2     2     -     -     (0)
+// (the baton's nominal final error: 0.44 mm / 0.048 deg at 10, 0.049 mm / 0.0059 deg at 30,
+// 0.019 mm / 0.0026 deg at 50: ~1 / w_o^2). 50 is the lowest tested frequency at which every
+// plan passes nominally and with the lighter object, and a fifth of the contacts' bandwidth; the
+// simulation shows no upper limit up to 200, but it has no sensor noise and one step of delay.
+// The plans that fail heavier or less frictional worlds fail them under joint-pd too: their
+// forces ride the friction cones (the planner's squeeze margin is 5 N on forces of 300-500 N),
+// and this controller applies the plan's internal force, it does not raise it.
+// k_f: at w_o = 30 the pass counts above are the same for k_f = 0, 0.25 and 0.5 and the
+// contact-force errors differ by under 10 %: the model-based internal force (P R_d f_ref through
+// the measured J) already regulates it; at k_f = 1 two nominal plans fail, at 2 all seven (one
+// step of sensor delay against the 4 ms contact). 0.25 keeps the feedback a factor 4 inside that
+// limit. The fingers out of the grasp carry nothing but themselves, so their PD may be stiff:
+// at 20 rad/s (the joint-pd default) square_grasp3's regrasping fingertip lags its fast approach
+// (0.8 m/s) by 5.5 mm normal and 7 mm tangential at t_contact and counts as a 7.2 mm slip; at 40
+// or 100 rad/s the slip is under 0.8 mm. 100 rad/s (w dt = 0.05) is what the baton's servos are
+// planned for. Fewer than two fingers in the grasp, or a singular J_i or W W^T, is no grasp:
+// every finger then keeps joint-pd for that step.
 #pragma once
 
 #include "core/model.hpp"
@@ -97,8 +122,8 @@ const char* controller_name(PhysicsController c);
 // The controller of a name, nullopt for an unknown one.
 std::optional<PhysicsController> parse_controller(const std::string& name);
 
-inline constexpr double kDefaultObjectFrequency = 30.0;  // rad/s
-inline constexpr double kDefaultForceGain = 0.5;
+inline constexpr double kDefaultObjectFrequency = 50.0;  // rad/s
+inline constexpr double kDefaultForceGain = 0.25;
 inline constexpr double kDefaultFreeFrequency = 100.0;  // rad/s
 
 struct ObjectControlOptions {

@@ -19,14 +19,15 @@
 //                      0.02 of the object's length) of the planned final pose, no contact may slip
 //                      more than --slip-tol (default 0.01 of the length) or be lost, MuJoCo must not
 //                      warn. --timestep overrides the integration step (default 0.5 ms),
-//                      --tracking-frequency the PD gains' natural frequency (default: the task's
-//                      planner.servo_frequency, else 20 rad/s; with the object controller it
-//                      drives the fingers out of the grasp). --controller picks the hand's
-//                      controller (planner/physics_controller.hpp): object (default: the loop is
-//                      closed on the object's pose through the holding fingers, natural frequency
-//                      --object-frequency, default 30 rad/s, internal-force feedback gain
-//                      --force-gain, default 0.5) or joint-pd (every joint on PD). The
-//                      summary is printed after the verification's; with --report the JSON report
+//                      --tracking-frequency the PD gains' natural frequency. --controller picks
+//                      the hand's controller (planner/physics_controller.hpp): object (default:
+//                      the loop is closed on the object's pose through the holding fingers,
+//                      natural frequency --object-frequency, default 50 rad/s, internal-force
+//                      feedback gain --force-gain, default 0.25; the fingers out of the grasp on
+//                      PD at --tracking-frequency, default 100 rad/s) or joint-pd (every joint on
+//                      PD at --tracking-frequency, default the task's planner.servo_frequency,
+//                      else 20 rad/s). The summary is printed after the verification's; with
+//                      --report the JSON report
 //                      gets a "physics" member (the whole report is {"physics": ...} with
 //                      --no-verify). Planar plans only.
 //   --mjcf OUT.xml     write the MJCF model the physics replay uses (open it in MuJoCo's viewer),
@@ -209,7 +210,7 @@ void setup_replay(CLI::App& sub) {
       ->capture_default_str()->check(CLI::PositiveNumber)->needs(ph);
   sub.add_option("--timestep", po.timestep, "physics: integration timestep (s)")->capture_default_str()->check(CLI::PositiveNumber);
   sub.add_option("--tracking-frequency", po.tracking_frequency,
-                 "physics: natural frequency of the joints' PD tracking (rad/s; default: the task's planner.servo_frequency, else 20)")
+                 "physics: natural frequency of the joints' PD tracking (rad/s; joint-pd default: the task's planner.servo_frequency, else 20; object: the free fingers', default 100)")
       ->check(CLI::PositiveNumber)->needs(ph);
   sub.add_option("--controller", o->controller,
                  "physics: object (closes the loop on the object's pose through the holding fingers, default) or joint-pd")

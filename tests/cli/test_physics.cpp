@@ -138,10 +138,10 @@ TEST(PhysicsCli, ControllerFlag) {
   const std::string report = dir.file("r.json");
   const CommandResult obj = run_regrasp("replay " + q(kFixture) + " --no-verify --physics --report " + q(report));
   EXPECT_EQ(obj.code, 0) << obj.err;
-  EXPECT_NE(obj.out.find("controller  object: w_o = 30 rad/s"), std::string::npos) << obj.out;
+  EXPECT_NE(obj.out.find("controller  object: w_o = 50 rad/s"), std::string::npos) << obj.out;
   const Json rep = regrasp::io::read_file_strict(report);
   EXPECT_EQ(rep.at("physics").at("controller"), "object");
-  EXPECT_EQ(rep.at("physics").at("gains").at("object").at("frequency").get<double>(), 30.0);
+  EXPECT_EQ(rep.at("physics").at("gains").at("object").at("frequency").get<double>(), 50.0);
   const CommandResult pd =
       run_regrasp("replay " + q(kFixture) + " --no-verify --physics --controller joint-pd --object-frequency 10");
   EXPECT_EQ(pd.code, 0) << pd.err;

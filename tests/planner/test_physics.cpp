@@ -373,7 +373,7 @@ TEST(PhysicsBaton, ObjectControllerWithinHalfTolerance) {
   EXPECT_LE(r.final_angle_error, 0.5 * r.angle_tolerance);
   EXPECT_GT(r.object_control.steps, r.steps / 2);
   EXPECT_DOUBLE_EQ(r.object_control.gains.frequency, kDefaultObjectFrequency);
-  EXPECT_NE(format_physics_report(r).find("controller  object: w_o = 30 rad/s"), std::string::npos);
+  EXPECT_NE(format_physics_report(r).find("controller  object: w_o = 50 rad/s"), std::string::npos);
   const Json j = physics_report_to_json(r);
   EXPECT_EQ(j.at("controller"), "object");
   EXPECT_EQ(j.at("gains").at("controller"), "object");
