@@ -910,6 +910,9 @@ nlohmann::json physics_report_to_json(const PhysicsReport& r) {
                             {"force_gain", c.gains.force_gain},
                             {"steps", c.steps},
                             {"no_grasp_steps", c.no_grasp_steps},
+                            {"max_squeeze", c.gains.max_squeeze},
+                            {"squeezed_steps", c.squeezed_steps},
+                            {"largest_squeeze", c.max_squeeze},
                             {"lambda_min", vec(c.lambda_min)},
                             {"lambda_max", vec(c.lambda_max)},
                             {"max_wrench", vec(c.max_wrench)}};
@@ -1011,7 +1014,8 @@ std::string format_physics_report(const PhysicsReport& r) {
     o << ": w_o = " << fmt("%.3g", c.gains.frequency) << " rad/s, zeta " << fmt("%.3g", c.gains.damping)
       << ", force gain " << fmt("%.3g", c.gains.force_gain) << "; Lambda diag " << fmt("%.3g", c.lambda_min[0]) << "-"
       << fmt("%.3g", c.lambda_max[0]) << " kg, " << fmt("%.3g", c.lambda_min[2]) << "-" << fmt("%.3g", c.lambda_max[2])
-      << " kg m^2; " << c.steps << " steps with a grasp, " << c.no_grasp_steps << " without"
+      << " kg m^2; " << c.steps << " steps with a grasp, " << c.no_grasp_steps << " without, " << c.squeezed_steps
+      << " squeezed by > 1 % (up to x" << fmt("%.3g", c.max_squeeze) << ")"
       << "; fingers out of the grasp on joint PD\n";
   } else {
     o << ": every joint on PD\n";

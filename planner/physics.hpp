@@ -57,7 +57,7 @@
 // and touch it, at the measured object pose x, velocity xd (MuJoCo's object qpos / qvel) and
 // joint state q, qd, and for every other finger joint-pd as above (default 100 rad/s),
 //   w_c   = Lambda w_o^2 (x_ref - x) + M_O 2 zeta w_o (xd_ref - xd)
-//   f_d   = W# (w_plan + w_c) + P R_d f_ref
+//   f_d   = W# (w_plan + w_c) + s P R_d f_ref
 //   tau_i = tau_ff,i - J_i(q_ref,i)^T f_ref,i + J_i(q_i)^T (f_d,i + k_f [P (R_d f_ref - f_meas)]_i)
 //           + 2 zeta w_o M_i(q_i) (qd_ref,i - qd_i)
 // with, from the export (`regrasp export`, core/io/FORMATS.md "Exports") and the task:
@@ -75,7 +75,10 @@
 //             Lambda_O: the object-space inertia through the grasp, so the loop is a critically
 //             damped oscillator of natural frequency w_o (default 50 rad/s) in every direction
 //   R_d       rotation by phi - phi_ref; f_meas the fingertips' measured contact forces
-//             (mj_contactForce of the previous step), k_f = 0.25.
+//             (mj_contactForce of the previous step), k_f = 0.25
+//   s         the squeeze guard, in [1, 3]: raises the internal force where W# w_c would take a
+//             contact closer to its friction cone than the plan's force is (the object stream's
+//             normals, the task's mu).
 // Why it holds what joint-pd cannot: joint-pd's fixed torques keep the squeeze's forces fixed in
 // U while the contacts turn, a negative rotational stiffness (core/stiffness.hpp) that only stiff
 // servos overcome. On the baton's last grasp (t > 2.2 s: both contacts on one end, 330-400 N)

@@ -1,12 +1,14 @@
 // The physics replay's object-level controller (planner/physics_controller.hpp).
 #include "planner/physics_controller.hpp"
 
+#include "core/contact.hpp"
 #include "core/kinematics.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
 #include <cmath>
+#include <limits>
 
 namespace regrasp::planner {
 namespace {
@@ -127,8 +129,53 @@ ObjectControlOutput object_control(const Scene& scene, const ObjectControlOption
     f_turned.segment<2>(2 * i) = R_d * in.fingers[static_cast<std::size_t>(i)].f_ref;
     f_meas.segment<2>(2 * i) = in.fingers[static_cast<std::size_t>(i)].f_meas;
   }
-  const Eigen::VectorXd f_int = P * f_turned;
-  out.f_d = W_pinv * (in.w_plan + out.w_c) + f_int;
+  Eigen::VectorXd f_int = P * f_turned;
+  const Eigen::VectorXd f_man = W_pinv * (in.w_plan + out.w_c);
+  // Squeeze guard: where the corrective wrench takes a contact's force closer to its friction
+  // cone than the plan's own force is (or outside it), raise the internal force by the factor s
+  // in [1, max_squeeze] that best restores every contact's margin: g(s) = min_i (m_i(s) - t_i),
+  // t_i = max(the plan's margin of contact i, 0), is concave in s (each cone margin is concave in
+  // the force, the force affine in s), so the smallest s with g(s) >= 0 is found by bisection,
+  // and where no s reaches it the maximiser of g by ternary search.
+  bool guarded = o.max_squeeze > 1.0;
+  for (const ObjectControlFinger& f : in.fingers) guarded = guarded && f.n_ref.squaredNorm() > 0.5;
+  if (guarded) {
+    ConeParams cone;
+    cone.mu = scene.object.friction;
+    std::vector<Eigen::Vector2d> n(static_cast<std::size_t>(k));
+    std::vector<double> target(static_cast<std::size_t>(k));
+    for (int i = 0; i < k; ++i) {
+      const ObjectControlFinger& f = in.fingers[static_cast<std::size_t>(i)];
+      n[static_cast<std::size_t>(i)] = (R_d * f.n_ref).normalized();
+      target[static_cast<std::size_t>(i)] = std::max(cone_margin(R_d * f.f_ref, n[static_cast<std::size_t>(i)], cone), 0.0);
+    }
+    auto g = [&](double s) {
+      double m = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < k; ++i)
+        m = std::min(m, cone_margin(Eigen::Vector2d(f_man.segment<2>(2 * i) + s * f_int.segment<2>(2 * i)),
+                                    n[static_cast<std::size_t>(i)], cone) -
+                            target[static_cast<std::size_t>(i)]);
+      return m;
+    };
+    if (g(1.0) < -1e-9 * (1.0 + f_turned.norm())) {  // round-off at the plan's own state is no loss
+      double lo = 1.0, hi = o.max_squeeze;
+      if (g(hi) >= 0.0) {
+        for (int it = 0; it < 40; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (g(mid) >= 0.0 ? hi : lo) = mid;
+        }
+        out.squeeze = hi;
+      } else {
+        for (int it = 0; it < 60; ++it) {
+          const double a = lo + (hi - lo) / 3.0, b = hi - (hi - lo) / 3.0;
+          (g(a) < g(b) ? lo : hi) = g(a) < g(b) ? a : b;
+        }
+        out.squeeze = 0.5 * (lo + hi);
+      }
+      f_int *= out.squeeze;
+    }
+  }
+  out.f_d = f_man + f_int;
   const Eigen::VectorXd f_reg = o.force_gain * (f_int - P * f_meas);
 
   out.tau.resize(static_cast<std::size_t>(k));
@@ -157,6 +204,12 @@ ObjectControlHook::ObjectControlHook(const Plan& plan, const Scene& scene, const
     for (const PlanContactForce& c : plan.samples[k].contact_forces) {
       const int j = scene.finger_index(c.finger);
       if (j >= 0) force_[k][static_cast<std::size_t>(j)] = c.force.head<2>();
+    }
+  normal_.assign(plan.samples.size(), std::vector<Eigen::Vector2d>(nf, Eigen::Vector2d::Zero()));
+  for (std::size_t k = 0; k < plan.samples.size(); ++k)
+    for (const PlanContactForce& c : plan.samples[k].contact_forces) {
+      const int j = scene.finger_index(c.finger);
+      if (j >= 0 && c.normal) normal_[k][static_cast<std::size_t>(j)] = c.normal->head<2>();
     }
   joined_.assign(nf, 0);
   absent_.assign(nf, 0.0);
@@ -213,6 +266,14 @@ bool ObjectControlHook::apply(const Step& s, Eigen::VectorXd& tau) {
     }
     f.f_ref = f_ref;
     f.f_meas = s.f_meas[J];
+    {  // the plan's normal: the sample's on the side of t (a finger's normal is 0 where it holds not)
+      const Eigen::Vector2d& na = normal_[static_cast<std::size_t>(k)][J];
+      const Eigen::Vector2d& nb = normal_[static_cast<std::size_t>(k + 1)][J];
+      const Eigen::Vector2d nm = (na.squaredNorm() == 0.0 || (s.ff_steps && !s.ff_left)) ? nb
+                                 : (nb.squaredNorm() == 0.0 || (s.ff_steps && s.ff_left)) ? na
+                                                                                            : Eigen::Vector2d((1.0 - u) * na + u * nb);
+      f.n_ref = nm.squaredNorm() > 0.0 ? Eigen::Vector2d(nm.normalized()) : Eigen::Vector2d::Zero();
+    }
     in.fingers.push_back(f);
   }
   const ObjectControlOutput out = object_control(scene_, options_, in);
@@ -226,6 +287,8 @@ bool ObjectControlHook::apply(const Step& s, Eigen::VectorXd& tau) {
   report.lambda_min = report.steps == 0 ? diag : Eigen::Vector3d(report.lambda_min.cwiseMin(diag));
   report.lambda_max = report.steps == 0 ? diag : Eigen::Vector3d(report.lambda_max.cwiseMax(diag));
   report.max_wrench = report.max_wrench.cwiseMax(out.w_c.cwiseAbs());
+  if (out.squeeze > 1.01) ++report.squeezed_steps;
+  report.max_squeeze = std::max(report.max_squeeze, out.squeeze);
   ++report.steps;
   return true;
 }

@@ -43,12 +43,20 @@
 //   R_d       = rotation by phi - phi_ref: the plan's forces carried with the object
 // the controller commands
 //   w_c   = Lambda w_o^2 e + M_O 2 zeta w_o e_dot                  corrective wrench
-//   f_d   = W# (w_plan + w_c) + P R_d f_ref                        desired contact forces
+//   f_d   = W# (w_plan + w_c) + s P R_d f_ref                      desired contact forces
 //   tau_i = [tau_ff,i - J_i(q_ref,i)^T f_ref,i]                    the plan's finger dynamics
 //         + J_i^T f_d,i                                            the forces, at the measured q
 //         + k_f J_i^T [P (R_d f_ref - f_meas)]_i                   internal-force regulation
 //         + 2 zeta w_o M_i (qd_ref,i - qd_i)                       joint-space damping
 // and every other finger (in transit, parked, or holding but not yet touching) keeps joint-pd.
+// s >= 1 is the squeeze guard: the corrective wrench W# w_c can take a contact's force towards
+// the edge of its friction cone (the plans keep margins of a few newtons on hundreds); then the
+// internal force is raised by the smallest s in [1, max_squeeze] that gives every contact back
+// the cone margin (core/contact.hpp's m_k, the task's mu, the plan's normal samples[].
+// contact_forces[].normal turned by R_d) of its planned force, t_i = max(m_k(R_d f_ref,i), 0):
+// g(s) = min_i (m_k(f_d,i(s)) - t_i) is concave in s, so bisection finds it, and where no s
+// reaches it the maximiser of g (ternary search). s = 1 when no contact loses margin, in
+// particular at the plan's own state.
 // The damping is split where the masses are: M_O 2 zeta w_o on the object, each finger's own
 // inertia on its joints; while the fingertips stick the joint velocity error is J_i^-1 W_i^T
 // e_dot, so the two add up to Lambda 2 zeta w_o on the object, and the linearised object loop is
@@ -70,35 +78,44 @@
 // force also sees what the model leaves out (the fingertip's rolling, the contacts' softness).
 // Only the internal part is fed back: the manipulating part is set by the pose loop.
 //
-// Gains (defaults, ObjectControlOptions): w_o = 50 rad/s, zeta = 1, k_f = 0.25; fingers out of
-// the grasp on joint-pd at 100 rad/s. w_o must keep w_o^2 Lambda well above the squeeze's
-// stiffness that the grasp still sees (on the baton the largest |sum a_i . f_i| is ~130 N m / rad
-// against Lambda_phi ~ 1.5-3.5 kg m^2, i.e. w_o above ~9 rad/s) and well below the contacts'
-// own bandwidth (1 / timeconst = 250 rad/s). Measured on the seven plans that plan today (the
-// baton and tasks/suite/: box_cw_signed_180, box_heavy_ccw_120, box_movable_switch_ccw_180,
-// irregular_polygon_ccw_120_asym4, pentagon_handover_ccw_150_arc4,
-// square_grasp3_cw_signed_120_ring4), passing the replay's check out of 7:
-//   w_o [rad/s]                    5    10    20    30    50    80   120   200   (joint-pd)
-//   nominal                        5     7     7     7     7     7     7     7     (2)
-//   object 30 % lighter than
-//   the plan's (task mass x 0.7)   -     0     5     6     7     7     7     7     (1)
-//   10 % heavier (mass x 1.1)      -     1     3     3     4     4     -     -     (1)
-//   friction x 0.85                -     2     2     2     2     2     -     -     (0)
+// Gains (defaults, ObjectControlOptions): w_o = 50 rad/s, zeta = 1, k_f = 0.25, max_squeeze 3;
+// fingers out of the grasp on joint-pd at 100 rad/s. w_o must keep w_o^2 Lambda well above the
+// squeeze's stiffness that the grasp still sees (on the baton the largest |sum a_i . f_i| is
+// ~130 N m / rad against Lambda_phi ~ 1.5-3.5 kg m^2, i.e. w_o above ~9 rad/s) and well below the
+// contacts' own bandwidth (1 / timeconst = 250 rad/s). Measured on the seven plans that plan
+// today (the baton and tasks/suite/: box_cw_signed_180, box_heavy_ccw_120,
+// box_movable_switch_ccw_180, irregular_polygon_ccw_120_asym4, pentagon_handover_ccw_150_arc4,
+// square_grasp3_cw_signed_120_ring4), each replayed as planned and in three worlds that differ
+// from the plan's (the embedded task's object mass x 0.7 and x 1.1, friction x 0.85; the plan's
+// torques and forces are the nominal ones), the number of plans passing the check out of 7:
+//                           nominal  mass x0.7  mass x1.1  mu x0.85
+//   w_o = 10 rad/s             7         1          5          4
+//         20                   7         5          6          4
+//         30                   7         6          6          4
+//         50 (default)         7         7          6          4
+//         80                   7         7          7          5
+//         200                  7         7          7          6
+//   k_f = 0 / 0.5 / 1 / 2    7/7/4/0   7/7/7/0    7/6/5/0    4/4/4/0   (w_o = 50)
+//   max_squeeze = 1 (off)      7         7          4          2
+//                 2 / 5        7 / 7     7 / 7      7 / 6      4 / 4
+//   joint-pd                   2         1          1          0
 // (the baton's nominal final error: 0.44 mm / 0.048 deg at 10, 0.049 mm / 0.0059 deg at 30,
-// 0.019 mm / 0.0026 deg at 50: ~1 / w_o^2). 50 is the lowest tested frequency at which every
-// plan passes nominally and with the lighter object, and a fifth of the contacts' bandwidth; the
-// simulation shows no upper limit up to 200, but it has no sensor noise and one step of delay.
-// The plans that fail heavier or less frictional worlds fail them under joint-pd too: their
-// forces ride the friction cones (the planner's squeeze margin is 5 N on forces of 300-500 N),
-// and this controller applies the plan's internal force, it does not raise it.
-// k_f: at w_o = 30 the pass counts above are the same for k_f = 0, 0.25 and 0.5 and the
-// contact-force errors differ by under 10 %: the model-based internal force (P R_d f_ref through
-// the measured J) already regulates it; at k_f = 1 two nominal plans fail, at 2 all seven (one
-// step of sensor delay against the 4 ms contact). 0.25 keeps the feedback a factor 4 inside that
-// limit. The fingers out of the grasp carry nothing but themselves, so their PD may be stiff:
-// at 20 rad/s (the joint-pd default) square_grasp3's regrasping fingertip lags its fast approach
-// (0.8 m/s) by 5.5 mm normal and 7 mm tangential at t_contact and counts as a 7.2 mm slip; at 40
-// or 100 rad/s the slip is under 0.8 mm. 100 rad/s (w dt = 0.05) is what the baton's servos are
+// 0.019 mm / 0.0026 deg at 50: ~1 / w_o^2; the 6-or-7 differences in the mass x1.1 column are one
+// plan, pentagon_handover, whose regrasping fingertip is absent 10.5 ms against the 10 ms loss
+// criterion). 50 rad/s is the lowest tested frequency at which every plan passes nominally and
+// with the lighter object, and a fifth of the contacts' bandwidth; the simulation shows no upper
+// limit up to 200, but it has no sensor noise and only one step of delay. The plans that fail
+// with less friction keep the object on its path (final errors under 0.2 mm) but slip more than
+// the threshold at a contact the plan loads close to its cone. k_f: the measured feedback
+// changes no pass count by more than that one marginal case and the contact-force errors by
+// under 10 % at k_f <= 0.5 (the model-based internal force, s P R_d f_ref through the measured
+// J, already carries the plan's); at k_f = 1 three nominal plans fail, at 2 all seven (one step of
+// sensor delay against the 4 ms contact). 0.25 keeps it a factor 4 inside that limit. The squeeze
+// guard is what the heavier and less frictional worlds need (4 and 2 plans pass without it).
+// The fingers out of the grasp carry nothing but themselves, so their PD may be stiff: at 20
+// rad/s (the joint-pd default) square_grasp3's regrasping fingertip lags its fast approach (0.8
+// m/s) by 5.5 mm normal and 7 mm tangential at t_contact and counts as a 7.2 mm slip; at 40 or
+// 100 rad/s the slip is under 0.8 mm. 100 rad/s (w dt = 0.05) is what the baton's servos are
 // planned for. Fewer than two fingers in the grasp, or a singular J_i or W W^T, is no grasp:
 // every finger then keeps joint-pd for that step.
 #pragma once
@@ -133,6 +150,9 @@ struct ObjectControlOptions {
   // Joint PD of the fingers out of the grasp, unless PhysicsOptions::tracking_frequency is set
   // (see the file comment).
   double free_frequency = kDefaultFreeFrequency;  // rad/s
+  // Squeeze guard: the largest factor by which the internal force may be raised to keep each
+  // contact's cone margin at the plan's (1: never raised).
+  double max_squeeze = 3.0;
   double absence = 0.01;  // s: a holding finger's contact absent this long leaves the grasp (the replay's contact_loss_time)
 };
 
@@ -154,6 +174,8 @@ struct ObjectControlFinger {
   Eigen::Vector2d q, qd, q_ref, qd_ref, tau_ff;
   Eigen::Vector2d f_ref = Eigen::Vector2d::Zero();   // plan's force on the object, U
   Eigen::Vector2d f_meas = Eigen::Vector2d::Zero();  // measured force on the object, U
+  // The plan's inward unit surface normal at the contact, U (zero: unknown, no squeeze guard).
+  Eigen::Vector2d n_ref = Eigen::Vector2d::Zero();
 };
 
 struct ObjectControlInput {
@@ -168,6 +190,7 @@ struct ObjectControlOutput {
   Eigen::Matrix3d Lambda = Eigen::Matrix3d::Zero();
   Eigen::Vector3d w_c = Eigen::Vector3d::Zero();
   Eigen::VectorXd f_d;                        // desired contact forces, 2k
+  double squeeze = 1.0;                       // the squeeze guard's factor on P R_d f_ref
 };
 
 // What the report says about the object controller's run.
@@ -175,6 +198,8 @@ struct ObjectControlReport {
   ObjectControlOptions gains;
   long steps = 0;          // steps at which it commanded a grasp
   long no_grasp_steps = 0; // steps with a holding finger but no grasp (every finger on joint-pd)
+  long squeezed_steps = 0; // steps at which the squeeze guard raised the internal force by > 1 %
+  double max_squeeze = 1.0;
   // Range of the diagonal of Lambda over those steps (kg, kg, kg m^2) and the largest |w_c|
   // components (N, N, N m).
   Eigen::Vector3d lambda_min = Eigen::Vector3d::Zero(), lambda_max = Eigen::Vector3d::Zero();
@@ -218,6 +243,7 @@ class ObjectControlHook {
   std::vector<std::array<int, 2>> joints_;
   std::vector<Eigen::Vector3d> velocity_;                  // plan_object_velocities
   std::vector<std::vector<Eigen::Vector2d>> force_;        // [sample][finger] plan force
+  std::vector<std::vector<Eigen::Vector2d>> normal_;       // [sample][finger] plan normal (0: none)
   std::vector<int> joined_;                                // per finger: in the grasp
   std::vector<double> absent_;                             // per finger: s without a contact
 };

@@ -23,7 +23,9 @@
 //                      the hand's controller (planner/physics_controller.hpp): object (default:
 //                      the loop is closed on the object's pose through the holding fingers,
 //                      natural frequency --object-frequency, default 50 rad/s, internal-force
-//                      feedback gain --force-gain, default 0.25; the fingers out of the grasp on
+//                      feedback gain --force-gain, default 0.25, squeeze guard up to
+//                      --max-squeeze times the plan's internal force, default 3; the fingers out
+//                      of the grasp on
 //                      PD at --tracking-frequency, default 100 rad/s) or joint-pd (every joint on
 //                      PD at --tracking-frequency, default the task's planner.servo_frequency,
 //                      else 20 rad/s). The summary is printed after the verification's; with
@@ -221,6 +223,9 @@ void setup_replay(CLI::App& sub) {
   sub.add_option("--force-gain", po.object_control.force_gain,
                  "physics: the object controller's internal-force feedback gain (0: none)")
       ->capture_default_str()->check(CLI::NonNegativeNumber)->needs(ph);
+  sub.add_option("--max-squeeze", po.object_control.max_squeeze,
+                 "physics: the object controller's largest factor on the plan's internal force to keep the cone margins (1: never)")
+      ->capture_default_str()->check(CLI::Range(1.0, 100.0))->needs(ph);
   sub.callback([o]() {
     const auto controller = planner::parse_controller(o->controller);
     if (!controller) throw Failure("--controller: expected joint-pd or object, found '" + o->controller + "'");

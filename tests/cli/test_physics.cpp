@@ -89,7 +89,9 @@ TEST(PhysicsCli, ZeroedFeedforwardFails) {
   for (Json& s : doc["samples"])
     for (Json& v : s["tau"]) v = 0.0;
   const std::string plan = write_plan(doc, dir, "zero_tau.json"), report = dir.file("report.json");
-  const CommandResult r = run_regrasp("replay " + q(plan) + " --no-verify --physics --report " + q(report));
+  // Joint PD: the object controller's pose loop makes up for the missing feedforward.
+  const CommandResult r =
+      run_regrasp("replay " + q(plan) + " --no-verify --physics --controller joint-pd --report " + q(report));
   std::cout << r.out;
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("fails the physics check: final position error"), std::string::npos) << r.err;

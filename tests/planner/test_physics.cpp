@@ -51,9 +51,13 @@ double needed_friction(const Plan& plan) {
 
 // The sanity contrasts: the plan with its feedforward torques zeroed, and with the friction
 // coefficient halved (asserting first that half is below what the plan's forces need).
+// Under joint PD: the object controller recovers the fingers' missing dynamics through its pose
+// loop (on the example plan it ends 1.7 mm off without any feedforward), so it is no contrast.
 PhysicsReport simulate_without_feedforward(Plan plan) {
   for (PlanSample& s : plan.samples) s.tau.setZero();
-  const PhysicsReport r = simulate_plan(plan);
+  PhysicsOptions o;
+  o.controller = PhysicsController::JointPd;
+  const PhysicsReport r = simulate_plan(plan, o);
   std::cout << format_physics_report(r);
   return r;
 }

@@ -6,7 +6,10 @@
 // system model gives a wrench applied through W# and J^T); J^T against central differences of the
 // fingertip's forward kinematics; the controller's torques reproduce the plan's at the plan's
 // state and, under a pose error, exert exactly w_plan + w_c on the object with the plan's
-// internal force carried with it; the plan's object velocities are exact for a quadratic motion.
+// internal force carried with it; the squeeze guard raises that internal force by the smallest
+// factor that restores the planned cone margins; the plan's object velocities are exact for a
+// quadratic motion.
+#include "core/contact.hpp"
 #include "core/dynamics.hpp"
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
@@ -66,7 +69,10 @@ ObjectControlInput input_at(int k) {
       f.tau_ff[c] = ps.tau[a];
     }
     for (const PlanContactForce& cf : ps.contact_forces)
-      if (cf.finger == phase->fingers[i]) f.f_ref = cf.force.head<2>();
+      if (cf.finger == phase->fingers[i]) {
+        f.f_ref = cf.force.head<2>();
+        f.n_ref = cf.normal->head<2>();
+      }
     f.f_meas = f.f_ref;
     const Eigen::Vector2d r = turn(ps.pose.phi, phase->contacts[i].head<2>());
     in.w_plan += Eigen::Vector3d(f.f_ref.x(), f.f_ref.y(), r.x() * f.f_ref.y() - r.y() * f.f_ref.x());
@@ -194,6 +200,54 @@ TEST(PhysicsController, AtThePlansStateTheTorquesAreThePlans) {
   }
 }
 
+// The squeeze guard: s = 1 when every contact keeps its planned cone margin; otherwise the
+// smallest s that gives every contact its planned margin back (checked against the cone margins
+// of the commanded forces, computed here), or max_squeeze when none does.
+TEST(PhysicsController, SqueezeGuardRestoresThePlannedMargins) {
+  const Scene& scene = setup().task.scene;
+  ConeParams cone;
+  cone.mu = scene.object.friction;
+  int raised = 0, kept = 0;
+  for (double dy : {-0.03, -0.01, -0.003, 0.0, 0.003, 0.01, 0.03})
+    for (double dphi : {-0.05, 0.0, 0.05}) {
+      ObjectControlInput in = input_at(60);
+      in.x += Eigen::Vector3d(0.0, dy, dphi);
+      ObjectControlOptions off;
+      off.max_squeeze = 1.0;
+      const ObjectControlOutput g = object_control(scene, ObjectControlOptions{}, in), n = object_control(scene, off, in);
+      ASSERT_TRUE(g.ok && n.ok);
+      EXPECT_DOUBLE_EQ(n.squeeze, 1.0);
+      ASSERT_GE(g.squeeze, 1.0);
+      ASSERT_LE(g.squeeze, 3.0);
+      // deficiency(f) = min_i (m_i(f_i) - max(m_i(R_d f_ref,i), 0))
+      const Eigen::Matrix2d R_d = Eigen::Rotation2Dd(in.x.z() - in.x_ref.z()).toRotationMatrix();
+      auto deficiency = [&](const Eigen::VectorXd& f) {
+        double d = 1e300;
+        for (std::size_t i = 0; i < in.fingers.size(); ++i) {
+          const Eigen::Vector2d nn = R_d * in.fingers[i].n_ref;
+          const double t = std::max(cone_margin(R_d * in.fingers[i].f_ref, nn, cone), 0.0);
+          d = std::min(d, cone_margin(f.segment<2>(2 * static_cast<Eigen::Index>(i)), nn, cone) - t);
+        }
+        return d;
+      };
+      if (g.squeeze == 1.0) {
+        EXPECT_GE(deficiency(g.f_d), -1e-9);
+        EXPECT_LT((g.f_d - n.f_d).norm(), 1e-12);
+        ++kept;
+        continue;
+      }
+      EXPECT_LT(deficiency(n.f_d), 0.0);  // the guard was needed
+      const Eigen::VectorXd f_int = (g.f_d - n.f_d) / (g.squeeze - 1.0);  // P R_d f_ref
+      if (g.squeeze < 3.0 - 1e-9) {
+        EXPECT_GE(deficiency(g.f_d), -1e-6) << dy << " " << dphi;
+        EXPECT_LT(deficiency(n.f_d + (g.squeeze - 1.0 - 1e-3) * f_int), 0.0) << "not the smallest s";
+        ++raised;
+      }
+    }
+  EXPECT_GT(raised, 0);
+  EXPECT_GT(kept, 0);
+}
+
 // Under a pose error (the fingers where they are, the object displaced), the commanded forces
 // J^-T (tau - plan's finger dynamics) exert w_plan + Lambda w_o^2 e on the object (W from the
 // measured fingertips, built by hand), and their internal part is the plan's turned by the angle
@@ -204,6 +258,7 @@ TEST(PhysicsController, UnderAPoseErrorTheForcesExertTheCorrectiveWrench) {
   in.x += Eigen::Vector3d(0.004, -0.003, 0.05);
   ObjectControlOptions o;
   o.force_gain = 0.0;
+  o.max_squeeze = 1.0;  // the guard off: the internal force is the plan's, turned
   const ObjectControlOutput out = object_control(scene, o, in);
   ASSERT_TRUE(out.ok);
   const int k = static_cast<int>(in.fingers.size());
@@ -254,6 +309,7 @@ TEST(PhysicsController, InternalForceFeedbackActsOnTheInternalPartOnly) {
   for (int i = 0; i < k; ++i) in.fingers[static_cast<std::size_t>(i)].f_meas -= (d_int + d_man).segment<2>(2 * i);
   ObjectControlOptions o;
   o.force_gain = 0.7;
+  o.max_squeeze = 1.0;
   const ObjectControlOutput ref = object_control(scene, o, base), out = object_control(scene, o, in);
   ASSERT_TRUE(ref.ok && out.ok);
   for (int i = 0; i < k; ++i) {
