@@ -58,7 +58,7 @@
 // joint state q, qd, and for every other finger joint-pd as above (default 100 rad/s),
 //   w_c   = Lambda w_o^2 (x_ref - x) + M_O 2 zeta w_o (xd_ref - xd)
 //   f_d   = W# (w_plan + w_c) + s P R_d f_ref
-//   tau_i = tau_ff,i - J_i(q_ref,i)^T f_ref,i + J_i(q_i)^T (f_d,i + k_f [P (R_d f_ref - f_meas)]_i)
+//   tau_i = tau_ff,i - J_i(q_ref,i)^T f_ref,i + J_i(q_i)^T (f_d,i + k_f [s P R_d f_ref - P f_meas]_i)
 //           + 2 zeta w_o M_i(q_i) (qd_ref,i - qd_i)
 // with, from the export (`regrasp export`, core/io/FORMATS.md "Exports") and the task:
 //   x_ref, xd_ref  object stream's pose and velocity, cubic Hermite between samples

@@ -167,8 +167,9 @@ ObjectControlOutput object_control(const Scene& scene, const ObjectControlOption
         out.squeeze = hi;
       } else {
         for (int it = 0; it < 60; ++it) {
-          const double a = lo + (hi - lo) / 3.0, b = hi - (hi - lo) / 3.0;
-          (g(a) < g(b) ? lo : hi) = g(a) < g(b) ? a : b;
+          const double s1 = lo + (hi - lo) / 3.0, s2 = hi - (hi - lo) / 3.0;
+          if (g(s1) < g(s2)) lo = s1;
+          else hi = s2;
         }
         out.squeeze = 0.5 * (lo + hi);
       }

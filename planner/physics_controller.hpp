@@ -46,7 +46,7 @@
 //   f_d   = W# (w_plan + w_c) + s P R_d f_ref                      desired contact forces
 //   tau_i = [tau_ff,i - J_i(q_ref,i)^T f_ref,i]                    the plan's finger dynamics
 //         + J_i^T f_d,i                                            the forces, at the measured q
-//         + k_f J_i^T [P (R_d f_ref - f_meas)]_i                   internal-force regulation
+//         + k_f J_i^T [s P R_d f_ref - P f_meas]_i                 internal-force regulation
 //         + 2 zeta w_o M_i (qd_ref,i - qd_i)                       joint-space damping
 // and every other finger (in transit, parked, or holding but not yet touching) keeps joint-pd.
 // s >= 1 is the squeeze guard: the corrective wrench W# w_c can take a contact's force towards
