@@ -1,6 +1,7 @@
 // `regrasp replay PLAN.json [--report OUT.json] [--html OUT.html] [--figures DIR] [--no-verify]
 //                 [--physics [--angle-tol DEG] [--position-tol FRACTION] [--slip-tol FRACTION]
-//                  [--timestep S] [--tracking-frequency W]
+//                  [--timestep S] [--tracking-frequency W] [--controller object|joint-pd]
+//                  [--object-frequency W] [--force-gain K] [--max-squeeze F]
 //                  [--trials N [--seed S] [--perturb SPEC] [--min-success R] [--threads T]
 //                   [--trials-report OUT.json] [--trials-figure OUT.svg|OUT.png|DIR]]] [--mjcf OUT.xml]`
 //
@@ -15,14 +16,22 @@
 //                      SVG, via gnuplot (tools/figures.hpp), atomically into DIR
 //   --no-verify        skip the verification (outputs of hand-made, non-physical plans)
 //   --physics          after the verification, replay the plan in MuJoCo (planner/physics.hpp):
-//                      the plan's torques plus PD tracking drive a simulated hand, and the object
+//                      the plan's torques plus feedback drive a simulated hand, and the object
 //                      must end within --angle-tol (default 2 deg) and --position-tol (default
 //                      0.02 of the object's length) of the planned final pose, no contact may slip
 //                      more than --slip-tol (default 0.01 of the length) or be lost, MuJoCo must not
 //                      warn. --timestep overrides the integration step (default 0.5 ms),
-//                      --tracking-frequency the PD gains' natural frequency (default: the task's
-//                      planner.servo_frequency, else 20 rad/s). The
-//                      summary is printed after the verification's; with --report the JSON report
+//                      --tracking-frequency the PD gains' natural frequency. --controller picks
+//                      the hand's controller (planner/physics_controller.hpp): object (default:
+//                      the loop is closed on the object's pose through the holding fingers,
+//                      natural frequency --object-frequency, default 50 rad/s, internal-force
+//                      feedback gain --force-gain, default 0.25, squeeze guard up to
+//                      --max-squeeze times the plan's internal force, default 3; the fingers out
+//                      of the grasp on
+//                      PD at --tracking-frequency, default 100 rad/s) or joint-pd (every joint on
+//                      PD at --tracking-frequency, default the task's planner.servo_frequency,
+//                      else 20 rad/s). The summary is printed after the verification's; with
+//                      --report the JSON report
 //                      gets a "physics" member (the whole report is {"physics": ...} with
 //                      --no-verify). Planar plans only.
 //   --trials N         with --physics: after the plain replay, N Monte Carlo replays in perturbed
@@ -81,6 +90,7 @@ struct ReplayOptions {
   bool no_verify = false;
   bool physics = false;
   std::string mjcf;  // --mjcf: model output, empty = none
+  std::string controller = "object";  // --controller
   planner::PhysicsOptions physics_options;
   // --trials
   int trials = 0;  // 0: none
@@ -283,8 +293,20 @@ void setup_replay(CLI::App& sub) {
       ->capture_default_str()->check(CLI::PositiveNumber)->needs(ph);
   sub.add_option("--timestep", po.timestep, "physics: integration timestep (s)")->capture_default_str()->check(CLI::PositiveNumber);
   sub.add_option("--tracking-frequency", po.tracking_frequency,
-                 "physics: natural frequency of the joints' PD tracking (rad/s; default: the task's planner.servo_frequency, else 20)")
+                 "physics: natural frequency of the joints' PD tracking (rad/s; joint-pd default: the task's planner.servo_frequency, else 20; object: the free fingers', default 100)")
       ->check(CLI::PositiveNumber)->needs(ph);
+  sub.add_option("--controller", o->controller,
+                 "physics: object (closes the loop on the object's pose through the holding fingers, default) or joint-pd")
+      ->needs(ph);
+  sub.add_option("--object-frequency", po.object_control.frequency,
+                 "physics: natural frequency of the object controller's loop (rad/s)")
+      ->capture_default_str()->check(CLI::PositiveNumber)->needs(ph);
+  sub.add_option("--force-gain", po.object_control.force_gain,
+                 "physics: the object controller's internal-force feedback gain (0: none)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber)->needs(ph);
+  sub.add_option("--max-squeeze", po.object_control.max_squeeze,
+                 "physics: the object controller's largest factor on the plan's internal force to keep the cone margins (1: never)")
+      ->capture_default_str()->check(CLI::Range(1.0, 100.0))->needs(ph);
   auto* tr = sub.add_option("--trials", o->trials, "physics: also replay in N perturbed worlds (Monte Carlo; see --perturb)")
                  ->check(CLI::PositiveNumber)->needs(ph);
   sub.add_option("--seed", o->seed, "physics trials: seed of the draws (trial i's from (seed, i))")->capture_default_str()->needs(tr);
@@ -304,6 +326,9 @@ void setup_replay(CLI::App& sub) {
                  "trials.png and trials.svg into this directory")
       ->needs(tr);
   sub.callback([o]() {
+    const auto controller = planner::parse_controller(o->controller);
+    if (!controller) throw Failure("--controller: expected joint-pd or object, found '" + o->controller + "'");
+    o->physics_options.controller = *controller;
     if (o->trials > 0) {
       try {
         (void)planner::parse_perturbation_ranges(o->perturb);
