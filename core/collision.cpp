@@ -181,7 +181,7 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
     auto to_O = [&](const Vec3& p_U) -> Vec2 { return R_UO.inverse() * (p_U.head<2>() - p_UO); };
     for (std::size_t i = 0; i < links.size(); ++i)
       touching[i] = fingers[i].in_contact ||
-                    (!links[i].empty() && shape.signed_distance(to_O(links[i].back().b)) <= exclusion(i));
+                    (!links[i].empty() && std::abs(shape.signed_distance(to_O(links[i].back().b))) <= exclusion(i));
     for (std::size_t i = 0; i < links.size() && options.with_object; ++i)
       for (std::size_t l = 0; l < links[i].size(); ++l) {
         Vec3 a, b;
@@ -213,7 +213,8 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
   for (std::size_t i = 0; i < links.size(); ++i)
     touching[i] = fingers[i].in_contact ||
                   (!links[i].empty() &&
-                   shape.signed_distance(Vec3(pose.R.transpose() * (links[i].back().b - pose.position))) <= exclusion(i));
+                   std::abs(shape.signed_distance(Vec3(pose.R.transpose() * (links[i].back().b - pose.position)))) <=
+                       exclusion(i));
   auto capsule = [](const Vec3& a, const Vec3& b, double radius) {
     const double r = std::max(radius, kMinFclRadius);
     check_fcl_capsule(a, b, r);

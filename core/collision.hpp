@@ -23,7 +23,8 @@
 // capsule of radius r meeting the surface at an angle below asin(r / tip_exclusion) is also
 // reported (its side does touch the object). A finger not in contact whose fingertip is within
 // that same length of the object's surface (arriving at a contact or leaving one) gets the same
-// exclusion; other fingers not in contact are checked whole. One rule for the planner's grasp and
+// exclusion (a tip deeper inside is not touching but colliding); other fingers not in contact are
+// checked whole. One rule for the planner's grasp and
 // transit checks and the verifier, so that what one accepts the other does.
 #pragma once
 

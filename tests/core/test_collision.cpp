@@ -182,8 +182,13 @@ TEST(CollisionSpatial, TipExclusionOnSphere) {
   // the truncated distal link ends 0.05 from the surface.
   const Pose pose = Pose::spatial(Vec3(2.5, 0, 0), Quat::Identity());
   EXPECT_NEAR(clearance(s, pose, {st}).clearance, 0.05, 1e-6);
+  // A free finger whose tip is on the surface (arriving or leaving) gets the same exclusion.
   st.in_contact = false;
-  EXPECT_NEAR(clearance(s, pose, {st}).clearance, 0.0, 1e-6);
+  EXPECT_NEAR(clearance(s, pose, {st}).clearance, 0.05, 1e-6);
+  // One whose tip is 0.2 inside, beyond the exclusion length, is checked whole: overlap 0.2.
+  EXPECT_NEAR(clearance(s, Pose::spatial(Vec3(2.3, 0, 0), Quat::Identity()), {st}).clearance, -0.2, 1e-6);
+  // Just outside the exclusion length (the tip 0.06 off the surface) it is checked whole too.
+  EXPECT_NEAR(clearance(s, Pose::spatial(Vec3(2.56, 0, 0), Quat::Identity()), {st}).clearance, 0.06, 1e-6);
 }
 
 TEST(CollisionLimits, JointAndTorqueMargins) {
