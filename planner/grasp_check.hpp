@@ -30,11 +30,11 @@ struct FeasibilityOptions {
   // releasing at a regrasp switch): the grasp's links must clear them too. In the optimiser they
   // apply at the request's `pose` only, not at `also_feasible_at`.
   std::vector<FingerState> obstacles;
-  // m: clearance between the grasp's fingers and the obstacles. 0: they must not collide. Whether
-  // the releasing finger can then retreat (0.05 m along its contact normal, planner/transit.hpp)
-  // is the transit planner's check, whose failure removes the regrasp from the search; a larger
-  // value here would reject, as a proxy, regrasps whose retreat is possible.
-  double obstacle_clearance = 0.0;
+  // m: clearance between the grasp's fingers and the obstacles. The releasing finger retreats
+  // 0.05 m (planner/transit.hpp), so twice that leaves it room. A proxy: the transit planner makes
+  // the real check, but without it the search spends its repairs on regrasps whose released
+  // finger is boxed in (the four-finger baton exhausted 24 repairs, FreeFingers.*).
+  double obstacle_clearance = 0.1;
   // Static stability under joint-space PD servos of this natural frequency (rad/s; 0: not
   // checked; planar only): the grasp stiffness (core/stiffness.hpp) with the contact forces a plan
   // uses (the smallest squeeze reaching squeeze_margin, schedule.hpp) must keep at least

@@ -236,7 +236,7 @@ class SequenceModel {
   // Why candidates of `phase` were rejected, most common cause first ("812 not force closure,
   // 230 grasp not stiff enough under the joint servos, ..."; at most `causes` of them); empty
   // when none was.
-  std::string rejection_summary(int phase, int causes = 4) const;
+  std::string rejection_summary(int phase, int causes = 8) const;
   // The deepest phase reached by a successful initial() or successor() (every check passed).
   int deepest_phase() const { return deepest_; }
 
