@@ -235,7 +235,9 @@ TEST(FreeFingers, FourFingerBatonPlansAndVerifies) {
   (void)seed_ompl(1);
   Json j = baton_json();
   j.erase("description");
-  j["planner"] = Json{{"seed", 1}};
+  // Default servos and squeeze; the baton's friction margin (its geometry holds no third-phase
+  // grasp at the default 0.25, tasks/baton_twirl.json).
+  j["planner"] = Json{{"seed", 1}, {"friction_margin", 0.2}};
   Json f4 = j["hand"]["fingers"][0];
   f4["name"] = "f4";
   f4["base"] = {0.5, -0.3};
