@@ -29,7 +29,7 @@ namespace regrasp::planner {
 
 // Work budget of the lazy transit repair: regrasps removed before the planner gives up with
 // "budget exhausted" (never "infeasible": the lattice may still hold a sequence).
-inline constexpr int kMaxTransitRepairs = 24;
+inline constexpr int kMaxTransitRepairs = 12;
 // Work budget of the insertion of regrasps: ways to insert them tried before the planner gives up
 // with "budget ran out".
 inline constexpr int kMaxInsertionAttempts = 24;
