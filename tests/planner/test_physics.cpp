@@ -416,3 +416,45 @@ TEST(PhysicsBaton, ObjectControllerPassesWhereSofterServosFail) {
   EXPECT_TRUE(obj.ok()) << format_physics_report(obj);
   EXPECT_DOUBLE_EQ(obj.tracking_frequency, 40.0);
 }
+
+// The perturbations change the world, and the margins are what holds in it: the baton planned
+// with a 1 N squeeze and no friction or mass margin, and the same planned with the margins
+// (friction 0.2, mass 0.15), replayed by the default object controller in worlds with 20 % less
+// friction and the object's mass and inertia off by 15 %: the plan without margins fails in at
+// least one of them, the robust plan in none.
+namespace {
+
+Plan baton_planned_with(double friction_margin, double mass_margin) {
+  (void)seed_ompl(1);
+  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
+  Json doc = Json::parse(in);
+  doc["planner"]["squeeze_margin"] = 1;
+  doc["planner"]["friction_margin"] = friction_margin;
+  doc["planner"]["mass_margin"] = mass_margin;
+  const PlanTaskResult r = plan_task(io::parse_task(doc), doc);
+  if (!r.ok) throw std::runtime_error("the baton does not plan: " + r.error);
+  return r.plan;
+}
+
+}  // namespace
+
+TEST(PhysicsBaton, MarginsHoldWhereAPlanWithoutThemSlips) {
+  const Plan fragile = baton_planned_with(0.0, 0.0), robust = baton_planned_with(0.2, 0.15);
+  EXPECT_TRUE(simulate_plan(fragile).ok());  // nominally both pass
+  EXPECT_TRUE(simulate_plan(robust).ok());
+  int fragile_fails = 0;
+  for (const double mass : {-0.15, 0.15})
+    for (const double inertia : {-0.15, 0.15}) {
+      PhysicsOptions o;
+      o.perturbation.friction = -0.2;
+      o.perturbation.mass = mass;
+      o.perturbation.inertia = inertia;
+      const PhysicsReport f = simulate_plan(fragile, o), r = simulate_plan(robust, o);
+      std::cout << "friction -20 %, mass " << mass << ", inertia " << inertia << ": without margins "
+                << (f.ok() ? "passes" : "fails: " + f.failures.front()) << "; with margins "
+                << (r.ok() ? "passes" : "fails: " + r.failures.front()) << "\n";
+      fragile_fails += f.ok() ? 0 : 1;
+      EXPECT_TRUE(r.ok()) << format_physics_report(r);
+    }
+  EXPECT_GE(fragile_fails, 1);
+}
