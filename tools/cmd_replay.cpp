@@ -133,11 +133,11 @@ VerifyReport verify(const LoadedPlan& p, std::string& error) {
   return {};
 }
 
-// The physics report; `error` is set instead when the plan cannot be simulated.
-std::optional<planner::PhysicsReport> simulate(const LoadedPlan& p, const planner::PhysicsOptions& o,
-                                               std::string& error) {
+// run(), or nothing with `error` set when the plan cannot be simulated.
+template <class Run>
+auto simulated(Run run, std::string& error) -> std::optional<decltype(run())> {
   try {
-    return planner::simulate_plan(p.plan, o);
+    return run();
   } catch (const planner::PhysicsError& e) {
     error = e.what();
   } catch (const io::InputError& e) {
@@ -146,6 +146,12 @@ std::optional<planner::PhysicsReport> simulate(const LoadedPlan& p, const planne
     error = std::string("cannot simulate: ") + e.what();
   }
   return std::nullopt;
+}
+
+// The physics report; `error` is set instead when the plan cannot be simulated.
+std::optional<planner::PhysicsReport> simulate(const LoadedPlan& p, const planner::PhysicsOptions& o,
+                                               std::string& error) {
+  return simulated([&] { return planner::simulate_plan(p.plan, o); }, error);
 }
 
 // The verification report (when verified) with the physics report as its "physics" member.
@@ -200,16 +206,7 @@ std::optional<planner::TrialsReport> simulate_trials(const LoadedPlan& p, const 
   to.ranges = planner::parse_perturbation_ranges(o.perturb);  // checked in the callback already
   to.threads = o.threads;
   to.min_success = o.min_success;
-  try {
-    return planner::run_physics_trials(p.plan, o.physics_options, to);
-  } catch (const planner::PhysicsError& e) {
-    error = e.what();
-  } catch (const io::InputError& e) {
-    error = std::string("cannot simulate: ") + e.what();
-  } catch (const std::invalid_argument& e) {
-    error = std::string("cannot simulate: ") + e.what();
-  }
-  return std::nullopt;
+  return simulated([&] { return planner::run_physics_trials(p.plan, o.physics_options, to); }, error);
 }
 
 void write_trials_outputs(const planner::TrialsReport& t, const ReplayOptions& o) {

@@ -6,6 +6,7 @@
 // replays the plan file named by REGRASP_PHYSICS_PLAN (e.g. the baton twirl's
 // `regrasp plan tasks/baton_twirl.json -o baton.plan.json`) and is skipped without it.
 #include "core/io/plan_io.hpp"
+#include "tools/bench/bench_plans.hpp"
 #include "planner/physics.hpp"
 
 #include <benchmark/benchmark.h>
@@ -32,22 +33,12 @@ void replay(benchmark::State& state, const regrasp::Plan& plan) {
 }
 
 void BM_PhysicsReplayExample(benchmark::State& state) {
-  static const regrasp::Plan plan =
-      regrasp::io::read_plan_file(std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json");
-  replay(state, plan);
+  replay(state, regrasp::bench::example_plan());
 }
 BENCHMARK(BM_PhysicsReplayExample)->Unit(benchmark::kMillisecond);
 
 void BM_PhysicsReplayPlan(benchmark::State& state) {
-  const char* file = std::getenv("REGRASP_PHYSICS_PLAN");
-  if (!file || !*file) {
-    state.SkipWithError("set REGRASP_PHYSICS_PLAN to a plan file");
-    for (auto _ : state) {
-    }
-    return;
-  }
-  const regrasp::Plan plan = regrasp::io::read_plan_file(file);
-  replay(state, plan);
+  if (const auto plan = regrasp::bench::env_plan(state)) replay(state, *plan);
 }
 BENCHMARK(BM_PhysicsReplayPlan)->Unit(benchmark::kMillisecond);
 

@@ -8,6 +8,7 @@
 // the `regrasp replay --trials` default ranges; counters: trials, threads, success rate and the
 // wall time per trial.
 #include "core/io/plan_io.hpp"
+#include "tools/bench/bench_plans.hpp"
 #include "planner/physics_trials.hpp"
 
 #include <benchmark/benchmark.h>
@@ -43,22 +44,12 @@ void trials(benchmark::State& state, const regrasp::Plan& plan, int n) {
 }
 
 void BM_PhysicsTrialsExample(benchmark::State& state) {
-  static const regrasp::Plan plan =
-      regrasp::io::read_plan_file(std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json");
-  trials(state, plan, 20);
+  trials(state, regrasp::bench::example_plan(), 20);
 }
 BENCHMARK(BM_PhysicsTrialsExample)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_PhysicsTrialsPlan(benchmark::State& state) {
-  const char* file = std::getenv("REGRASP_PHYSICS_PLAN");
-  if (!file || !*file) {
-    state.SkipWithError("set REGRASP_PHYSICS_PLAN to a plan file");
-    for (auto _ : state) {
-    }
-    return;
-  }
-  const regrasp::Plan plan = regrasp::io::read_plan_file(file);
-  trials(state, plan, 200);
+  if (const auto plan = regrasp::bench::env_plan(state)) trials(state, *plan, 200);
 }
 BENCHMARK(BM_PhysicsTrialsPlan)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 
