@@ -545,9 +545,12 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     d->qpos[ophi] += pert.start.z();
   }
   const std::vector<Eigen::Vector3d> tip_pos = offset_tips(plan, spec, periods, finger_joints, o);
-  std::vector<double> noise_scale(nj, 0.0);  // the plan's peak |tau| per joint
+  // The plan's RMS torque per joint (not its peak: a fast transit's peak is many times the
+  // torque the joint applies while it holds).
+  std::vector<double> noise_scale(nj, 0.0);
   for (const PlanSample& s : plan.samples)
-    for (int a = 0; a < nj; ++a) noise_scale[a] = std::max(noise_scale[a], std::abs(s.tau[a]));
+    for (int a = 0; a < nj; ++a) noise_scale[a] += s.tau[a] * s.tau[a];
+  for (int a = 0; a < nj; ++a) noise_scale[a] = std::sqrt(noise_scale[a] / static_cast<double>(plan.samples.size()));
   for (int a = 0; a < nj; ++a) {
     d->qpos[qadr[a]] = s0.q[a];
     d->qvel[dadr[a]] = s0.qd[a];
@@ -745,7 +748,8 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       if (present) {
         hp.absence = 0.0;
         hp.absence_counted = false;
-      } else if (t > hp.loss_from + kTimeEps && t + kTimeEps < hp.loss_until) {
+      } else if (t > hp.loss_from + kTimeEps && t + kTimeEps < hp.loss_until &&
+                 (hp.touched || hp.t_start > t_begin + kTimeEps || t > t_begin + o.start_grace + kTimeEps)) {
         hp.absence += o.timestep;
         pc.longest_absence = std::max(pc.longest_absence, hp.absence);
         if (hp.absence > o.contact_loss_time + 0.5 * o.timestep && !hp.absence_counted) {

@@ -149,11 +149,14 @@ inline constexpr double kDefaultTrackingFrequency = 20.0;  // rad/s
 //   start            the object's start pose: x and y offsets in fractions of L, and an angle in
 //                    radians; the start velocity and the hand are the plan's. An offset that moves
 //                    the object away from a holding fingertip opens a gap that the squeeze of the
-//                    others must close; open longer than contact_loss_time, it is a contact loss
-//                    like any other absence.
+//                    others must close: the hand closes on the object where it finds it, so a
+//                    fingertip that holds from the start and has not touched yet has
+//                    PhysicsOptions::start_grace to reach it; after that, or once it has touched,
+//                    an absence longer than contact_loss_time is a contact loss.
 //   torque_noise     zero-mean noise on every joint's applied torque, uniform within +-value times
-//                    the joint's torque scale (the plan's peak |tau| of that joint over the
-//                    samples), held over each sample interval of the plan (the plan's control
+//                    the joint's torque scale (the RMS over the samples of the plan's torque of
+//                    that joint: its peak is a fast transit's and many times what it applies
+//                    while holding), held over each sample interval of the plan (the plan's control
 //                    rate) and redrawn for the next one from torque_noise_seed (a counter-based
 //                    hash of the seed, the interval and the joint: no sequential state). It is
 //                    added to whatever the controller commands, before the torque limit; the
@@ -225,6 +228,9 @@ struct PhysicsOptions {
   // (a few contact time constants: a regrasping fingertip arrives with zero penetration and
   // needs a few steps to build it up).
   double contact_loss_time = 0.01;  // s
+  // A fingertip that holds from the plan's start may take this long to first touch the object (a
+  // perturbed start pose opens a gap there; a real hand closes on the object before it moves it).
+  double start_grace = 0.05;  // s
 
   // The world's deviations from the plan's model (default: none, the nominal world).
   PhysicsPerturbation perturbation;

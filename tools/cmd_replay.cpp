@@ -44,7 +44,7 @@
 //                      scaled by 1 + u (values < 1), each contact placed u * L along the surface
 //                      from the planned point, the start position off by u * L in x and y and the
 //                      start angle by 2u rad, joint torque noise of that fraction of each joint's
-//                      peak planned |tau| (L: the object length). A bad SPEC is one line naming the
+//                      RMS planned torque (L: the object length). A bad SPEC is one line naming the
 //                      key, exit 1, before anything runs. Prints the success rate, percentiles of
 //                      the final errors and slips and the failed trials; --trials-report writes all
 //                      of it with every trial's draws as JSON (FORMATS.md "Physics trials report"),
@@ -310,7 +310,7 @@ void setup_replay(CLI::App& sub) {
   sub.add_option("--perturb", o->perturb,
                  "physics trials: ranges key=value,...: friction, mass, inertia (scales 1 + u, value < 1), contact "
                  "(placement along the surface, fraction of the object length L), start (position, fraction of L, and "
-                 "angle up to 2 value rad), torque_noise (fraction of each joint's peak planned |tau|); each drawn uniformly "
+                 "angle up to 2 value rad), torque_noise (fraction of each joint's RMS planned torque); each drawn uniformly "
                  "within +-value, missing keys 0")
       ->capture_default_str()->needs(tr);
   sub.add_option("--min-success", o->min_success, "physics trials: fail when the success rate is below this (0-1)")
