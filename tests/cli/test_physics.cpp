@@ -231,18 +231,17 @@ TEST(PhysicsCli, BatonPlanIsReplayed) {
 }
 
 // Monte Carlo trials (--trials): the summary, the JSON report with every trial and the figure
-// are written, and the exit code follows --min-success. The example plan's start offsets of up to
-// 0.2 % of L open a gap at a fingertip in some trials that lasts longer than the contact-loss
-// time, so some of the four trials fail (asserted from the report, so that the exit codes below
-// test the threshold both ways).
+// are written, and the exit code follows --min-success. The example plan (planned without
+// friction margins) slips in some of the four worlds whose friction is up to half lower (asserted
+// from the report, so that the exit codes below test the threshold both ways).
 TEST(PhysicsCli, TrialsReportFigureAndThreshold) {
   ScratchDir dir;
   const std::string report = dir.file("trials.json"), figures = dir.file("figs");
-  const std::string run = "replay " + q(kFixture) + " --physics --trials 4 --seed 1 --threads 2 --perturb start=0.002";
+  const std::string run = "replay " + q(kFixture) + " --physics --trials 4 --seed 1 --threads 2 --perturb friction=0.5";
   const CommandResult r = run_regrasp(run + " --min-success 1 --trials-report " + q(report) + " --trials-figure " + q(figures));
   std::cout << r.out << r.err;
   EXPECT_NE(r.out.find("physics: passed"), std::string::npos);  // the nominal replay
-  EXPECT_NE(r.out.find("physics trials: 4 trials, seed 1, perturb friction=0,mass=0,inertia=0,contact=0,start=0.002"),
+  EXPECT_NE(r.out.find("physics trials: 4 trials, seed 1, perturb friction=0.5,mass=0,inertia=0,contact=0,start=0"),
             std::string::npos);
   const Json rep = regrasp::io::read_file_strict(report);
   EXPECT_EQ(rep.at("format"), "regrasp-physics-trials/1");
