@@ -359,16 +359,17 @@ HoldingResult solve_holding_robust(const Eigen::Ref<const Eigen::MatrixXd>& F_m,
     }
     // Cutting planes at u = f_t / |f_t| for the contacts whose lateral margin is short of t_lp.
     bool added = false;
-    for (Eigen::Index v = 0; v < F_m.cols(); ++v)
-    for (int k = 0; k < K; ++k) {
+    for (Eigen::Index v = 0; v < F_m.cols(); ++v) {
       const Eigen::VectorXd f = F_m.col(v) + E * lambda;
-      const Vec3 fk = f.segment(k * c, c);
-      const Vec3 nk = normals.col(k);
-      const Vec3 ft = fk - fk.dot(nk) * nk;
-      const double lateral = (p.mu * fk.dot(nk) - ft.norm()) / s_mu;
-      if (lateral < t_lp - 0.5 * tol && ft.norm() > 0.0) {
-        dirs[k].push_back(ft.normalized());
-        added = true;
+      for (int k = 0; k < K; ++k) {
+        const Vec3 fk = f.segment(k * c, c);
+        const Vec3 nk = normals.col(k);
+        const Vec3 ft = fk - fk.dot(nk) * nk;
+        const double lateral = (p.mu * fk.dot(nk) - ft.norm()) / s_mu;
+        if (lateral < t_lp - 0.5 * tol && ft.norm() > 0.0) {
+          dirs[k].push_back(ft.normalized());
+          added = true;
+        }
       }
     }
     if (!added) {

@@ -633,15 +633,19 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
   Eigen::VectorXd torque_sq = Eigen::VectorXd::Zero(nj);
   Eigen::VectorXd ff(nj), qref(nj), qdref(nj);
 
+  // Whether MuJoCo's contact is between finger j's fingertip and the object.
+  const auto tip_contact = [&](const mjContact& con, int j) {
+    return (con.geom1 == tip_geom[j] && con.geom2 == object_geom_id) ||
+           (con.geom2 == tip_geom[j] && con.geom1 == object_geom_id);
+  };
   // MuJoCo's contact force of each fingertip on the object (hand order), after mj_step2.
   auto tip_forces = [&]() {
     std::vector<Vec2> force(nf, Vec2::Zero());
     for (int i = 0; i < d->ncon; ++i) {
       const mjContact& con = d->contact[i];
       for (int j = 0; j < nf; ++j) {
-        const bool tip_first = con.geom1 == tip_geom[j] && con.geom2 == object_geom_id;
-        const bool tip_second = con.geom2 == tip_geom[j] && con.geom1 == object_geom_id;
-        if (!tip_first && !tip_second) continue;
+        if (!tip_contact(con, j)) continue;
+        const bool tip_first = con.geom1 == tip_geom[j];
         mjtNum local[6];
         mj_contactForce(m, d, i, local);
         Vec2 world = Vec2::Zero();
@@ -730,8 +734,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       bool present = false;
       for (int i = 0; i < d->ncon; ++i) {
         const mjContact& con = d->contact[i];
-        if ((con.geom1 == tip_geom[j] && con.geom2 == object_geom_id) ||
-            (con.geom2 == tip_geom[j] && con.geom1 == object_geom_id)) {
+        if (tip_contact(con, j)) {
           if (!present && !hp.touched) {
             hp.touched = true;
             const Vec2 at(c * (con.pos[0] - sim_pose.x()) + s * (con.pos[1] - sim_pose.y()),
@@ -804,9 +807,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       for (int j = 0; j < nf; ++j) cs.touching[j] = 0;
       for (int i = 0; i < d->ncon; ++i)
         for (int j = 0; j < nf; ++j)
-          if ((d->contact[i].geom1 == tip_geom[j] && d->contact[i].geom2 == object_geom_id) ||
-              (d->contact[i].geom2 == tip_geom[j] && d->contact[i].geom1 == object_geom_id))
-            cs.touching[j] = 1;
+          if (tip_contact(d->contact[i], j)) cs.touching[j] = 1;
       for (const HoldingPeriod& hp : periods)
         if (covers(hp, t, t_final)) cs.points[hp.finger] = hp.contact;
       object_hook->apply(cs, cmd);

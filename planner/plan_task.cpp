@@ -272,35 +272,34 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
     const bool infeasible = own->status == SequenceStatus::Infeasible;
     if (!best_ptr || !infeasible) best_ptr = std::move(own);
     if (!infeasible) break;
-    bool done = false;
-    int attempts = 0;
-    for (int extra = 1; !done && extra <= task.planner.max_extra_regrasps; ++extra) {
-      tried = std::max(tried, extra);
-      for (const auto& splits : splits_of(static_cast<int>(task.phases.size()), extra, failing)) {
-        if (++attempts > kMaxInsertionAttempts) {
-          if (li + 1 == lattices.size()) {
+    // The insertions on this lattice; true when they settle the call (a plan, or a budget).
+    const auto insertions = [&]() {
+      int attempts = 0;
+      for (int extra = 1; extra <= task.planner.max_extra_regrasps; ++extra) {
+        tried = std::max(tried, extra);
+        for (const auto& splits : splits_of(static_cast<int>(task.phases.size()), extra, failing)) {
+          if (++attempts > kMaxInsertionAttempts) {
+            if (li + 1 < lattices.size()) return false;  // on to the finer lattice
             best_ptr->status = SequenceStatus::BudgetExhausted;
             best_ptr->result.error = "plan: no sequence with the task's switches; the budget of " +
                                      std::to_string(kMaxInsertionAttempts) +
                                      " ways to insert regrasps ran out before every way was tried (" +
                                      best_ptr->result.sequence.message + ")";
-            done = true;
+            return true;
           }
-          extra = task.planner.max_extra_regrasps;  // on to the next lattice
-          break;
-        }
-        auto at = std::make_unique<Attempt>();
-        at->task = at_lattice(with_inserted(task, splits, at->inserted), lattices[li]);
-        search_attempt(*at, budget, task_json);
-        budget -= at->result.model ? at->result.model->placements() : 0;
-        if (settled(*at)) {
-          best_ptr = std::move(at);
-          done = true;
-          break;
+          auto at = std::make_unique<Attempt>();
+          at->task = at_lattice(with_inserted(task, splits, at->inserted), lattices[li]);
+          search_attempt(*at, budget, task_json);
+          budget -= at->result.model ? at->result.model->placements() : 0;
+          if (settled(*at)) {
+            best_ptr = std::move(at);
+            return true;
+          }
         }
       }
-    }
-    if (done) break;
+      return false;
+    };
+    if (insertions()) break;
   }
   Attempt& best = *best_ptr;
   PlanTaskResult out = std::move(best.result);

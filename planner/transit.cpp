@@ -104,20 +104,17 @@ struct Trajectory {
     return offset_joint_state(*scene, *profile, finger, p, n, d, dd, ddd, t, js);
   }
 
-  bool eval(double t, JointState& js, bool& near_contact) const {
+  bool eval(double t, JointState& js) const {
     t = std::clamp(t, t_a, t_b);
-    near_contact = false;
     if (from_contact && t <= retreat_end) {
       const double L = retreat_end - t_a;
       const double u = (t - t_a) / L;
-      near_contact = true;
       return offset_state(p_release, n_release, d_release * quintic(u), d_release * quintic_d(u) / L,
                           d_release * quintic_dd(u) / (L * L), t, js);
     }
     if (to_contact && t >= approach_start) {
       const double L = t_b - approach_start;
       const double u = (t - approach_start) / L;
-      near_contact = true;
       return offset_state(p_regrasp, n_regrasp, d_regrasp * (1.0 - quintic(u)),
                           -d_regrasp * quintic_d(u) / L, -d_regrasp * quintic_dd(u) / (L * L), t, js);
     }
@@ -345,14 +342,13 @@ TransitResult plan_transit(const TransitRequest& req) {
     // The middle piece: RRTConnect in (q, t), from the retreat's end (or the home configuration
     // at rest) to the approach's start (or home).
     JointState s0, s1;
-    bool nc = false;
     traj->has_middle = false;
     FingerVec home;
     if ((!req.from_contact || !req.to_contact) && !home_configuration(env, req.t_start, req.t_end, home)) {
       res.error = "finger \"" + f.name + "\": no collision-free home configuration";
       return res;
     }
-    // The retreat and the approach: the first of a few directions and lengths (kOffsetCandidates)
+    // The retreat and the approach: the first of a few directions and lengths (transit.hpp)
     // along which the tip leaves (reaches) its contact within reach, clear of the object away
     // from the tip and of the other fingers. A finger stretched at its contact may not reach
     // 5 cm out along the normal, but can back off towards its base.
@@ -361,8 +357,7 @@ TransitResult plan_transit(const TransitRequest& req) {
       for (int i = 0; i <= n; ++i) {
         const double t = t0 + (t1 - t0) * static_cast<double>(i) / n;
         JointState js;
-        bool near = false;
-        if (!traj->eval(t, js, near) || env.clearance_at(js.q, t) <= env.min_clearance) return false;
+        if (!traj->eval(t, js) || env.clearance_at(js.q, t) <= env.min_clearance) return false;
       }
       return true;
     };
@@ -404,7 +399,7 @@ TransitResult plan_transit(const TransitRequest& req) {
       return res;
     }
     if (req.from_contact) {
-      if (!traj->eval(traj->retreat_end, s0, nc)) {
+      if (!traj->eval(traj->retreat_end, s0)) {
         res.error = "retreat unreachable";
         return res;
       }
@@ -412,7 +407,7 @@ TransitResult plan_transit(const TransitRequest& req) {
       s0.q = home;
     }
     if (req.to_contact) {
-      if (!traj->eval(traj->approach_start, s1, nc)) {
+      if (!traj->eval(traj->approach_start, s1)) {
         res.error = "approach unreachable";
         return res;
       }
@@ -521,8 +516,7 @@ TransitResult plan_transit(const TransitRequest& req) {
   for (int i = 0; i <= n; ++i) {
     const double t = req.t_start + span * static_cast<double>(i) / n;
     JointState js;
-    bool near = false;
-    if (!traj->eval(t, js, near) || !js.q.allFinite() || !js.qd.allFinite() || !js.qdd.allFinite()) {
+    if (!traj->eval(t, js) || !js.q.allFinite() || !js.qd.allFinite() || !js.qdd.allFinite()) {
       res.error = "finger \"" + f.name + "\": transit unreachable at t = " + std::to_string(t) + " s";
       return res;
     }
@@ -539,8 +533,7 @@ TransitResult plan_transit(const TransitRequest& req) {
   res.motion.t_end = req.t_end;
   res.motion.state = [traj](double t) {
     JointState js;
-    bool near = false;
-    if (!traj->eval(t, js, near)) {  // not expected after the re-check; never a silent zero
+    if (!traj->eval(t, js)) {  // not expected after the re-check; never a silent zero
       const double nan = std::numeric_limits<double>::quiet_NaN();
       js.q.setConstant(nan);
       js.qd.setConstant(nan);
