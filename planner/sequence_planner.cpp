@@ -355,14 +355,15 @@ double chain_cost(SequenceModel& m, const std::vector<GraspNode>& chain) {
   for (std::size_t p = 0; p < chain.size(); ++p) {
     if (!m.info(chain[p]).valid) return std::numeric_limits<double>::infinity();
     if (p > 0 && (!m.is_transition(chain[p - 1], chain[p]) || !m.switch_clear(chain[p - 1], chain[p]) ||
-                  !m.improves(chain[p - 1], chain[p])))
+                  !m.regrasp_in_time(chain[p - 1], chain[p]) || !m.improves(chain[p - 1], chain[p])))
       return std::numeric_limits<double>::infinity();
     cost = m.combine(cost, m.edge_cost(chain[p]));
   }
   return cost;
 }
 
-// Replaces finger f's contact by `c` (point and cell) in chain[from..] while f keeps holding.
+// Replaces finger f's contact by `c` (point and cell) in chain[from..] while f keeps holding, and
+// as the released contact of the grasp that follows.
 void substitute(std::vector<GraspNode>& chain, std::size_t from, int f, const Vec3& point, int cell) {
   for (std::size_t q = from; q < chain.size(); ++q) {
     bool held = false;
@@ -372,7 +373,10 @@ void substitute(std::vector<GraspNode>& chain, std::size_t from, int f, const Ve
         chain[q].cell[i] = cell;
         held = true;
       }
-    if (!held) return;
+    if (!held) {
+      if (chain[q].released == f) chain[q].released_point = point;
+      return;
+    }
   }
 }
 

@@ -8,11 +8,13 @@
 #include "core/shape.hpp"
 #include "planner/handover.hpp"
 #include "planner/schedule.hpp"
+#include "planner/transit.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <iterator>
 #include <limits>
 
 namespace regrasp::planner {
@@ -58,6 +60,7 @@ std::vector<Contact> GraspNode::contacts() const {
 
 bool GraspNode::same_as(const GraspNode& o) const {
   if (phase != o.phase || count != o.count || sw_in != o.sw_in || sw_out != o.sw_out) return false;
+  if (released != o.released || (released >= 0 && released_point != o.released_point)) return false;
   for (int i = 0; i < count; ++i)
     if (finger[i] != o.finger[i] || point[i] != o.point[i]) return false;
   return true;
@@ -166,6 +169,15 @@ std::string SequenceModel::node_key(const GraspNode& n) const {
     append_int(key, n.finger[i]);
     for (int d = 0; d < 3; ++d) append_bits(key, n.point[i][d]);
   }
+  return key;
+}
+
+std::string SequenceModel::state_key(const GraspNode& n) const {
+  std::string key = node_key(n);
+  if (n.released < 0) return key;
+  append_int(key, -3);
+  append_int(key, n.released);
+  for (int d = 0; d < 3; ++d) append_bits(key, n.released_point[d]);
   return key;
 }
 
@@ -484,6 +496,12 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
     }
   }
   if (!place(phase, from.sw_out, choice, fixed, fixed_cells, {regrasp}, {cell}, out, releasing)) return false;
+  if (!regrasp_in_time(from, out)) {
+    reject(out.phase, "no time for the transit",
+           "finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
+               "\" cannot travel from the contact it left at the last switch to the new one in time");
+    return false;
+  }
   if (forbidden(from, out)) {
     reject(out.phase, "no collision-free transit", "no collision-free transit for this regrasp");
     return false;
@@ -501,6 +519,7 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
                std::to_string(info(out).mu_start) + " after)");
     return false;
   }
+  remember_release(out, release, releasing.front().p_OC);
   // The deepest phase a chain of regrasps from the start has reached so far.
   deepest_ = std::max(deepest_, phase);
   return true;
@@ -545,6 +564,65 @@ bool SequenceModel::reaches(const GraspNode& a, const GraspNode& b) {
   return release >= 0 && cand >= 0 && successor(a, release, regrasp, out, cand) && out.same_as(b);
 }
 
+bool SequenceModel::in_time(int finger, const Vec3& left, int phase, int sw_in, int sw_out, const Vec3& next) {
+  std::string key;
+  for (const int v : {phase, sw_in, sw_out, finger}) append_int(key, v);
+  for (int d = 0; d < 3; ++d) append_bits(key, left[d]);
+  for (int d = 0; d < 3; ++d) append_bits(key, next[d]);
+  auto it = in_time_cache_.find(key);
+  if (it != in_time_cache_.end()) return it->second;
+  // Released at the end of the window into the phase, regrasped at the start of the window out
+  // of it (planner/handover.hpp).
+  const RotationProfile profile(task_.motion);
+  const double t_release = profile.time_at(switch_angles(phase)[static_cast<std::size_t>(sw_in)]) +
+                           half_[static_cast<std::size_t>(phase)];
+  const double t_contact = profile.time_at(switch_angles(phase + 1)[static_cast<std::size_t>(sw_out)]) -
+                           half_[static_cast<std::size_t>(phase) + 1];
+  const bool ok = transit_in_time(task_.scene, profile, finger, left, t_release, next, t_contact);
+  return in_time_cache_.emplace(key, ok).first->second;
+}
+
+bool SequenceModel::regrasp_in_time(const GraspNode& a, const GraspNode& b) {
+  if (a.phase < 1 || a.released < 0 || !b.holds(a.released)) return true;
+  for (int j = 0; j < b.count; ++j)
+    if (b.finger[j] == a.released) return in_time(a.released, a.released_point, a.phase, a.sw_in, a.sw_out, b.point[j]);
+  return true;
+}
+
+void SequenceModel::remember_release(GraspNode& b, int release, const Vec3& point) {
+  b.released = -1;
+  b.released_point = Vec3::Zero();
+  if (b.phase + 1 >= phase_count()) return;  // no regrasp after the last phase
+  if (lattice_) {
+    // On the lattice the regrasp lands on a cell centre: when every centre is in time (or out of
+    // the finger's reach at the switch) the released contact constrains nothing, and grasps that
+    // differ only in it are one state, as without the check.
+    std::string key;
+    for (const int v : {b.phase, b.sw_in, b.sw_out, release}) append_int(key, v);
+    for (int d = 0; d < 3; ++d) append_bits(key, point[d]);
+    auto it = release_binds_cache_.find(key);
+    bool binds = false;
+    if (it != release_binds_cache_.end()) {
+      binds = it->second;
+    } else {
+      const RotationProfile profile(task_.motion);
+      const Pose at_switch = profile.pose_at_angle(switch_angles(b.phase + 1)[static_cast<std::size_t>(b.sw_out)]);
+      const Finger& f = task_.scene.fingers[static_cast<std::size_t>(release)];
+      for (int c = 0; c < cell_count() && !binds; ++c) {
+        const Vec3 next = cell_point(c);
+        FingerVec q = FingerVec::Zero();
+        const Vec3 tip = at_switch.position + contact_offset(task_.scene, at_switch, next);
+        if (inverse_kinematics(f, task_.scene.dimension, tip, q) != IkStatus::Ok) continue;
+        binds = !in_time(release, point, b.phase, b.sw_in, b.sw_out, next);
+      }
+      release_binds_cache_.emplace(key, binds);
+    }
+    if (!binds) return;
+  }
+  b.released = release;
+  b.released_point = point;
+}
+
 bool SequenceModel::improves(const GraspNode& a, const GraspNode& b) {
   if (!options_.require_improvement || a.phase < 0) return true;
   return info(b).valid && info(a).valid && info(b).mu_start > info(a).mu_end;
@@ -552,14 +630,16 @@ bool SequenceModel::improves(const GraspNode& a, const GraspNode& b) {
 
 void SequenceModel::forbid(const GraspNode& a, const GraspNode& b) {
   forbidden_.insert(node_key(a) + "|" + node_key(b));
-  continuation_.clear();
+  // Forbidding only removes regrasps: a grasp that no chain continued from still has none, so
+  // only the positive answers of the analysis can change.
+  for (auto it = continuation_.begin(); it != continuation_.end();) it = it->second ? continuation_.erase(it) : std::next(it);
   analysed_ = false;
 }
 
 bool SequenceModel::continuable(const GraspNode& node) {
   if (node.phase < 0 || node.phase >= phase_count() || !info(node).valid) return false;
   if (node.phase == phase_count() - 1) return true;
-  const std::string key = node_key(node);
+  const std::string key = state_key(node);
   auto it = continuation_.find(key);
   if (it != continuation_.end()) return it->second;
   bool ok = false;
@@ -607,7 +687,7 @@ void SequenceModel::analyse() {
   for (const auto& fingers : initial_finger_sets())
     for (int cand : initial_candidates(fingers)) {
       GraspNode first;
-      if (initial(fingers, first, cand) && continuable(first) && seen.insert(node_key(first)).second)
+      if (initial(fingers, first, cand) && continuable(first) && seen.insert(state_key(first)).second)
         frontier.push_back(first);
     }
   // Forward from the start: every continuable successor of a listed grasp (the first max_listed
@@ -624,7 +704,7 @@ void SequenceModel::analyse() {
             for (int cand : successor_candidates(n, n.finger[i], g)) {
               GraspNode next;
               if (successor(n, n.finger[i], g, next, cand) && continuable(next) &&
-                  seen.insert(node_key(next)).second)
+                  seen.insert(state_key(next)).second)
                 next_frontier.push_back(next);
             }
           }

@@ -101,6 +101,13 @@ struct GraspNode {
   // switch that starts it (sw_in) and of the one that ends it (sw_out); 0 for a fixed switch.
   int sw_in = 0;
   int sw_out = 0;
+  // The finger released at the switch into this grasp (-1 for an initial grasp) and the contact
+  // it left: its transit must reach its next contact in time when it regrasps at the switch out
+  // of this grasp (SequenceModel::regrasp_in_time). Part of the search state (same_as and
+  // SequenceModel::state_key() compare it), not of the grasp (the caches of placements and
+  // checks ignore it). None (-1) where it cannot matter (SequenceModel::remember_release).
+  int released = -1;
+  Vec3 released_point = Vec3::Zero();
   std::vector<Contact> contacts() const;
   bool same_as(const GraspNode& o) const;
   bool holds(int f) const;
@@ -218,6 +225,11 @@ class SequenceModel {
   bool reaches(const GraspNode& a, const GraspNode& b);
   // require_improvement: mu_T after the regrasp a -> b exceeds mu_T before it (true otherwise).
   bool improves(const GraspNode& a, const GraspNode& b);
+  // A finger that regrasps at the switch after its release (b's new finger is a.released) has
+  // the time between the two handover windows for its transit: false when it cannot get from
+  // its released contact to the new one at the transit's joint speed (transit_in_time,
+  // planner/transit.hpp), whatever the collisions. True otherwise.
+  bool regrasp_in_time(const GraspNode& a, const GraspNode& b);
   // Removes the regrasp a -> b from the search (lazy validation: a later stage, the transit
   // planner, found it unusable).
   void forbid(const GraspNode& a, const GraspNode& b);
@@ -247,7 +259,13 @@ class SequenceModel {
     for (const auto& a : switch_angles_) m = std::max(m, static_cast<int>(a.size()));
     return m;
   }
-  std::string node_key(const GraspNode& n) const;
+  std::string node_key(const GraspNode& n) const;   // the grasp
+  std::string state_key(const GraspNode& n) const;  // the grasp and its released contact
+  // transit_in_time for `finger`, released from `left` at the window into `phase` (its switch
+  // choices sw_in, sw_out) and regrasping at `next` at the window out of it.
+  bool in_time(int finger, const Vec3& left, int phase, int sw_in, int sw_out, const Vec3& next);
+  // Sets b.released (and its point) to `release`, or to none where it cannot matter.
+  void remember_release(GraspNode& b, int release, const Vec3& point);
   bool place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
              const std::vector<int>& fixed_cells, const std::vector<int>& free,
              const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing);
@@ -266,6 +284,8 @@ class SequenceModel {
   std::map<std::string, std::pair<bool, GraspNode>> placement_cache_;
   std::map<std::string, NodeInfo> info_cache_;
   std::map<std::string, bool> switch_cache_;
+  std::map<std::string, bool> in_time_cache_;
+  std::map<std::string, bool> release_binds_cache_;
   std::map<std::array<int, 5>, bool> cell_cache_;
   std::map<std::array<int, 7>, bool> pair_cache_;
   std::map<std::vector<int>, std::vector<int>> candidates_cache_;

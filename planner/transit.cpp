@@ -295,12 +295,217 @@ bool home_configuration(const Environment& env, double t0, double t1, FingerVec&
   return false;
 }
 
+// The fallback of a two-joint finger's middle piece when RRTConnect finds no path: a search of
+// the time-expanded grid of its joint box, complete at its resolution (RRTConnect is not, and
+// misses paths that must detour through a narrow gap in the time left). Cells of kGridCells per
+// joint; time layers dt' = (t1 - t0) / K apart with K the most layers for which a move to a
+// neighbouring cell stays within kTransitJointSpeed. Layer k + 1 holds the cells within one cell
+// of a reached cell of layer k whose centre is clear at t_k+1 and from which q1 can still be
+// reached in time; the start and the goal are the exact configurations. The path found is checked
+// segment by segment with the exact motion validator (the executed quintic, every
+// kTransitCheckStep); a failing segment's end cell is dropped from its layer and the search runs
+// again. Work budget: kGridEvaluations clearance evaluations in all (repeatable).
+constexpr int kGridCells = 48;
+constexpr int kGridEvaluations = 40000;
+constexpr int kGridRounds = 24;
+
+bool grid_path(const Environment& env, const ob::SpaceInformationPtr& si, const ob::RealVectorBounds& bounds,
+               const FingerVec& q0, double t0, const FingerVec& q1, double t1, og::PathGeometric& path) {
+  const int N = kGridCells;
+  double h[2], lo[2];
+  for (int j = 0; j < 2; ++j) {
+    lo[j] = bounds.low[static_cast<std::size_t>(j)];
+    h[j] = (bounds.high[static_cast<std::size_t>(j)] - lo[j]) / N;
+  }
+  const int K = static_cast<int>(std::floor((t1 - t0) * kTransitJointSpeed / std::max(h[0], h[1])));
+  if (K < 2) return false;
+  const double dt = (t1 - t0) / K;
+  const double step = kTransitJointSpeed * dt;  // >= one cell in each joint
+  const auto centre = [&](int c) {
+    FingerVec q = FingerVec::Zero();
+    q[0] = lo[0] + (c / N + 0.5) * h[0];
+    q[1] = lo[1] + (c % N + 0.5) * h[1];
+    return q;
+  };
+  const auto within = [&](const FingerVec& a, const FingerVec& b, double d) {
+    return std::abs(a[0] - b[0]) <= d && std::abs(a[1] - b[1]) <= d;
+  };
+  // valid[k][c]: -1 unknown, 0 blocked (or dropped), 1 clear.
+  std::vector<std::vector<signed char>> valid(static_cast<std::size_t>(K), std::vector<signed char>(N * N, -1));
+  int evaluations = 0;
+  for (int round = 0; round < kGridRounds; ++round) {
+    std::vector<std::vector<int>> parent(static_cast<std::size_t>(K), std::vector<int>(N * N, -2));
+    std::vector<int> layer;  // reached cells of layer k (k >= 1)
+    int goal_parent = -1;
+    for (int k = 1; k < K && goal_parent < 0; ++k) {
+      const double t = t0 + k * dt;
+      std::vector<int> next;
+      const auto consider = [&](int c, int from) {
+        auto& pk = parent[static_cast<std::size_t>(k)];
+        if (pk[static_cast<std::size_t>(c)] != -2) return;
+        const FingerVec q = centre(c);
+        if (!within(q, q1, kTransitJointSpeed * (t1 - t) + 1e-12)) return;  // q1 out of reach in time
+        auto& v = valid[static_cast<std::size_t>(k)][static_cast<std::size_t>(c)];
+        if (v < 0) {
+          if (evaluations >= kGridEvaluations) return;
+          ++evaluations;
+          v = env.clearance_at(q, t) > env.min_clearance ? 1 : 0;
+        }
+        if (v == 0) return;
+        pk[static_cast<std::size_t>(c)] = from;
+        next.push_back(c);
+      };
+      if (k == 1) {
+        const int a0 = std::clamp(static_cast<int>((q0[0] - lo[0]) / h[0]), 0, N - 1);
+        const int b0 = std::clamp(static_cast<int>((q0[1] - lo[1]) / h[1]), 0, N - 1);
+        for (int da = -1; da <= 1; ++da)
+          for (int db = -1; db <= 1; ++db) {
+            const int a = a0 + da, b = b0 + db;
+            if (a < 0 || b < 0 || a >= N || b >= N) continue;
+            if (within(centre(a * N + b), q0, step)) consider(a * N + b, -1);
+          }
+      } else {
+        for (const int c : layer)
+          for (int da = -1; da <= 1; ++da)
+            for (int db = -1; db <= 1; ++db) {
+              const int a = c / N + da, b = c % N + db;
+              if (a < 0 || b < 0 || a >= N || b >= N) continue;
+              consider(a * N + b, c);
+            }
+      }
+      layer.swap(next);
+      if (k == K - 1)
+        for (const int c : layer)
+          if (within(centre(c), q1, step)) {
+            goal_parent = c;
+            break;
+          }
+      if (layer.empty()) break;
+    }
+    if (goal_parent < 0) return false;
+    // The waypoints, start to goal.
+    std::vector<std::pair<int, int>> cells;  // (layer, cell)
+    for (int k = K - 1, c = goal_parent; k >= 1; --k) {
+      cells.emplace_back(k, c);
+      c = parent[static_cast<std::size_t>(k)][static_cast<std::size_t>(c)];
+    }
+    std::reverse(cells.begin(), cells.end());
+    const auto make = [&](const FingerVec& q, double t) {
+      ob::State* st = si->allocState();
+      auto* v = st->as<ob::RealVectorStateSpace::StateType>();
+      v->values[0] = q[0];
+      v->values[1] = q[1];
+      v->values[2] = t;
+      return st;
+    };
+    std::vector<ob::State*> states{make(q0, t0)};
+    for (const auto& [k, c] : cells) states.push_back(make(centre(c), t0 + k * dt));
+    states.push_back(make(q1, t1));
+    int bad = -1;
+    for (std::size_t i = 0; i + 1 < states.size() && bad < 0; ++i)
+      if (!si->checkMotion(states[i], states[i + 1])) bad = static_cast<int>(i);
+    if (bad < 0) {
+      path.clear();
+      for (ob::State* st : states) {
+        path.append(st);
+        si->freeState(st);
+      }
+      return true;
+    }
+    for (ob::State* st : states) si->freeState(st);
+    // Drop the failing segment's end cell (the goal's segment: its start cell) and search again.
+    const std::size_t drop = static_cast<std::size_t>(bad) < cells.size() ? static_cast<std::size_t>(bad)
+                                                                          : cells.size() - 1;
+    valid[static_cast<std::size_t>(cells[drop].first)][static_cast<std::size_t>(cells[drop].second)] = 0;
+  }
+  return false;
+}
+
+// The planners place a path's waypoints at whatever times they sampled, and each segment is a
+// rest-to-rest quintic, so a segment of a few milliseconds means accelerations of 1e4 rad/s^2.
+// Re-spaced in time in proportion to each segment's joint travel (the largest joint's), the
+// path keeps its start and end times and its joint speed bound (every segment then moves at the
+// path's mean speed); it is kept only when every re-timed segment passes the motion validator
+// (the object has moved on at the new times). Returns whether it was re-timed.
+bool retime_path(const ob::SpaceInformationPtr& si, int dofs, og::PathGeometric& path) {
+  const std::size_t n = path.getStateCount();
+  if (n < 3) return false;
+  const auto values = [&](std::size_t i) { return path.getState(i)->as<ob::RealVectorStateSpace::StateType>()->values; };
+  const double t0 = values(0)[dofs], t1 = values(n - 1)[dofs];
+  std::vector<double> travel(n - 1, 0.0);
+  double total = 0.0;
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    for (int j = 0; j < dofs; ++j) travel[i] = std::max(travel[i], std::abs(values(i + 1)[j] - values(i)[j]));
+    total += travel[i];
+  }
+  if (!(total > 0.0)) return false;
+  og::PathGeometric trial(path);
+  double acc = 0.0;
+  for (std::size_t i = 1; i + 1 < n; ++i) {
+    acc += travel[i - 1];
+    trial.getState(i)->as<ob::RealVectorStateSpace::StateType>()->values[dofs] = t0 + (t1 - t0) * acc / total;
+  }
+  for (std::size_t i = 0; i + 1 < n; ++i)
+    if (!si->checkMotion(trial.getState(i), trial.getState(i + 1))) return false;
+  path = trial;
+  return true;
+}
+
 Vec3 outward_normal(const Scene& scene, const Vec3& p) {
   const Vec2 n = inward_normal_O(scene, p);
   return Vec3(-n.x(), -n.y(), 0.0);
 }
 
 }  // namespace
+
+std::vector<OffsetCandidate> offset_candidates(const Scene& scene, const RotationProfile& profile, int finger,
+                                               const Vec3& p, double t_at) {
+  const Vec3 n_out = outward_normal(scene, p);
+  // Towards the finger's base, in the object frame at t_at, kept outward of the surface.
+  const Pose pose = profile.pose(t_at);
+  const Vec3 tip_U = pose.position + pose.R * p;
+  Vec3 b = pose.R.transpose() * (scene.fingers[static_cast<std::size_t>(finger)].base_position - tip_U);
+  b.z() = 0.0;
+  if (b.norm() > 0.0) b.normalize();
+  std::vector<Vec3> dirs{n_out};
+  for (const double w : {1.0, 3.0}) {
+    const Vec3 v = n_out + w * b;
+    if (v.norm() > 1e-9 && v.normalized().dot(n_out) > 0.2) dirs.push_back(v.normalized());
+  }
+  std::vector<OffsetCandidate> out;
+  for (const double len : {kTransitOffset, 0.5 * kTransitOffset})
+    for (const Vec3& v : dirs) out.push_back({v, len});
+  return out;
+}
+
+double transit_piece_time(double t_start, double t_end) { return std::min(0.1, (t_end - t_start) / 6.0); }
+
+bool transit_in_time(const Scene& scene, const RotationProfile& profile, int finger, const Vec3& release_point,
+                     double t_start, const Vec3& regrasp_point, double t_end) {
+  const double span = t_end - t_start;
+  if (!(span > 0.0)) return false;
+  const double delta = transit_piece_time(t_start, t_end);
+  const double budget = kTransitJointSpeed * (span - 2.0 * delta);
+  // The configurations at the retreat's end and at the approach's start, for every candidate.
+  const auto ends = [&](const Vec3& p, double t_at, double t) {
+    std::vector<FingerVec> qs;
+    for (const OffsetCandidate& c : offset_candidates(scene, profile, finger, p, t_at)) {
+      JointState js;
+      if (offset_joint_state(scene, profile, finger, p, c.direction, c.length, 0.0, 0.0, t, js)) qs.push_back(js.q);
+    }
+    return qs;
+  };
+  const std::vector<FingerVec> from = ends(release_point, t_start, t_start + delta);
+  const std::vector<FingerVec> to = ends(regrasp_point, t_end, t_end - delta);
+  const int dofs = scene.fingers[static_cast<std::size_t>(finger)].dofs();
+  for (const FingerVec& a : from)
+    for (const FingerVec& b : to) {
+      double travel = 0.0;
+      for (int j = 0; j < dofs; ++j) travel = std::max(travel, std::abs(b[j] - a[j]));
+      if (travel <= budget) return true;
+    }
+  return false;
+}
 
 TransitResult plan_transit(const TransitRequest& req) {
   TransitResult res;
@@ -325,7 +530,7 @@ TransitResult plan_transit(const TransitRequest& req) {
     res.error = "empty transit interval";
     return res;
   }
-  const double delta = std::min(0.1, span / 6.0);
+  const double delta = transit_piece_time(req.t_start, req.t_end);
   traj->retreat_end = req.from_contact ? req.t_start + delta : req.t_start;
   traj->approach_start = req.to_contact ? req.t_end - delta : req.t_end;
   Environment env;
@@ -340,14 +545,11 @@ TransitResult plan_transit(const TransitRequest& req) {
 
   {
     // The middle piece: RRTConnect in (q, t), from the retreat's end (or the home configuration
-    // at rest) to the approach's start (or home).
+    // at rest) to the approach's start (or home). A finger released for good (free from t = 0)
+    // first tries to stay at its retreat's (approach's) offset, following the object: no middle.
     JointState s0, s1;
     traj->has_middle = false;
     FingerVec home;
-    if ((!req.from_contact || !req.to_contact) && !home_configuration(env, req.t_start, req.t_end, home)) {
-      res.error = "finger \"" + f.name + "\": no collision-free home configuration";
-      return res;
-    }
     // The retreat and the approach: the first of a few directions and lengths (transit.hpp)
     // along which the tip leaves (reaches) its contact within reach, clear of the object away
     // from the tip and of the other fingers. A finger stretched at its contact may not reach
@@ -362,25 +564,12 @@ TransitResult plan_transit(const TransitRequest& req) {
       return true;
     };
     const auto choose = [&](const Vec3& p, double t_at, Vec3& dir, double& d, double t0, double t1) {
-      const Vec3 n_out = dir;
-      // Towards the finger's base, in the object frame at t_at, kept outward of the surface.
-      const Pose pose = req.profile->pose(t_at);
-      const Vec3 tip_U = pose.position + pose.R * p;
-      Vec3 b = pose.R.transpose() * (f.base_position - tip_U);
-      b.z() = 0.0;
-      if (b.norm() > 0.0) b.normalize();
-      std::vector<Vec3> dirs{n_out};
-      for (const double w : {1.0, 3.0}) {
-        Vec3 v = n_out + w * b;
-        if (v.norm() > 1e-9 && v.normalized().dot(n_out) > 0.2) dirs.push_back(v.normalized());
+      for (const OffsetCandidate& c : offset_candidates(scene, *req.profile, req.finger, p, t_at)) {
+        dir = c.direction;
+        d = c.length;
+        if (piece_clear(t0, t1)) return true;
       }
-      for (const double len : {kTransitOffset, 0.5 * kTransitOffset})
-        for (const Vec3& v : dirs) {
-          dir = v;
-          d = len;
-          if (piece_clear(t0, t1)) return true;
-        }
-      dir = n_out;
+      dir = outward_normal(scene, p);
       d = kTransitOffset;
       return false;
     };
@@ -398,116 +587,132 @@ TransitResult plan_transit(const TransitRequest& req) {
                   (approach_clear ? std::string() : std::string(" (no approach to the new contact is reachable and clear)"));
       return res;
     }
-    if (req.from_contact) {
-      if (!traj->eval(traj->retreat_end, s0)) {
-        res.error = "retreat unreachable";
+    const bool follow = req.from_contact != req.to_contact &&
+                        (req.from_contact ? piece_clear(traj->retreat_end, req.t_end)
+                                          : piece_clear(req.t_start, traj->approach_start));
+    if (!follow && (!req.from_contact || !req.to_contact) && !home_configuration(env, req.t_start, req.t_end, home)) {
+      res.error = "finger \"" + f.name + "\": no collision-free home configuration";
+      return res;
+    }
+    if (!follow) {
+      if (req.from_contact) {
+        if (!traj->eval(traj->retreat_end, s0)) {
+          res.error = "retreat unreachable";
+          return res;
+        }
+      } else {
+        s0.q = home;
+      }
+      if (req.to_contact) {
+        if (!traj->eval(traj->approach_start, s1)) {
+          res.error = "approach unreachable";
+          return res;
+        }
+      } else {
+        s1.q = home;
+      }
+      auto space = std::make_shared<ob::RealVectorStateSpace>(dofs + 1);
+      ob::RealVectorBounds bounds(dofs + 1);
+      for (int j = 0; j < dofs; ++j) {
+        const bool lim = !f.joint_limits.empty();
+        bounds.setLow(j, lim ? f.joint_limits[j].lo : -1.5 * kPi);
+        bounds.setHigh(j, lim ? f.joint_limits[j].hi : 1.5 * kPi);
+      }
+      bounds.setLow(dofs, traj->retreat_end);
+      bounds.setHigh(dofs, traj->approach_start);
+      space->setBounds(bounds);
+      auto si = std::make_shared<ob::SpaceInformation>(space);
+      si->setStateValidityChecker([&env, dofs](const ob::State* s) {
+        const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
+        FingerVec q = FingerVec::Zero();
+        for (int j = 0; j < dofs; ++j) q[j] = v->values[j];
+        return env.clearance_at(q, v->values[dofs]) > env.min_clearance;
+      });
+      TimedMotionValidator::Ends ends;
+      ends.t_first = traj->retreat_end;
+      ends.t_last = traj->approach_start;
+      if (req.from_contact) {
+        ends.v0 = s0.qd;
+        ends.a0 = s0.qdd;
+      }
+      if (req.to_contact) {
+        ends.v1 = s1.qd;
+        ends.a1 = s1.qdd;
+      }
+      si->setMotionValidator(std::make_shared<TimedMotionValidator>(si, &env, dofs, ends));
+      si->setup();
+      ob::ScopedState<ob::RealVectorStateSpace> start(space), goal(space);
+      for (int j = 0; j < dofs; ++j) {
+        start[j] = s0.q[j];
+        goal[j] = s1.q[j];
+      }
+      start[dofs] = traj->retreat_end;
+      goal[dofs] = traj->approach_start;
+      auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+      pdef->setStartAndGoalStates(start, goal);
+      auto rrt = std::make_shared<og::RRTConnect>(si);
+      rrt->setProblemDefinition(pdef);
+      rrt->setup();
+      // A blocked end fails at once: RRTConnect would otherwise wait for a valid goal, sleeping
+      // between termination checks until the iterations run out.
+      const bool start_valid = si->satisfiesBounds(start.get()) && si->isValid(start.get());
+      const bool goal_valid = si->satisfiesBounds(goal.get()) && si->isValid(goal.get());
+      if (!start_valid || !goal_valid) {
+        res.start_blocked = !start_valid;
+        res.goal_blocked = !goal_valid;
+        res.error = "finger \"" + f.name + "\": no collision-free transit found" +
+                    (start_valid ? std::string() : std::string(" (its start configuration is in collision or out of bounds)")) +
+                    (goal_valid ? std::string() : std::string(" (its goal configuration is in collision or out of bounds)"));
         return res;
       }
-    } else {
-      s0.q = home;
-    }
-    if (req.to_contact) {
-      if (!traj->eval(traj->approach_start, s1)) {
-        res.error = "approach unreachable";
+      ob::IterationTerminationCondition iter(req.max_iterations);
+      const auto deadline =
+          std::chrono::steady_clock::now() + std::chrono::duration<double>(req.time_limit * kWallClockScale);
+      bool capped = false;
+      ob::PlannerTerminationCondition ptc([&iter, &capped, deadline] {
+        if (iter.eval()) return true;
+        capped = std::chrono::steady_clock::now() > deadline;
+        return capped;
+      });
+      const ob::PlannerStatus st = rrt->solve(ptc);
+      if (st != ob::PlannerStatus::EXACT_SOLUTION && capped) {
+        // The iterations decide; a query the wall clock stopped first is an error, never a failed
+        // transit (that would change the plan with the machine's load).
+        res.time_capped = true;
+        res.error = "finger \"" + f.name + "\": the transit query reached its wall-clock limit of " +
+                    std::to_string(req.time_limit) + " s before its " + std::to_string(req.max_iterations) +
+                    " iterations";
         return res;
       }
-    } else {
-      s1.q = home;
+      og::PathGeometric grid(si);
+      og::PathGeometric* path = nullptr;
+      if (st == ob::PlannerStatus::EXACT_SOLUTION) {
+        path = pdef->getSolutionPath()->as<og::PathGeometric>();
+      } else if (dofs == 2 && grid_path(env, si, bounds, s0.q, traj->retreat_end, s1.q, traj->approach_start, grid)) {
+        path = &grid;  // both ends valid (checked above); RRTConnect missed a path the grid has
+        res.grid = true;
+      } else {
+        res.error = "finger \"" + f.name + "\": no collision-free transit found";
+        return res;
+      }
+      og::PathSimplifier simplifier(si);
+      simplifier.reduceVertices(*path);
+      simplifier.shortcutPath(*path);
+      (void)retime_path(si, dofs, *path);
+      for (std::size_t i = 0; i < path->getStateCount(); ++i) {
+        const auto* v = path->getState(i)->as<ob::RealVectorStateSpace::StateType>();
+        FingerVec q = FingerVec::Zero();
+        for (int j = 0; j < dofs; ++j) q[j] = v->values[j];
+        traj->wq.push_back(q);
+        traj->wt.push_back(v->values[dofs]);
+      }
+      traj->v0 = s0.qd;
+      traj->a0 = s0.qdd;
+      traj->v1 = s1.qd;
+      traj->a1 = s1.qdd;
+      traj->has_middle = true;
+      res.waypoints = static_cast<int>(traj->wq.size());
     }
-    auto space = std::make_shared<ob::RealVectorStateSpace>(dofs + 1);
-    ob::RealVectorBounds bounds(dofs + 1);
-    for (int j = 0; j < dofs; ++j) {
-      const bool lim = !f.joint_limits.empty();
-      bounds.setLow(j, lim ? f.joint_limits[j].lo : -1.5 * kPi);
-      bounds.setHigh(j, lim ? f.joint_limits[j].hi : 1.5 * kPi);
-    }
-    bounds.setLow(dofs, traj->retreat_end);
-    bounds.setHigh(dofs, traj->approach_start);
-    space->setBounds(bounds);
-    auto si = std::make_shared<ob::SpaceInformation>(space);
-    si->setStateValidityChecker([&env, dofs](const ob::State* s) {
-      const auto* v = s->as<ob::RealVectorStateSpace::StateType>();
-      FingerVec q = FingerVec::Zero();
-      for (int j = 0; j < dofs; ++j) q[j] = v->values[j];
-      return env.clearance_at(q, v->values[dofs]) > env.min_clearance;
-    });
-    TimedMotionValidator::Ends ends;
-    ends.t_first = traj->retreat_end;
-    ends.t_last = traj->approach_start;
-    if (req.from_contact) {
-      ends.v0 = s0.qd;
-      ends.a0 = s0.qdd;
-    }
-    if (req.to_contact) {
-      ends.v1 = s1.qd;
-      ends.a1 = s1.qdd;
-    }
-    si->setMotionValidator(std::make_shared<TimedMotionValidator>(si, &env, dofs, ends));
-    si->setup();
-    ob::ScopedState<ob::RealVectorStateSpace> start(space), goal(space);
-    for (int j = 0; j < dofs; ++j) {
-      start[j] = s0.q[j];
-      goal[j] = s1.q[j];
-    }
-    start[dofs] = traj->retreat_end;
-    goal[dofs] = traj->approach_start;
-    auto pdef = std::make_shared<ob::ProblemDefinition>(si);
-    pdef->setStartAndGoalStates(start, goal);
-    auto rrt = std::make_shared<og::RRTConnect>(si);
-    rrt->setProblemDefinition(pdef);
-    rrt->setup();
-    // A blocked end fails at once: RRTConnect would otherwise wait for a valid goal, sleeping
-    // between termination checks until the iterations run out.
-    const bool start_valid = si->satisfiesBounds(start.get()) && si->isValid(start.get());
-    const bool goal_valid = si->satisfiesBounds(goal.get()) && si->isValid(goal.get());
-    if (!start_valid || !goal_valid) {
-      res.start_blocked = !start_valid;
-      res.goal_blocked = !goal_valid;
-      res.error = "finger \"" + f.name + "\": no collision-free transit found" +
-                  (start_valid ? std::string() : std::string(" (its start configuration is in collision or out of bounds)")) +
-                  (goal_valid ? std::string() : std::string(" (its goal configuration is in collision or out of bounds)"));
-      return res;
-    }
-    ob::IterationTerminationCondition iter(req.max_iterations);
-    const auto deadline =
-        std::chrono::steady_clock::now() + std::chrono::duration<double>(req.time_limit * kWallClockScale);
-    bool capped = false;
-    ob::PlannerTerminationCondition ptc([&iter, &capped, deadline] {
-      if (iter.eval()) return true;
-      capped = std::chrono::steady_clock::now() > deadline;
-      return capped;
-    });
-    const ob::PlannerStatus st = rrt->solve(ptc);
-    if (st != ob::PlannerStatus::EXACT_SOLUTION && capped) {
-      // The iterations decide; a query the wall clock stopped first is an error, never a failed
-      // transit (that would change the plan with the machine's load).
-      res.time_capped = true;
-      res.error = "finger \"" + f.name + "\": the transit query reached its wall-clock limit of " +
-                  std::to_string(req.time_limit) + " s before its " + std::to_string(req.max_iterations) +
-                  " iterations";
-      return res;
-    }
-    if (st != ob::PlannerStatus::EXACT_SOLUTION) {  // both ends valid (checked above)
-      res.error = "finger \"" + f.name + "\": no collision-free transit found";
-      return res;
-    }
-    auto path = pdef->getSolutionPath()->as<og::PathGeometric>();
-    og::PathSimplifier simplifier(si);
-    simplifier.reduceVertices(*path);
-    simplifier.shortcutPath(*path);
-    for (std::size_t i = 0; i < path->getStateCount(); ++i) {
-      const auto* v = path->getState(i)->as<ob::RealVectorStateSpace::StateType>();
-      FingerVec q = FingerVec::Zero();
-      for (int j = 0; j < dofs; ++j) q[j] = v->values[j];
-      traj->wq.push_back(q);
-      traj->wt.push_back(v->values[dofs]);
-    }
-    traj->v0 = s0.qd;
-    traj->a0 = s0.qdd;
-    traj->v1 = s1.qd;
-    traj->a1 = s1.qdd;
-    traj->has_middle = true;
-    res.waypoints = static_cast<int>(traj->wq.size());
   }
 
   // Re-check the whole time-parametrised trajectory.

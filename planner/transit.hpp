@@ -6,7 +6,7 @@
 // and t_b the regrasp window's t_contact, when the regrasping finger touches; in the windows the
 // finger follows its contact (planner/schedule.hpp). The fingers a transit must clear are those
 // holding at t, both grasps' inside a window:
-//   retreat  [t_a, t_a + delta], delta = min(0.1 s, (t_b - t_a) / 6) (a sixth, so that the
+//   retreat  [t_a, t_a + delta], delta = min(0.1 s, (t_b - t_a) / 6) (transit_piece_time; a sixth, so that the
 //            middle keeps two thirds of a span that the handover windows have shortened)
 //            the tip leaves its contact along a fixed direction v of the object frame:
 //            r(t) = p_OC + d(t) v, d = d_off s(u) (quintic), so the relative velocity is zero at
@@ -20,6 +20,9 @@
 //            kTransitJointSpeed, the joints stay within their limits and the finger clears the
 //            object and the other fingers at their poses at that time (checked every
 //            kTransitCheckStep of time); then shortcut and vertex reduction (PathSimplifier).
+//            When RRTConnect finds no path within its iterations, a two-joint finger searches
+//            a time-expanded grid of its joint box (complete at its resolution, exact segment
+//            checks; grid_path in transit.cpp) before the transit fails.
 //            Time-parametrised per segment by the quintic rest-to-rest blend, plus quintic
 //            Hermite terms on the first and last segments that match the retreat's and the
 //            approach's velocity and acceleration, so q, qd, qdd are continuous;
@@ -44,6 +47,29 @@ namespace regrasp::planner {
 inline constexpr double kTransitJointSpeed = 8.0;   // rad/s, joint speed bound of the middle piece
 inline constexpr double kTransitCheckStep = 0.002;  // s, time step of the clearance checks
 inline constexpr double kTransitOffset = 0.05;      // m, d_off of retreat and approach
+
+// The retreat (approach) candidates of plan_transit at body point p, in the order tried: the
+// outward normal, then n + b and n + 3 b (b towards the finger's base in the object frame at
+// t_at, normalised, kept at least 0.2 outward), each at kTransitOffset and then at half of it.
+struct OffsetCandidate {
+  Vec3 direction = Vec3::Zero();  // unit, object frame
+  double length = 0.0;            // d_off, m
+};
+[[nodiscard]] std::vector<OffsetCandidate> offset_candidates(const Scene& scene, const RotationProfile& profile,
+                                                             int finger, const Vec3& p, double t_at);
+
+// delta: the duration of the retreat and of the approach of a transit over [t_start, t_end].
+[[nodiscard]] double transit_piece_time(double t_start, double t_end);
+
+// A necessary condition for a transit from release_point (left at t_start) to regrasp_point
+// (touched at t_end): the middle piece moves each joint at most kTransitJointSpeed, so some pair
+// of a retreat end and an approach start (over offset_candidates, reachability only) must be
+// within kTransitJointSpeed * (t_end - t_start - 2 delta) of each other in every joint. False
+// means no transit can be planned; true says nothing about collisions. The sequence search
+// applies it to a finger that regrasps at the switch after its release (SequenceModel).
+[[nodiscard]] bool transit_in_time(const Scene& scene, const RotationProfile& profile, int finger,
+                                   const Vec3& release_point, double t_start, const Vec3& regrasp_point,
+                                   double t_end);
 
 struct TransitRequest {
   const Scene* scene = nullptr;
@@ -76,6 +102,7 @@ struct TransitResult {
   bool time_capped = false;    // the wall-clock limit stopped the query before its iterations
   FreeMotion motion;
   int waypoints = 0;
+  bool grid = false;           // the middle piece came from the grid fallback (two-joint fingers)
   double min_clearance = 0.0;  // over the re-check
 };
 

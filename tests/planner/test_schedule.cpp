@@ -212,5 +212,110 @@ TEST_F(BatonPlanFixture, TransitsAreCollisionFreeWithinLimitsAndArriveAtRest) {
   EXPECT_GT(samples, 300);
 }
 
+// The search's time check (transit_in_time) is a necessary condition of plan_transit: on the
+// baton's transits between two contacts, it holds at the planned times, and wherever it says no
+// on a shortened interval, plan_transit, given the same ends, finds no transit either. The
+// shortened intervals include some where it says no, so the comparison is not empty.
+TEST_F(BatonPlanFixture, TransitTimeCheckIsNecessaryForThePlanner) {
+  const Task& task = model_->task();  // the scene the transits were planned in
+  const RotationProfile profile(task.motion);
+  const std::vector<HandoverWindow> windows = phase_windows(task, phases_);
+  int compared = 0, refused = 0;
+  for (std::size_t p = 1; p + 1 < phases_.size(); ++p)
+    for (const Contact& left : phases_[p - 1].contacts) {
+      const auto held_in = [&](const GraspPhase& g) {
+        for (const Contact& c : g.contacts)
+          if (c.finger == left.finger) return true;
+        return false;
+      };
+      if (held_in(phases_[p]) || !held_in(phases_[p + 1])) continue;  // released at p, regrasped at p + 1
+      Contact next;
+      for (const Contact& c : phases_[p + 1].contacts)
+        if (c.finger == left.finger) next = c;
+      const double t0 = windows[p - 1].t_release, t1 = windows[p].t_contact;
+      EXPECT_TRUE(transit_in_time(task.scene, profile, left.finger, left.p_OC, t0, next.p_OC, t1))
+          << "the planned transit of finger " << left.finger << " fails the check";
+      for (const double frac : {0.6, 0.4, 0.25, 0.15, 0.1, 0.05}) {
+        const double t_end = t0 + frac * (t1 - t0);
+        const bool in_time = transit_in_time(task.scene, profile, left.finger, left.p_OC, t0, next.p_OC, t_end);
+        TransitRequest req;
+        req.scene = &task.scene;
+        req.profile = &profile;
+        req.phases = &phases_;
+        req.finger = left.finger;
+        req.from_contact = true;
+        req.release_point = left.p_OC;
+        req.t_start = t0;
+        req.to_contact = true;
+        req.regrasp_point = next.p_OC;
+        req.t_end = t_end;
+        req.handover_time = task.planner.handover_time;
+        const TransitResult r = plan_transit(req);
+        ++compared;
+        if (!in_time) {
+          ++refused;
+          EXPECT_FALSE(r.ok) << "finger " << left.finger << " planned a transit in " << frac
+                             << " of its interval that the time check refuses";
+        }
+      }
+    }
+  EXPECT_GT(compared, 0);
+  EXPECT_GT(refused, 0) << "no shortened interval was refused: the comparison says nothing";
+  EXPECT_GT(compared - refused, 0);
+}
+
+// The grid fallback of a two-joint finger's transit (transit.hpp): with RRTConnect given no
+// iterations, every baton transit between two contacts is still found, by the grid, and arrives
+// at its new contact at rest relative to it; its joint speeds stay within what the grid's time
+// layers allow (at most kTransitJointSpeed on average per segment, a rest-to-rest quintic per
+// segment: 1.875 times that at its peak).
+TEST_F(BatonPlanFixture, GridFallbackFindsTheTransitsWithoutRrtConnect) {
+  const Task& task = model_->task();
+  const RotationProfile profile(task.motion);
+  const std::vector<HandoverWindow> windows = phase_windows(task, phases_);
+  int found = 0;
+  for (std::size_t p = 1; p + 1 < phases_.size(); ++p)
+    for (const Contact& left : phases_[p - 1].contacts) {
+      bool kept = false, back = false;
+      Contact next;
+      for (const Contact& c : phases_[p].contacts) kept = kept || c.finger == left.finger;
+      for (const Contact& c : phases_[p + 1].contacts)
+        if (c.finger == left.finger) {
+          back = true;
+          next = c;
+        }
+      if (kept || !back) continue;
+      TransitRequest req;
+      req.scene = &task.scene;
+      req.profile = &profile;
+      req.phases = &phases_;
+      req.finger = left.finger;
+      req.from_contact = true;
+      req.release_point = left.p_OC;
+      req.t_start = windows[p - 1].t_release;
+      req.to_contact = true;
+      req.regrasp_point = next.p_OC;
+      req.t_end = windows[p].t_contact;
+      req.handover_time = task.planner.handover_time;
+      req.max_iterations = 0;
+      const TransitResult r = plan_transit(req);
+      ASSERT_TRUE(r.ok) << r.error;
+      EXPECT_TRUE(r.grid);
+      ++found;
+      JointState held;
+      ASSERT_TRUE(contact_joint_state(task.scene, profile, next, req.t_end, held));
+      const JointState arrive = r.motion.state(req.t_end);
+      EXPECT_LT((arrive.q - held.q).cwiseAbs().maxCoeff(), 1e-9);
+      EXPECT_LT((arrive.qd - held.qd).cwiseAbs().maxCoeff(), 1e-7);
+      // Plus the first and last segments' Hermite terms, which carry the end velocities.
+      const double delta = transit_piece_time(req.t_start, req.t_end);
+      const double ends = std::max(r.motion.state(req.t_start + delta).qd.cwiseAbs().maxCoeff(),
+                                   r.motion.state(req.t_end - delta).qd.cwiseAbs().maxCoeff());
+      for (double t = req.t_start + delta + 1e-6; t < req.t_end - delta; t += 0.002)
+        EXPECT_LE(r.motion.state(t).qd.cwiseAbs().maxCoeff(), 1.875 * kTransitJointSpeed + ends + 1e-6) << t;
+    }
+  EXPECT_GT(found, 0);
+}
+
 }  // namespace
 }  // namespace regrasp::planner
