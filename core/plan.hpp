@@ -36,6 +36,8 @@
 //                finger), with task weights `weights` (diagonal of T, one per component of x_O).
 //                t_start < t_end; phases do not overlap and come in time order. The last phase
 //                is closed: [t_start, t_end]. Every sample's t lies in a phase (to 1e-9 s).
+//                Optional `mu_T_band` {lo, hi, worst_ratio, t_worst, samples, combinations,
+//                min_holding_margin, issues}: the phase's samples' bands summed up (PlanPhaseBand).
 //   samples      [{t, pose, q, qd, qdd, tau, contact_forces, mu_T, transit?}] at a fixed rate,
 //                strictly increasing t >= 0:
 //                  pose            planar [x, y, phi]; spatial {position [x, y, z],
@@ -58,9 +60,19 @@
 //                                  (approaching a regrasp or retreating after a release). A finger
 //                                  neither in contact_forces nor in transit is idle; a finger in
 //                                  contact_forces is never in transit.
+//                  mu_T_band       optional [lo, hi]: the range of mu_T of the sample's phase grasp
+//                                  with each contact moved along the surface over a grid of
+//                                  [-delta, delta] (planner/mu_band.hpp; summary.mu_T_band gives
+//                                  delta); lo <= hi, and lo <= mu_T <= hi as the planner
+//                                  writes it (the reader checks lo <= hi only).
+//                  band_issues     optional, with mu_T_band: counts of the grid's grasps that
+//                                  {off_face, unreachable, singular} (no mu_T: left out of the
+//                                  band), {joint_limit, not_holding} (in the band, flagged); only
+//                                  non-zero counts are written.
 //   summary      {min_mu_T, mean_mu_T, planning_seconds, and optionally regrasps (count),
 //                duration (s), sample_rate (Hz), status (string), planner (object: free-form
-//                statistics of the planner, kept verbatim)}
+//                statistics of the planner, kept verbatim), mu_T_band (object: the band's
+//                settings, PlanBandSettings; present when samples carry mu_T_band)}
 //
 // No NaN or infinity anywhere: the reader rejects one and the writer refuses to write one.
 #pragma once
@@ -98,6 +110,30 @@ struct PlanContactForce {
   }
 };
 
+// Counts of perturbed grasps by what went wrong (planner/mu_band.hpp). The first three have no
+// mu_T and are left out of a band; the last two are in it, flagged.
+struct PlanBandIssues {
+  int off_face = 0;     // a contact moved off the face it is on (past a corner)
+  int unreachable = 0;  // a finger cannot reach its moved contact (IK)
+  int singular = 0;     // J, W or M_sys singular at the moved contacts
+  int joint_limit = 0;  // reached outside a joint limit
+  int not_holding = 0;  // no internal force holds the load in the cones of the lowest friction
+  bool any() const { return off_face || unreachable || singular || joint_limit || not_holding; }
+  int lost() const { return off_face + unreachable + singular; }
+  PlanBandIssues& operator+=(const PlanBandIssues& o) {
+    off_face += o.off_face;
+    unreachable += o.unreachable;
+    singular += o.singular;
+    joint_limit += o.joint_limit;
+    not_holding += o.not_holding;
+    return *this;
+  }
+  bool operator==(const PlanBandIssues& o) const {
+    return off_face == o.off_face && unreachable == o.unreachable && singular == o.singular &&
+           joint_limit == o.joint_limit && not_holding == o.not_holding;
+  }
+};
+
 struct PlanSample {
   double t = 0.0;
   PlanPose pose;
@@ -105,10 +141,13 @@ struct PlanSample {
   std::vector<PlanContactForce> contact_forces;
   double mu_T = 0.0;
   std::optional<std::vector<std::string>> transit;
+  std::optional<Eigen::Vector2d> mu_T_band;  // [lo, hi]
+  std::optional<PlanBandIssues> band_issues;  // only with mu_T_band, only when any()
 
   bool operator==(const PlanSample& o) const {
     return t == o.t && pose == o.pose && q == o.q && qd == o.qd && qdd == o.qdd && tau == o.tau &&
-           contact_forces == o.contact_forces && mu_T == o.mu_T && transit == o.transit;
+           contact_forces == o.contact_forces && mu_T == o.mu_T && transit == o.transit &&
+           mu_T_band == o.mu_T_band && band_issues == o.band_issues;
   }
 };
 
@@ -135,16 +174,50 @@ struct PlanEvent {
   }
 };
 
+// The mu_T band of one phase, over its samples that carry one.
+struct PlanPhaseBand {
+  double lo = 0.0;            // min of the samples' lo
+  double hi = 0.0;            // max of the samples' hi
+  double worst_ratio = 1.0;   // min over the samples of lo / mu_T (1 where mu_T is 0), in [0, 1]
+  double t_worst = 0.0;       // the sample where worst_ratio is reached
+  int samples = 0;            // samples evaluated
+  int combinations = 0;       // grasps per sample (grid^k, the nominal included)
+  double min_holding_margin = 0.0;  // N: the lowest holding margin over the evaluated grasps in
+                                    // the cones of the lowest friction (< 0: some grasp slips)
+  PlanBandIssues issues;      // summed over the samples
+
+  bool operator==(const PlanPhaseBand& o) const {
+    return lo == o.lo && hi == o.hi && worst_ratio == o.worst_ratio && t_worst == o.t_worst &&
+           samples == o.samples && combinations == o.combinations &&
+           min_holding_margin == o.min_holding_margin && issues == o.issues;
+  }
+};
+
 struct PlanPhase {
   double t_start = 0.0;
   double t_end = 0.0;
   std::vector<std::string> fingers;
   std::vector<Eigen::VectorXd> contacts;  // body-fixed, one per finger
   Eigen::VectorXd weights;                // size pose_dim
+  std::optional<PlanPhaseBand> mu_T_band;
 
   bool operator==(const PlanPhase& o) const {
     return t_start == o.t_start && t_end == o.t_end && fingers == o.fingers &&
-           contacts == o.contacts && weights == o.weights;
+           contacts == o.contacts && weights == o.weights && mu_T_band == o.mu_T_band;
+  }
+};
+
+// How the band was computed (planner/mu_band.hpp BandOptions).
+struct PlanBandSettings {
+  double delta = 0.0;              // m: each contact moves by up to +-delta along the surface
+  double friction_fraction = 0.0;  // holding is checked with mu (1 - friction_fraction)
+  int grid = 3;                    // offsets per contact, evenly over [-delta, delta] (odd)
+  int every = 1;                   // every how many samples of a phase carry a band
+  double seconds = 0.0;            // time spent computing it
+
+  bool operator==(const PlanBandSettings& o) const {
+    return delta == o.delta && friction_fraction == o.friction_fraction && grid == o.grid &&
+           every == o.every && seconds == o.seconds;
   }
 };
 
@@ -157,12 +230,13 @@ struct PlanSummary {
   std::optional<double> sample_rate;
   std::optional<std::string> status;
   std::optional<nlohmann::json> planner;  // free-form object
+  std::optional<PlanBandSettings> mu_T_band;
 
   bool operator==(const PlanSummary& o) const {
     return min_mu_T == o.min_mu_T && mean_mu_T == o.mean_mu_T &&
            planning_seconds == o.planning_seconds && regrasps == o.regrasps &&
            duration == o.duration && sample_rate == o.sample_rate && status == o.status &&
-           planner == o.planner;
+           planner == o.planner && mu_T_band == o.mu_T_band;
   }
 };
 

@@ -54,6 +54,66 @@ Eigen::VectorXd unit_vector(const Node& n, std::size_t size) {
   return v;
 }
 
+// band_issues / phases[].mu_T_band.issues: {off_face, unreachable, singular, joint_limit,
+// not_holding}, each optional (0 when missing), a count.
+PlanBandIssues read_band_issues(const Node& n) {
+  n.allow_only({"off_face", "unreachable", "singular", "joint_limit", "not_holding"});
+  PlanBandIssues b;
+  const auto get = [&](const char* key, int& out) {
+    if (auto v = n.find(key)) out = static_cast<int>(v->count());
+  };
+  get("off_face", b.off_face);
+  get("unreachable", b.unreachable);
+  get("singular", b.singular);
+  get("joint_limit", b.joint_limit);
+  get("not_holding", b.not_holding);
+  return b;
+}
+
+PlanPhaseBand read_phase_band(const Node& n) {
+  n.allow_only({"lo", "hi", "worst_ratio", "t_worst", "samples", "combinations", "min_holding_margin", "issues"});
+  PlanPhaseBand b;
+  b.lo = unit_interval(n.get("lo"));
+  b.hi = unit_interval(n.get("hi"));
+  if (b.hi < b.lo) n.get("hi").fail("expected a number >= lo (" + brief(n.get("lo").value()) + "), found " + brief(n.get("hi").value()));
+  b.worst_ratio = unit_interval(n.get("worst_ratio"));
+  b.t_worst = n.get("t_worst").non_negative();
+  b.samples = static_cast<int>(n.get("samples").count());
+  const Node comb = n.get("combinations");
+  b.combinations = static_cast<int>(comb.count());
+  if (b.combinations < 1) comb.fail("expected a count >= 1, found " + brief(comb.value()));
+  b.min_holding_margin = n.get("min_holding_margin").number();
+  if (auto v = n.find("issues")) b.issues = read_band_issues(*v);
+  return b;
+}
+
+PlanBandSettings read_band_settings(const Node& n) {
+  n.allow_only({"delta", "friction_fraction", "grid", "every", "seconds"});
+  PlanBandSettings b;
+  b.delta = n.get("delta").non_negative();
+  const Node ff = n.get("friction_fraction");
+  b.friction_fraction = ff.non_negative();
+  if (!(b.friction_fraction < 1.0)) ff.fail("expected a fraction in [0, 1), found " + brief(ff.value()));
+  const Node grid = n.get("grid");
+  b.grid = grid.integer();
+  if (b.grid < 3 || b.grid % 2 == 0) grid.fail("expected an odd integer >= 3, found " + brief(grid.value()));
+  const Node every = n.get("every");
+  b.every = every.integer();
+  if (b.every < 1) every.fail("expected an integer >= 1, found " + brief(every.value()));
+  b.seconds = n.get("seconds").non_negative();
+  return b;
+}
+
+Json band_issues_json(const PlanBandIssues& b) {
+  Json j = Json::object();
+  if (b.off_face) j["off_face"] = b.off_face;
+  if (b.unreachable) j["unreachable"] = b.unreachable;
+  if (b.singular) j["singular"] = b.singular;
+  if (b.joint_limit) j["joint_limit"] = b.joint_limit;
+  if (b.not_holding) j["not_holding"] = b.not_holding;
+  return j;
+}
+
 PlanPose read_pose(const Node& n, int dimension) {
   PlanPose pose;
   if (dimension == 2) {
@@ -128,7 +188,7 @@ PlanEvent read_event(const Node& n, const Plan& p, const std::vector<std::string
 }
 
 PlanPhase read_phase(const Node& n, const Plan& p, const std::vector<std::string>& fingers) {
-  n.allow_only({"t_start", "t_end", "fingers", "contacts", "weights"});
+  n.allow_only({"t_start", "t_end", "fingers", "contacts", "weights", "mu_T_band"});
   PlanPhase ph;
   ph.t_start = n.get("t_start").non_negative();
   const Node t_end = n.get("t_end");
@@ -146,11 +206,13 @@ PlanPhase read_phase(const Node& n, const Plan& p, const std::vector<std::string
   const Node w = n.get("weights");
   ph.weights = w.vector(static_cast<std::size_t>(p.pose_dim()));
   for (std::size_t i = 0; i < w.size(); ++i) w.at(i).positive();  // FORMATS.md: all > 0
+  if (auto b = n.find("mu_T_band")) ph.mu_T_band = read_phase_band(*b);
   return ph;
 }
 
 PlanSample read_sample(const Node& n, const Plan& p, const std::vector<std::string>& fingers) {
-  n.allow_only({"t", "pose", "q", "qd", "qdd", "tau", "contact_forces", "mu_T", "transit"});
+  n.allow_only({"t", "pose", "q", "qd", "qdd", "tau", "contact_forces", "mu_T", "transit", "mu_T_band",
+                "band_issues"});
   PlanSample s;
   const std::size_t nj = p.joint_names.size();
   const auto dim = static_cast<std::size_t>(p.dimension);
@@ -183,12 +245,24 @@ PlanSample read_sample(const Node& n, const Plan& p, const std::vector<std::stri
         tr->at(i).fail("finger " + quote_name((*s.transit)[i]) +
                        " is in contact_forces, so it cannot be in transit");
   }
+  if (auto b = n.find("mu_T_band")) {
+    // lo <= hi. That the band holds the sample's mu_T is the planner's promise, not checked here:
+    // a plan whose mu_T was edited reads and fails the verifier's mu_T check instead.
+    b->expect_size(2);
+    const double lo = unit_interval(b->at(0)), hi = unit_interval(b->at(1));
+    if (hi < lo) b->at(1).fail("expected a number >= lo (" + brief(b->at(0).value()) + "), found " + brief(b->at(1).value()));
+    s.mu_T_band = Eigen::Vector2d(lo, hi);
+  }
+  if (auto bi = n.find("band_issues")) {
+    if (!s.mu_T_band) bi->fail("expected mu_T_band with band_issues, found none");
+    s.band_issues = read_band_issues(*bi);
+  }
   return s;
 }
 
 PlanSummary read_summary(const Node& n) {
   n.allow_only({"min_mu_T", "mean_mu_T", "planning_seconds", "regrasps", "duration",
-                "sample_rate", "status", "planner"});
+                "sample_rate", "status", "planner", "mu_T_band"});
   PlanSummary s;
   s.min_mu_T = unit_interval(n.get("min_mu_T"));
   s.mean_mu_T = unit_interval(n.get("mean_mu_T"));
@@ -201,6 +275,7 @@ PlanSummary read_summary(const Node& n) {
     v->expect_object();
     s.planner = v->value();
   }
+  if (auto v = n.find("mu_T_band")) s.mu_T_band = read_band_settings(*v);
   return s;
 }
 
@@ -315,6 +390,15 @@ Plan plan_from_json(const Json& doc, const std::string& root_path) {
   }
 
   p.summary = read_summary(n.get("summary"));
+  // A band means nothing without its delta: samples or phases that carry one need the settings.
+  if (!p.summary.mu_T_band) {
+    for (std::size_t i = 0; i < p.samples.size(); ++i)
+      if (p.samples[i].mu_T_band)
+        samples.at(i).get("mu_T_band").fail("expected summary.mu_T_band (the band's delta and friction) with a band, found none");
+    for (std::size_t i = 0; i < p.phases.size(); ++i)
+      if (p.phases[i].mu_T_band)
+        phases.at(i).get("mu_T_band").fail("expected summary.mu_T_band (the band's delta and friction) with a band, found none");
+  }
   return p;
 }
 
@@ -357,6 +441,18 @@ Json plan_to_json(const Plan& p) {
                       {"fingers", ph.fingers},
                       {"contacts", std::move(contacts)},
                       {"weights", vec_json(ph.weights)}});
+    if (ph.mu_T_band) {
+      const PlanPhaseBand& b = *ph.mu_T_band;
+      Json jb = {{"lo", b.lo},
+                 {"hi", b.hi},
+                 {"worst_ratio", b.worst_ratio},
+                 {"t_worst", b.t_worst},
+                 {"samples", b.samples},
+                 {"combinations", b.combinations},
+                 {"min_holding_margin", b.min_holding_margin}};
+      if (b.issues.any()) jb["issues"] = band_issues_json(b.issues);
+      phases.back()["mu_T_band"] = std::move(jb);
+    }
   }
   doc["phases"] = std::move(phases);
   Json samples = Json::array();
@@ -376,6 +472,8 @@ Json plan_to_json(const Plan& p) {
                {"contact_forces", std::move(forces)},
                {"mu_T", s.mu_T}};
     if (s.transit) js["transit"] = *s.transit;
+    if (s.mu_T_band) js["mu_T_band"] = Json::array({(*s.mu_T_band)[0], (*s.mu_T_band)[1]});
+    if (s.band_issues && s.band_issues->any()) js["band_issues"] = band_issues_json(*s.band_issues);
     samples.push_back(std::move(js));
   }
   doc["samples"] = std::move(samples);
@@ -387,6 +485,14 @@ Json plan_to_json(const Plan& p) {
   if (p.summary.sample_rate) summary["sample_rate"] = *p.summary.sample_rate;
   if (p.summary.status) summary["status"] = *p.summary.status;
   if (p.summary.planner) summary["planner"] = *p.summary.planner;
+  if (p.summary.mu_T_band) {
+    const PlanBandSettings& b = *p.summary.mu_T_band;
+    summary["mu_T_band"] = {{"delta", b.delta},
+                            {"friction_fraction", b.friction_fraction},
+                            {"grid", b.grid},
+                            {"every", b.every},
+                            {"seconds", b.seconds}};
+  }
   doc["summary"] = std::move(summary);
   check_finite(doc);  // FORMATS.md: no NaN or infinity anywhere; the writer refuses to write one
   return doc;

@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -287,6 +288,80 @@ TEST(PlanIo, ReaderRejectsBadWindowsWithThePath) {
   ASSERT_NO_THROW(regrasp::io::plan_from_json(good));
   for (const auto& c : cases) {
     Json doc = fixture_doc();
+    c.mutate(doc);
+    try {
+      regrasp::io::plan_from_json(doc);
+      ADD_FAILURE() << c.name << ": accepted";
+    } catch (const regrasp::io::InputError& e) {
+      EXPECT_EQ(e.path, c.path) << c.name << ": " << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.cause), std::string::npos) << c.name << ": " << e.what();
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << c.name;
+    }
+  }
+}
+
+// The mu_T band (samples[].mu_T_band / band_issues, phases[].mu_T_band, summary.mu_T_band) is
+// optional: it round-trips exactly, and the fixture, which has none, reads as before.
+Plan banded_fixture() {
+  Plan p = regrasp::io::read_plan_file(kFixture);
+  EXPECT_FALSE(p.summary.mu_T_band);
+  for (const auto& s : p.samples) EXPECT_FALSE(s.mu_T_band || s.band_issues);
+  for (auto& s : p.samples) s.mu_T_band = Eigen::Vector2d(0.9 * s.mu_T, std::min(1.0, 1.05 * s.mu_T));
+  p.samples[3].band_issues = regrasp::PlanBandIssues{1, 0, 0, 2, 3};
+  regrasp::PlanPhaseBand b;
+  b.lo = 0.01;
+  b.hi = 0.2;
+  b.worst_ratio = 0.9;
+  b.t_worst = p.samples[3].t;
+  b.samples = 12;
+  b.combinations = 9;
+  b.min_holding_margin = -0.5;
+  b.issues = *p.samples[3].band_issues;
+  p.phases[0].mu_T_band = b;
+  p.summary.mu_T_band = regrasp::PlanBandSettings{0.005, 0.2, 3, 1, 0.25};
+  return p;
+}
+
+TEST(PlanIo, MuTBandRoundTripsExactly) {
+  const Plan p = banded_fixture();
+  const Json doc = regrasp::io::plan_to_json(p);
+  EXPECT_EQ(doc["samples"][3]["band_issues"], (Json{{"off_face", 1}, {"joint_limit", 2}, {"not_holding", 3}}));
+  EXPECT_FALSE(doc["samples"][4].contains("band_issues"));  // only non-zero counts, only where any
+  EXPECT_FALSE(doc["phases"][1].contains("mu_T_band"));
+  EXPECT_EQ(doc["summary"]["mu_T_band"]["grid"], 3);
+  EXPECT_EQ(regrasp::io::plan_from_json(doc), p);
+  TempDir dir;
+  regrasp::io::write_plan_file(p, dir.file("banded.json"));
+  EXPECT_EQ(regrasp::io::read_plan_file(dir.file("banded.json")), p);
+}
+
+TEST(PlanIo, ReaderRejectsBadBandsWithThePath) {
+  struct Case {
+    const char* name;
+    std::function<void(Json&)> mutate;
+    std::string path;
+    std::string cause;
+  };
+  const std::vector<Case> cases = {
+      {"band hi below lo", [](Json& d) { d["samples"][2]["mu_T_band"][1] = d["samples"][2]["mu_T_band"][0].get<double>() * 0.99; }, "samples[2].mu_T_band[1]", "expected a number >= lo"},
+      {"band above 1", [](Json& d) { d["samples"][2]["mu_T_band"][1] = 1.5; }, "samples[2].mu_T_band[1]", "expected a number in [0, 1]"},
+      {"band length", [](Json& d) { d["samples"][2]["mu_T_band"].push_back(0.1); }, "samples[2].mu_T_band", "expected an array of 2 elements"},
+      {"issues without band", [](Json& d) { d["samples"][3].erase("mu_T_band"); }, "samples[3].band_issues", "expected mu_T_band with band_issues"},
+      {"negative issue count", [](Json& d) { d["samples"][3]["band_issues"]["off_face"] = -1; }, "samples[3].band_issues.off_face", "expected"},
+      {"unknown issue", [](Json& d) { d["samples"][3]["band_issues"]["slipped"] = 1; }, "samples[3].band_issues.slipped", "unknown field"},
+      {"phase band hi below lo", [](Json& d) { d["phases"][0]["mu_T_band"]["hi"] = 0.001; }, "phases[0].mu_T_band.hi", "expected a number >= lo"},
+      {"phase ratio above 1", [](Json& d) { d["phases"][0]["mu_T_band"]["worst_ratio"] = 1.2; }, "phases[0].mu_T_band.worst_ratio", "expected a number in [0, 1]"},
+      {"no combinations", [](Json& d) { d["phases"][0]["mu_T_band"]["combinations"] = 0; }, "phases[0].mu_T_band.combinations", "expected a count >= 1"},
+      {"even grid", [](Json& d) { d["summary"]["mu_T_band"]["grid"] = 4; }, "summary.mu_T_band.grid", "expected an odd integer >= 3"},
+      {"friction fraction 1", [](Json& d) { d["summary"]["mu_T_band"]["friction_fraction"] = 1.0; }, "summary.mu_T_band.friction_fraction", "expected a fraction in [0, 1)"},
+      {"negative delta", [](Json& d) { d["summary"]["mu_T_band"]["delta"] = -0.001; }, "summary.mu_T_band.delta", "expected a number >= 0"},
+      {"band without settings", [](Json& d) { d["summary"].erase("mu_T_band"); }, "samples[0].mu_T_band", "expected summary.mu_T_band"},
+      {"phase band without settings", [](Json& d) { d["summary"].erase("mu_T_band"); for (auto& s : d["samples"]) { s.erase("mu_T_band"); s.erase("band_issues"); } }, "phases[0].mu_T_band", "expected summary.mu_T_band"},
+  };
+  const Json good = regrasp::io::plan_to_json(banded_fixture());
+  ASSERT_NO_THROW(regrasp::io::plan_from_json(good));
+  for (const auto& c : cases) {
+    Json doc = good;
     c.mutate(doc);
     try {
       regrasp::io::plan_from_json(doc);
