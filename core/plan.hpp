@@ -214,10 +214,11 @@ struct PlanBandSettings {
   int grid = 3;                    // offsets per contact, evenly over [-delta, delta] (odd)
   int every = 1;                   // every how many samples of a phase carry a band
   double seconds = 0.0;            // time spent computing it
+  bool refine = false;             // also mu_T at the extremes of the grid's quadratic (optional)
 
   bool operator==(const PlanBandSettings& o) const {
     return delta == o.delta && friction_fraction == o.friction_fraction && grid == o.grid &&
-           every == o.every && seconds == o.seconds;
+           every == o.every && seconds == o.seconds && refine == o.refine;
   }
 };
 

@@ -26,10 +26,11 @@ function(regrasp_test_binary name dir)
 endfunction()
 
 # Long: the MuJoCo replays of the planned baton and the Monte Carlo physics trials, the plans of
-# the robust-holding and lattice tests (tens of seconds under the sanitizers), the extreme-number fuzz regression (146 s under
+# the robust-holding, lattice and mu_T band tests (tens of seconds under the sanitizers; the band
+# test also compares 500,000 grasps of a dense grid), the extreme-number fuzz regression (146 s under
 # the sanitizers) and the task suite (tasks/suite/, one case per file).
 regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
-regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:Lattice.*")
+regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:Lattice.*:MuBand.BatonPlanBand")
 regrasp_test_binary(test_cli cli LONG "PhysicsCli.*")
 # The suite test lists tasks/suite/ when it is discovered (after each link): a task file added or
 # removed re-runs CMake (CONFIGURE_DEPENDS) and rebuilds the test, so its cases follow the directory.

@@ -88,7 +88,7 @@ PlanPhaseBand read_phase_band(const Node& n) {
 }
 
 PlanBandSettings read_band_settings(const Node& n) {
-  n.allow_only({"delta", "friction_fraction", "grid", "every", "seconds"});
+  n.allow_only({"delta", "friction_fraction", "grid", "every", "seconds", "refine"});
   PlanBandSettings b;
   b.delta = n.get("delta").non_negative();
   const Node ff = n.get("friction_fraction");
@@ -101,6 +101,7 @@ PlanBandSettings read_band_settings(const Node& n) {
   b.every = every.integer();
   if (b.every < 1) every.fail("expected an integer >= 1, found " + brief(every.value()));
   b.seconds = n.get("seconds").non_negative();
+  if (auto v = n.find("refine")) b.refine = v->boolean();
   return b;
 }
 
@@ -491,7 +492,8 @@ Json plan_to_json(const Plan& p) {
                             {"friction_fraction", b.friction_fraction},
                             {"grid", b.grid},
                             {"every", b.every},
-                            {"seconds", b.seconds}};
+                            {"seconds", b.seconds},
+                            {"refine", b.refine}};
   }
   doc["summary"] = std::move(summary);
   check_finite(doc);  // FORMATS.md: no NaN or infinity anywhere; the writer refuses to write one

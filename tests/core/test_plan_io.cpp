@@ -318,7 +318,7 @@ Plan banded_fixture() {
   b.min_holding_margin = -0.5;
   b.issues = *p.samples[3].band_issues;
   p.phases[0].mu_T_band = b;
-  p.summary.mu_T_band = regrasp::PlanBandSettings{0.005, 0.2, 3, 1, 0.25};
+  p.summary.mu_T_band = regrasp::PlanBandSettings{0.005, 0.2, 3, 1, 0.25, true};
   return p;
 }
 
@@ -352,6 +352,7 @@ TEST(PlanIo, ReaderRejectsBadBandsWithThePath) {
       {"phase band hi below lo", [](Json& d) { d["phases"][0]["mu_T_band"]["hi"] = 0.001; }, "phases[0].mu_T_band.hi", "expected a number >= lo"},
       {"phase ratio above 1", [](Json& d) { d["phases"][0]["mu_T_band"]["worst_ratio"] = 1.2; }, "phases[0].mu_T_band.worst_ratio", "expected a number in [0, 1]"},
       {"no combinations", [](Json& d) { d["phases"][0]["mu_T_band"]["combinations"] = 0; }, "phases[0].mu_T_band.combinations", "expected a count >= 1"},
+      {"refine not a boolean", [](Json& d) { d["summary"]["mu_T_band"]["refine"] = 1; }, "summary.mu_T_band.refine", "expected a boolean"},
       {"even grid", [](Json& d) { d["summary"]["mu_T_band"]["grid"] = 4; }, "summary.mu_T_band.grid", "expected an odd integer >= 3"},
       {"friction fraction 1", [](Json& d) { d["summary"]["mu_T_band"]["friction_fraction"] = 1.0; }, "summary.mu_T_band.friction_fraction", "expected a fraction in [0, 1)"},
       {"negative delta", [](Json& d) { d["summary"]["mu_T_band"]["delta"] = -0.001; }, "summary.mu_T_band.delta", "expected a number >= 0"},
