@@ -1,8 +1,12 @@
 // regrasp plan TASK.json -o PLAN.json: the regrasp sequence (OMPL RRT* over grasps, contacts by
-// the contact optimiser), the free fingers' transits and the time-indexed plan.
+// the contact optimiser), the free fingers' transits and the time-indexed plan, and, unless
+// --no-band, the band of mu_T under contact-placement errors at every sample (planner/
+// mu_band.hpp; options in tools/band_cli.hpp), printed one line per phase.
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
+#include "planner/mu_band.hpp"
 #include "planner/plan_task.hpp"
+#include "tools/band_cli.hpp"
 #include "tools/cli.hpp"
 #include "tools/eval_error.hpp"
 
@@ -55,14 +59,21 @@ void setup_plan(CLI::App& sub) {
     bool compare_paper = false;
     bool no_timing = false;
     std::string objective;
+    bool no_band = false;
+    BandCli band;
   };
   auto o = std::make_shared<Options>();
   sub.add_option("TASK", o->task_file, "task file (core/io/FORMATS.md)")->required();
   sub.add_option("-o,--output", o->out, "plan file to write");
   sub.add_flag("--compare-paper", o->compare_paper,
                "also evaluate the paper's fixed sequence (fingers 1-2, 2-3, 3-1, 1-2) and print both objectives");
-  sub.add_flag("--no-timing", o->no_timing, "write planning_seconds = 0 (byte-identical reruns)");
+  sub.add_flag("--no-timing", o->no_timing, "write planning_seconds = 0 and the band's seconds = 0 (byte-identical reruns)");
   sub.add_option("--objective", o->objective, "override planner.objective: paper | min_mu");
+  auto* no_band = sub.add_flag("--no-band", o->no_band,
+                               "do not compute the mu_T band under contact errors (planner/mu_band.hpp)");
+  o->band.add(sub);
+  for (const char* name : {"--band-delta", "--band-friction", "--band-grid", "--band-every"})
+    sub.get_option(name)->excludes(no_band);
   sub.callback([o]() {
     const auto t0 = std::chrono::steady_clock::now();
     const nlohmann::json doc = load_or_fail([&] { return io::read_file_strict(o->task_file); });
@@ -74,6 +85,7 @@ void setup_plan(CLI::App& sub) {
     }
     if (task.scene.dimension != 2) throw Failure("dimension: regrasp plan supports planar tasks (dimension 2) only");
     if (o->out.empty() && !o->compare_paper) throw Failure("-o: expected an output plan file");
+    const BandOptions band = o->band.options();
     seed_ompl(task.planner.seed);
 
     PlanTaskResult r = plan_task(task, doc);
@@ -92,8 +104,16 @@ void setup_plan(CLI::App& sub) {
     if (!r.ok) throw Failure(r.error, 2);
     if (o->out.empty()) return;
     Plan& plan = r.plan;
+    if (!o->no_band) {
+      try {
+        add_plan_band(task, plan, band);
+      } catch (const std::invalid_argument& e) {
+        throw Failure(std::string("mu_T band: ") + e.what(), 2);
+      }
+    }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     plan.summary.planning_seconds = o->no_timing ? 0.0 : seconds;
+    if (o->no_timing && plan.summary.mu_T_band) plan.summary.mu_T_band->seconds = 0.0;
     try {
       io::write_plan_file(plan, o->out);
     } catch (const std::exception& e) {
@@ -101,6 +121,12 @@ void setup_plan(CLI::App& sub) {
     }
     std::cout << "plan: " << plan.events.size() << " regrasps, min mu_T " << plan.summary.min_mu_T << ", "
               << plan.samples.size() << " samples -> " << o->out << "\n";
+    if (plan.summary.mu_T_band) {
+      const PlanBandSettings& b = *plan.summary.mu_T_band;
+      std::cout << "mu_T band: contacts +-" << b.delta << " m along the surface (" << b.grid << " offsets each), holding at "
+                << 100.0 * (1.0 - b.friction_fraction) << " % of mu, " << b.seconds << " s\n";
+      for (const std::string& line : band_report(plan)) std::cout << "  " << line << "\n";
+    }
   });
 }
 

@@ -15,6 +15,10 @@
 //   --figures DIR      Fig. 8(a)-style strobe picture and Fig. 8(b)-style mu_T(phi) plot, PNG and
 //                      SVG, via gnuplot (tools/figures.hpp), atomically into DIR
 //   --no-verify        skip the verification (outputs of hand-made, non-physical plans)
+//   --band             recompute the plan's mu_T band under contact errors (planner/mu_band.hpp;
+//                      --band-delta M, --band-friction F, --band-grid N, --band-every N as for
+//                      `regrasp plan`), print it per phase and draw it in --html and --figures
+//                      (the plan file is not changed). A plan that has a band prints it anyway.
 //   --physics          after the verification, replay the plan in MuJoCo (planner/physics.hpp):
 //                      the plan's torques plus feedback drive a simulated hand, and the object
 //                      must end within --angle-tol (default 2 deg) and --position-tol (default
@@ -68,6 +72,9 @@
 #include "core/verify.hpp"
 #include "planner/physics.hpp"
 #include "planner/physics_trials.hpp"
+#include "core/io/scene_io.hpp"
+#include "planner/mu_band.hpp"
+#include "tools/band_cli.hpp"
 #include "tools/cli.hpp"
 #include "tools/figures.hpp"
 #include "tools/viewer_html.hpp"
@@ -88,6 +95,8 @@ struct ReplayOptions {
   std::string html;     // --html: viewer output, empty = none
   std::string figures;  // --figures: directory, empty = none
   bool no_verify = false;
+  bool band = false;
+  BandCli band_options;
   bool physics = false;
   std::string mjcf;  // --mjcf: model output, empty = none
   std::string controller = "object";  // --controller
@@ -222,8 +231,22 @@ void write_trials_outputs(const planner::TrialsReport& t, const ReplayOptions& o
   }
 }
 
+// The band recomputed into the plan (and its document) for the viewer and the figures.
+void add_band(LoadedPlan& p, const planner::BandOptions& options) {
+  try {
+    const Task task = io::parse_task(p.plan.task);
+    planner::add_plan_band(task, p.plan, options);
+    p.doc = io::plan_to_json(p.plan);
+  } catch (const io::InputError& e) {
+    throw Failure(std::string("--band: task.") + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw Failure(std::string("--band: ") + e.what());
+  }
+}
+
 void run_replay(const ReplayOptions& o) {
-  const LoadedPlan p = load_plan(o.plan);
+  LoadedPlan p = load_plan(o.plan);
+  if (o.band) add_band(p, o.band_options.options());  // the options were checked in the callback
   VerifyReport report;
   std::string error;
   if (!o.no_verify) {
@@ -244,6 +267,13 @@ void run_replay(const ReplayOptions& o) {
     if (physics) std::cout << planner::format_physics_report(*physics) << std::flush;
     else std::cout << "physics: " << physics_error << "\n" << std::flush;
     if (trials) std::cout << planner::format_trials_report(*trials) << std::flush;
+  }
+  if (p.plan.summary.mu_T_band) {
+    const PlanBandSettings& b = *p.plan.summary.mu_T_band;
+    std::cout << "mu_T band: contacts +-" << b.delta << " m along the surface (" << b.grid
+              << " offsets each), holding at " << 100.0 * (1.0 - b.friction_fraction) << " % of mu\n";
+    for (const std::string& line : planner::band_report(p.plan)) std::cout << "  " << line << "\n";
+    std::cout << std::flush;
   }
   if (!o.report.empty() && error.empty() && (!o.no_verify || physics))
     write_report(o.no_verify ? nullptr : &report, physics ? &*physics : nullptr, o.report);
@@ -279,6 +309,9 @@ void setup_replay(CLI::App& sub) {
   sub.add_option("--html", o->html, "write a self-contained HTML viewer of the plan to this file");
   sub.add_option("--figures", o->figures, "write the strobe and mu_T(phi) figures (PNG, SVG) into this directory");
   sub.add_flag("--no-verify", o->no_verify, "skip the verification (write the outputs only)");
+  auto* band = sub.add_flag("--band", o->band,
+                            "recompute the mu_T band under contact errors, print it per phase and draw it in --html / --figures");
+  o->band_options.add(sub, band);
   auto* ph = sub.add_flag("--physics", o->physics, "replay the plan in MuJoCo and check that the object follows it");
   sub.add_option("--mjcf", o->mjcf, "write the MuJoCo model (MJCF) of the physics replay to this file");
   planner::PhysicsOptions& po = o->physics_options;
@@ -333,6 +366,7 @@ void setup_replay(CLI::App& sub) {
         throw Failure(e.what());
       }
     }
+    if (o->band) (void)o->band_options.options();  // a bad value fails before anything runs
     // The verification report needs the verification; the physics one can stand alone.
     if (o->no_verify && !o->report.empty() && !o->physics)
       throw Failure("--report needs the verification or --physics (drop --no-verify)");

@@ -219,7 +219,8 @@ std::string strobe_script(const Plan& plan, const Task& task) {
 }
 
 // Fig. 8(b): mu_T against phi with the switches marked; the curve is broken at each switch and
-// ends there at mu_T_before / starts at mu_T_after (the left and right limits).
+// ends there at mu_T_before / starts at mu_T_after (the left and right limits). A plan with a
+// mu_T band gets it shaded about the curve.
 std::string mu_script(const Plan& plan, const Task& task) {
   std::ostringstream d, s;
   d << "$mu << EOD\n";
@@ -236,7 +237,28 @@ std::string mu_script(const Plan& plan, const Task& task) {
     d << fmt(sample_phi_deg(plan, task, static_cast<int>(k))) << " " << fmt(smp.mu_T) << "\n";
     ymax = std::max(ymax, smp.mu_T);
   }
-  d << "EOD\n$limits << EOD\n";
+  d << "EOD\n";
+  // The mu_T band (samples[].mu_T_band, planner/mu_band.hpp): phi lo hi for the samples that
+  // carry one (gnuplot's filledcurves joins them linearly when only every n-th sample has one),
+  // one block per phase so that the band breaks at the switches like the curve.
+  const bool band = plan.summary.mu_T_band.has_value();
+  if (band) {
+    d << "$band << EOD\n";
+    std::size_t ph = 0;
+    for (std::size_t k = 0; k < plan.samples.size(); ++k) {
+      const PlanSample& smp = plan.samples[k];
+      std::size_t now = ph;
+      while (now + 1 < plan.phases.size() && smp.t >= plan.phases[now].t_end) ++now;
+      if (now != ph) d << "\n";
+      ph = now;
+      if (!smp.mu_T_band) continue;
+      d << fmt(sample_phi_deg(plan, task, static_cast<int>(k))) << " " << fmt((*smp.mu_T_band)[0]) << " "
+        << fmt((*smp.mu_T_band)[1]) << "\n";
+      ymax = std::max(ymax, (*smp.mu_T_band)[1]);
+    }
+    d << "EOD\n";
+  }
+  d << "$limits << EOD\n";
   for (const PlanEvent& ev : plan.events)
     d << fmt(ev.phi_deg) << " " << fmt(ev.mu_T_before) << "\n" << fmt(ev.phi_deg) << " " << fmt(ev.mu_T_after) << "\n";
   if (plan.events.empty()) d << "NaN NaN\n";
@@ -254,8 +276,15 @@ std::string mu_script(const Plan& plan, const Task& task) {
     ++tag;
   }
   std::string t = terminals("mu_T", 900, 560);
+  std::string band_plot;
+  if (band) {
+    char title[160];
+    std::snprintf(title, sizeof title, "band: contacts +-%.3g mm along the surface", 1000.0 * plan.summary.mu_T_band->delta);
+    band_plot = std::string("$band using 1:2:3 with filledcurves fc rgb '#1f4e9c' fs transparent solid 0.22 noborder title '") +
+                title + "', ";
+  }
   const std::string p =
-      "plot $mu with lines lw 2.2 lc rgb '#1f4e9c' title '{/Symbol m}_T', "
+      "plot " + band_plot + "$mu with lines lw 2.2 lc rgb '#1f4e9c' title '{/Symbol m}_T', "
       "$limits with points pt 7 ps 0.9 lc rgb '#1f4e9c' title 'just before / after a regrasp', "
       "NaN with lines dt (6,4) lw 1.5 lc rgb '#c0392b' title 'regrasp (switch)'\n";
   for (std::size_t pos; (pos = t.find("replot_me")) != std::string::npos;) t.replace(pos, 9, p);

@@ -4,7 +4,9 @@
 //                             twirl (one instant per grasp phase and the switches), later instants
 //                             darker; at each switch the regrasping finger is drawn dashed
 //   mu_T.png / mu_T.svg       Fig. 8(b)-style: mu_T against the object angle phi (deg) with the
-//                             switch angles marked by vertical lines
+//                             switch angles marked by vertical lines, and the band of mu_T under
+//                             contact errors shaded about the curve when the plan has one
+//                             (samples[].mu_T_band, planner/mu_band.hpp)
 //   schedule.png / .svg       Fig. 7-style: per finger, when it holds the object and when it is
 //                             in transit, against phi, with the switches marked
 //

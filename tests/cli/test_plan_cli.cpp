@@ -140,3 +140,49 @@ TEST(PlanCli, BadTaskNamesTheJsonPath) {
 }
 
 }  // namespace
+
+// The mu_T band (planner/mu_band.hpp): `regrasp plan` writes it by default and prints one line per
+// phase; --no-band leaves it out. The plan of BatonTwirlPlansAndEveryRegraspRaisesMu is the same
+// plan: the band adds fields, it changes none.
+TEST(PlanCli, BandIsWrittenAndPrintedPerPhase) {
+  ScratchDir dir;
+  const std::string out = dir.file("baton.plan.json");
+  const CommandResult r = run_regrasp("plan '" + kBatonTask + "' -o '" + out + "'");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("mu_T band: contacts +-0.006 m"), std::string::npos) << r.out;
+  for (const char* p : {"  phase 0 (", "  phase 1 (", "  phase 2 (", "  phase 3 ("})
+    EXPECT_NE(r.out.find(p), std::string::npos) << p << "\n" << r.out;
+  const nlohmann::json plan = nlohmann::json::parse(read_text(out));
+  EXPECT_EQ(plan["summary"]["mu_T_band"]["grid"], 3);
+  EXPECT_DOUBLE_EQ(plan["summary"]["mu_T_band"]["friction_fraction"].get<double>(), 0.2);
+  for (const auto& s : plan["samples"]) {
+    ASSERT_TRUE(s.contains("mu_T_band"));
+    EXPECT_LE(s["mu_T_band"][0].get<double>(), s["mu_T"].get<double>());
+    EXPECT_GE(s["mu_T_band"][1].get<double>(), s["mu_T"].get<double>());
+  }
+  for (const auto& ph : plan["phases"]) EXPECT_TRUE(ph.contains("mu_T_band"));
+}
+
+TEST(PlanCli, BadBandOptionIsOneLineNamingItAndWritesNothing) {
+  ScratchDir dir;
+  const std::string out = dir.file("never.plan.json");
+  const std::pair<const char*, const char*> cases[] = {
+      {"--band-grid 4", "regrasp: --band-grid: expected an odd number"},
+      {"--band-grid 43", "regrasp: --band-grid: expected an odd number"},
+      {"--band-delta -0.001", "regrasp: --band-delta: expected a finite length >= 0"},
+      {"--band-friction 1", "regrasp: --band-friction: expected a fraction of mu in [0, 1)"},
+      {"--band-friction -0.1", "regrasp: --band-friction: expected a fraction of mu in [0, 1)"},
+      {"--band-every 0", "regrasp: --band-every: expected a sample stride >= 1"},
+  };
+  for (const auto& [args, message] : cases) {
+    const CommandResult r = run_regrasp("plan '" + kBatonTask + "' " + args + " -o '" + out + "'");
+    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_EQ(r.err.rfind(message, 0), 0u) << args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(exists(out)) << args;
+  }
+  // --no-band with a band option is a contradiction CLI11 refuses.
+  const CommandResult r = run_regrasp("plan '" + kBatonTask + "' --no-band --band-grid 5 -o '" + out + "'");
+  EXPECT_NE(r.code, 0);
+  EXPECT_FALSE(exists(out));
+}

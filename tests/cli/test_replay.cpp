@@ -300,3 +300,33 @@ TEST(Replay, BatonPlanPassesAndTamperedCopiesFail) {
     EXPECT_NE(t.out.find(std::string("violation [") + c.check + "]"), std::string::npos) << c.what << "\n" << t.out;
   }
 }
+
+// --band recomputes the mu_T band of a plan that has none (planner/mu_band.hpp), prints it per
+// phase and draws it in the figures and the viewer; the plan file stays as it was. Band options
+// need --band.
+TEST(Replay, BandIsRecomputedPrintedAndDrawn) {
+  ScratchDir dir;
+  const std::string figs = dir.file("figures"), html = dir.file("view.html");
+  const std::string before = read_text(kFixture);
+  const CommandResult r = run_regrasp("replay " + q(kFixture) + " --band --band-delta 0.01 --figures " + q(figs) +
+                                      " --html " + q(html));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("mu_T band: contacts +-0.01 m along the surface (3 offsets each)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  phase 0 ("), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  phase 1 ("), std::string::npos) << r.out;
+  expect_figures(figs);
+  EXPECT_NE(read_text(figs + "/mu_T.svg").find("band: contacts +-10 mm"), std::string::npos);
+  EXPECT_NE(read_text(html).find("\"mu_T_band\""), std::string::npos);
+  EXPECT_EQ(read_text(kFixture), before);
+  const fs::path keep = fs::path(REGRASP_BINARY_DIR) / "tests" / "figures" / "peg_regrasp_band";
+  fs::create_directories(keep);
+  for (const char* f : {"mu_T.png", "mu_T.svg"}) fs::copy_file(fs::path(figs) / f, keep / f, fs::copy_options::overwrite_existing);
+
+  const CommandResult no = run_regrasp("replay " + q(kFixture) + " --band-grid 5");
+  EXPECT_NE(no.code, 0);
+  EXPECT_NE(no.err.find("--band"), std::string::npos) << no.err;
+  const CommandResult bad = run_regrasp("replay " + q(kFixture) + " --band --band-grid 2");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_EQ(bad.err.rfind("regrasp: --band-grid: expected an odd number", 0), 0u) << bad.err;
+  EXPECT_EQ(bad.out, "");  // before anything runs
+}

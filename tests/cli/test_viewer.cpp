@@ -136,6 +136,8 @@ TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
   EXPECT_EQ(attr(a, "data-index"), std::to_string(plan.samples.size() - 1));
   EXPECT_NEAR(std::stod(attr(a, "data-t") == "<missing>" ? "-1" : attr(a, "data-t")), plan.samples.back().t, 1e-9);
   EXPECT_EQ(errors_box(a), "");
+  EXPECT_EQ(attr(a, "data-band-phases"), "0");  // the fixture has no mu_T band
+  EXPECT_EQ(attr(a, "data-band"), "");
 
   // Every sample drawn in order (the test hook), still without an error.
   const std::string dom2 = dir.file("step.html");
@@ -252,4 +254,25 @@ TEST(Viewer, HandoverWindowsDrawEveryContactForce) {
   EXPECT_EQ(attr(d, "data-state"), "ended");
   EXPECT_EQ(errors_box(d), "");
   EXPECT_EQ(attr(d, "data-max-forces"), std::to_string(most));
+}
+
+// The mu_T band (planner/mu_band.hpp, `regrasp replay --band`): the page draws one band polygon
+// per phase, shows lo / hi in its readout and lists the phases' worst drops, without an error.
+TEST(Viewer, DrawsTheMuTBand) {
+  TempDir dir;
+  const std::string page = render(kFixture, dir, "band.html", " --band --no-verify");
+  const regrasp::Plan plan = regrasp::io::plan_from_json(embedded_plan(regrasp::test::read_text(page)));
+  ASSERT_TRUE(plan.summary.mu_T_band);
+  const std::string dom = dir.file("dom.html");
+  ASSERT_EQ(run_chromium("file://" + page + "?t=0.5", "--dump-dom", dom, dir), 0);
+  const std::string d = regrasp::test::read_text(dom);
+  EXPECT_EQ(errors_box(d), "");
+  EXPECT_EQ(attr(d, "data-band-phases"), std::to_string(plan.phases.size()));
+  const std::string band = attr(d, "data-band");
+  ASSERT_NE(band.find(','), std::string::npos) << band;
+  const double lo = std::stod(band.substr(0, band.find(','))), hi = std::stod(band.substr(band.find(',') + 1));
+  EXPECT_LE(lo, hi);
+  EXPECT_NE(d.find("mu_T band per phase"), std::string::npos);
+  EXPECT_NE(d.find(">mu_T band<"), std::string::npos);  // the readout row
+  // (The fixture without a band draws none: HeadlessChromiumPlaysToTheEndWithoutErrors.)
 }
