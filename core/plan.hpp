@@ -37,7 +37,8 @@
 //                t_start < t_end; phases do not overlap and come in time order. The last phase
 //                is closed: [t_start, t_end]. Every sample's t lies in a phase (to 1e-9 s).
 //                Optional `mu_T_band` {lo, hi, worst_ratio, t_worst, samples, combinations,
-//                min_holding_margin, issues}: the phase's samples' bands summed up (PlanPhaseBand).
+//                refined?, min_holding_margin, issues?}: the phase's samples' bands summed up
+//                (PlanPhaseBand).
 //   samples      [{t, pose, q, qd, qdd, tau, contact_forces, mu_T, transit?}] at a fixed rate,
 //                strictly increasing t >= 0:
 //                  pose            planar [x, y, phi]; spatial {position [x, y, z],
@@ -65,7 +66,7 @@
 //                                  [-delta, delta] (planner/mu_band.hpp; summary.mu_T_band gives
 //                                  delta); lo <= hi, and lo <= mu_T <= hi as the planner
 //                                  writes it (the reader checks lo <= hi only).
-//                  band_issues     optional, with mu_T_band: counts of the grid's grasps that
+//                  band_issues     optional, with mu_T_band: counts of the evaluated grasps that
 //                                  {off_face, unreachable, singular} (no mu_T: left out of the
 //                                  band), {joint_limit, not_holding} (in the band, flagged); only
 //                                  non-zero counts are written.
@@ -182,13 +183,14 @@ struct PlanPhaseBand {
   double t_worst = 0.0;       // the sample where worst_ratio is reached
   int samples = 0;            // samples evaluated
   int combinations = 0;       // grasps per sample (grid^k, the nominal included)
+  int refined = 0;            // further grasps evaluated by the band's refinement (optional)
   double min_holding_margin = 0.0;  // N: the lowest holding margin over the evaluated grasps in
                                     // the cones of the lowest friction (< 0: some grasp slips)
   PlanBandIssues issues;      // summed over the samples
 
   bool operator==(const PlanPhaseBand& o) const {
     return lo == o.lo && hi == o.hi && worst_ratio == o.worst_ratio && t_worst == o.t_worst &&
-           samples == o.samples && combinations == o.combinations &&
+           samples == o.samples && combinations == o.combinations && refined == o.refined &&
            min_holding_margin == o.min_holding_margin && issues == o.issues;
   }
 };

@@ -327,6 +327,7 @@ void add_plan_band(const Task& task, Plan& plan, const BandOptions& options) {
       pb.min_holding_margin = std::min(pb.min_holding_margin, b.min_holding_margin);
       pb.issues += b.issues;
       pb.combinations = b.combinations;
+      pb.refined += b.refined;
       ++pb.samples;
     }
     ph.mu_T_band = pb;
@@ -369,7 +370,7 @@ std::vector<std::string> band_report(const Plan& plan) {
                        num(st.delta * 1000.0, "%.3g") + " mm, worst " + num(100.0 * b.worst_ratio, "%.1f") +
                        " % of nominal at t = " + num(b.t_worst, "%.2f") + " s";
     const std::string at_mu = mu > 0.0 ? " at mu " + num(mu * (1.0 - st.friction_fraction), "%.3g") : "";
-    const std::string of = " of " + std::to_string(b.samples * b.combinations);
+    const std::string of = " of " + std::to_string(b.samples * b.combinations + b.refined);
     if (b.issues.not_holding == 0)
       line += "; every moved grasp holds" + at_mu + " (min margin " + num(b.min_holding_margin, "%.3g") + " N)";
     else

@@ -71,7 +71,8 @@ PlanBandIssues read_band_issues(const Node& n) {
 }
 
 PlanPhaseBand read_phase_band(const Node& n) {
-  n.allow_only({"lo", "hi", "worst_ratio", "t_worst", "samples", "combinations", "min_holding_margin", "issues"});
+  n.allow_only({"lo", "hi", "worst_ratio", "t_worst", "samples", "combinations", "refined", "min_holding_margin",
+                "issues"});
   PlanPhaseBand b;
   b.lo = unit_interval(n.get("lo"));
   b.hi = unit_interval(n.get("hi"));
@@ -82,6 +83,7 @@ PlanPhaseBand read_phase_band(const Node& n) {
   const Node comb = n.get("combinations");
   b.combinations = static_cast<int>(comb.count());
   if (b.combinations < 1) comb.fail("expected a count >= 1, found " + brief(comb.value()));
+  if (auto v = n.find("refined")) b.refined = static_cast<int>(v->count());
   b.min_holding_margin = n.get("min_holding_margin").number();
   if (auto v = n.find("issues")) b.issues = read_band_issues(*v);
   return b;
@@ -451,6 +453,7 @@ Json plan_to_json(const Plan& p) {
                  {"samples", b.samples},
                  {"combinations", b.combinations},
                  {"min_holding_margin", b.min_holding_margin}};
+      if (b.refined) jb["refined"] = b.refined;
       if (b.issues.any()) jb["issues"] = band_issues_json(b.issues);
       phases.back()["mu_T_band"] = std::move(jb);
     }

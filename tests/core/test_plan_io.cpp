@@ -315,6 +315,7 @@ Plan banded_fixture() {
   b.t_worst = p.samples[3].t;
   b.samples = 12;
   b.combinations = 9;
+  b.refined = 7;
   b.min_holding_margin = -0.5;
   b.issues = *p.samples[3].band_issues;
   p.phases[0].mu_T_band = b;
