@@ -8,6 +8,10 @@ endif()
 option(REGRASP_BUILD_TESTS "Build the tests" ${REGRASP_TOP_LEVEL})
 option(REGRASP_BUILD_BENCH "Build the benchmarks" ${REGRASP_TOP_LEVEL})
 option(REGRASP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# The allocation check (tests/CMakeLists.txt) builds a second copy of the core; the sanitized
+# pass of tools/test leaves it out (allocations do not change under the sanitizers, and the same
+# core sources run sanitized in test_core).
+option(REGRASP_NO_MALLOC_TEST "Build the allocation check (the core with EIGEN_RUNTIME_NO_MALLOC)" ON)
 option(REGRASP_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)

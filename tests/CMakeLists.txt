@@ -42,13 +42,15 @@ if(TARGET test_cli)
 endif()
 
 # Allocation check: the core recompiled with EIGEN_RUNTIME_NO_MALLOC and live assertions.
-get_target_property(REGRASP_CORE_SOURCES_FOR_NO_MALLOC regrasp_core SOURCES)
-add_executable(test_no_malloc ${CMAKE_CURRENT_SOURCE_DIR}/no_malloc/test_no_malloc.cpp
-  ${REGRASP_CORE_SOURCES_FOR_NO_MALLOC})
-target_include_directories(test_no_malloc PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(test_no_malloc PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Qhull::qhull_r fcl
-  GTest::gtest_main)
-target_compile_definitions(test_no_malloc PRIVATE EIGEN_RUNTIME_NO_MALLOC
-  REGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_compile_options(test_no_malloc PRIVATE -UNDEBUG)
-gtest_discover_tests(test_no_malloc DISCOVERY_TIMEOUT 60)
+if(REGRASP_NO_MALLOC_TEST)
+  get_target_property(REGRASP_CORE_SOURCES_FOR_NO_MALLOC regrasp_core SOURCES)
+  add_executable(test_no_malloc ${CMAKE_CURRENT_SOURCE_DIR}/no_malloc/test_no_malloc.cpp
+    ${REGRASP_CORE_SOURCES_FOR_NO_MALLOC})
+  target_include_directories(test_no_malloc PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(test_no_malloc PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Qhull::qhull_r fcl
+    GTest::gtest_main)
+  target_compile_definitions(test_no_malloc PRIVATE EIGEN_RUNTIME_NO_MALLOC
+    REGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_options(test_no_malloc PRIVATE -UNDEBUG)
+  gtest_discover_tests(test_no_malloc DISCOVERY_TIMEOUT 60)
+endif()
