@@ -497,7 +497,7 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
   }
   if (!place(phase, from.sw_out, choice, fixed, fixed_cells, {regrasp}, {cell}, out, releasing)) return false;
   if (!regrasp_in_time(from, out)) {
-    reject(out.phase, "no time for the transit",
+    reject(out.phase, "transit too short (or its ends out of reach)",
            "finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
                "\" cannot travel from the contact it left at the last switch to the new one in time");
     return false;
