@@ -434,6 +434,19 @@ Task parse_task(const Json& doc) {
         s->fail("expected \"paper\" or \"min_mu\", found " + brief(s->value()));
     }
   }
+  // The plan holds duration x sample_rate + 1 samples, each with the whole hand's state: a bound
+  // that keeps a typo (1e9 Hz, a duration in ms) from exhausting memory.
+  const double samples = t.motion.duration * t.planner.sample_rate;
+  if (!(samples <= kMaxPlanSamples)) {
+    const std::string why = "the plan would hold " + brief(Json(samples)) + " samples (duration " +
+                            brief(Json(t.motion.duration)) + " s x sample_rate " +
+                            brief(Json(t.planner.sample_rate)) + " Hz), more than " +
+                            std::to_string(static_cast<long>(kMaxPlanSamples));
+    const auto pl = root.find("planner");
+    const auto rate = pl ? pl->find("sample_rate") : std::nullopt;
+    if (rate) rate->fail(why);
+    motion.get("duration").fail(why);
+  }
   return t;
 }
 

@@ -39,6 +39,11 @@ struct GraspFile {
 GraspFile parse_grasp(const Json& doc);
 GraspFile read_grasp_file(const std::string& filename);
 
+// The most samples a task's plan may hold (motion.duration x planner.sample_rate): 100,000, e.g.
+// 100 s at 1 kHz; beyond it the task is refused (at planner.sample_rate when given, else at
+// motion.duration) before anything is allocated.
+inline constexpr double kMaxPlanSamples = 1e5;
+
 // Task file: shared blocks plus `motion`, `phases`, `grasp_size`, `initial_fingers`, `planner`.
 Task parse_task(const Json& doc);
 Task read_task_file(const std::string& filename);

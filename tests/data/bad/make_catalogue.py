@@ -108,6 +108,8 @@ write(T, "squeeze_margin_negative", mutate(task, lambda d: d["planner"].__setite
 write(T, "friction_margin_one", mutate(task, lambda d: d["planner"].__setitem__("friction_margin", 1)), "planner.friction_margin: expected a fraction from 0 to below 1, found 1")
 write(T, "mass_margin_negative", mutate(task, lambda d: d["planner"].__setitem__("mass_margin", -0.1)), "planner.mass_margin: expected a fraction from 0 to below 1, found -0.1")
 write(T, "friction_margin_text", mutate(task, lambda d: d["planner"].__setitem__("friction_margin", "0.2")), "planner.friction_margin: expected a number")
+write(T, "sample_rate_huge", mutate(task, lambda d: d["planner"].__setitem__("sample_rate", 1e9)), "planner.sample_rate: the plan would hold")
+write(T, "duration_huge", mutate(task, lambda d: d["motion"].__setitem__("duration", 1e7)), "motion.duration: the plan would hold")
 write(T, "servos_too_soft", mutate(task, lambda d: d["planner"].__setitem__("servo_frequency", 20)), "unstable")
 
 # ---- plan files -----------------------------------------------------------------------------
