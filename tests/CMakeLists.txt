@@ -31,7 +31,11 @@ endfunction()
 # the sanitizers) and the task suite (tasks/suite/, one case per file).
 regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
 regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:Lattice.*:MuBand.BatonPlanBand")
-regrasp_test_binary(test_cli cli LONG "PhysicsCli.*")
+# test_cli: the physics replays, and the two proofs that the baton has no sequence under soft
+# servos (7 s each in Release, 150-170 s under the sanitizers: the exhaustive analysis on both
+# lattices with every way to insert regrasps).
+regrasp_test_binary(test_cli cli LONG
+  "PhysicsCli.*:PlanCli.SoftServosMakeTheBatonInfeasibleAndSayWhy:Catalogue/BadInput.FailsWithOneLineNamingTheCause/task_servos_too_soft")
 # The suite test lists tasks/suite/ when it is discovered (after each link): a task file added or
 # removed re-runs CMake (CONFIGURE_DEPENDS) and rebuilds the test, so its cases follow the directory.
 file(GLOB REGRASP_SUITE_TASKS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tasks/suite/*.json)
