@@ -91,20 +91,21 @@ GraspBand band_of(GraspChecker& checker, const MovedContacts& m, const Pose& pos
   if (acceleration.size() == 3) fo.object_acceleration = acceleration;
   std::vector<Contact> moved = contacts;
   std::vector<int> digit(static_cast<std::size_t>(k), 0);
+  std::vector<double> d(static_cast<std::size_t>(k), 0.0);  // the offsets of one combination
   std::vector<double> value(static_cast<std::size_t>(b.combinations), std::numeric_limits<double>::quiet_NaN());
   bool nominal_done = false;
   // One evaluated grasp: its issues, margin and mu_T into the band.
-  const auto take = [&](const GraspCheck& r, const std::vector<double>& d) {
+  const auto take = [&](const GraspCheck& r, const std::vector<double>& at) {
     if (r.failure == GraspFailure::JointLimit) ++b.issues.joint_limit;
     if (!(r.holding_margin >= 0.0)) ++b.issues.not_holding;
     b.min_holding_margin = std::min(b.min_holding_margin, r.holding_margin);
     if (r.mu_T < b.lo) {
       b.lo = r.mu_T;
-      b.lo_offsets = d;
+      b.lo_offsets = at;
     }
     if (r.mu_T > b.hi) {
       b.hi = r.mu_T;
-      b.hi_offsets = d;
+      b.hi_offsets = at;
     }
   };
   for (int idx = 0; idx < b.combinations; ++idx) {
@@ -130,8 +131,7 @@ GraspBand band_of(GraspChecker& checker, const MovedContacts& m, const Pose& pos
       else ++b.issues.singular;
       continue;
     }
-    std::vector<double> d;
-    for (int i = 0; i < k; ++i) d.push_back(m.offsets[static_cast<std::size_t>(digit[static_cast<std::size_t>(i)])]);
+    for (int i = 0; i < k; ++i) d[static_cast<std::size_t>(i)] = m.offsets[static_cast<std::size_t>(digit[static_cast<std::size_t>(i)])];
     if (nominal) {
       b.nominal = r.mu_T;
       nominal_done = true;
@@ -185,14 +185,13 @@ GraspBand band_of(GraspChecker& checker, const MovedContacts& m, const Pose& pos
     }
     for (const int r : {rlo, rhi}) {
       if (r < 0) continue;
-      std::vector<double> d;
       bool node = true;
       int rest = r;
       for (int i = 0; i < k; ++i) {
         const int j = rest % R;
         rest /= R;
         node = node && (2 * j) % (R - 1) == 0;  // u in {-1, 0, 1}
-        d.push_back(delta * (-1.0 + 2.0 * j / (R - 1)));
+        d[static_cast<std::size_t>(i)] = delta * (-1.0 + 2.0 * j / (R - 1));
       }
       if (node) continue;  // evaluated already
       for (int i = 0; i < k; ++i) {

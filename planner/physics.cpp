@@ -1,5 +1,6 @@
 // Physics replay of a plan in MuJoCo; see physics.hpp for the model, the run and the criteria.
 #include "planner/physics.hpp"
+#include "planner/mu_band.hpp"
 #include "planner/physics_handover.hpp"
 #include "planner/physics_random.hpp"
 
@@ -106,22 +107,6 @@ Task parse_plan_task(const Plan& plan) {
     const std::string path = e.path.empty() ? std::string("(root)") : e.path;
     throw io::InputError(e.path.empty() ? "task" : "task." + e.path,
                          std::string(e.what()).substr(path.size() + 2));
-  }
-}
-
-double object_length(const ShapeSpec& s) {
-  switch (s.type) {
-    case ShapeType::Box: return std::max(s.size.x(), s.size.y());
-    case ShapeType::Circle: return 2.0 * s.radius;
-    case ShapeType::Polygon: {
-      Vec2 lo = s.vertices.front(), hi = lo;
-      for (const Vec2& v : s.vertices) {
-        lo = lo.cwiseMin(v);
-        hi = hi.cwiseMax(v);
-      }
-      return (hi - lo).maxCoeff();
-    }
-    default: throw PhysicsError("physics replay supports planar plans only");
   }
 }
 

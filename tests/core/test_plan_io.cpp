@@ -90,6 +90,31 @@ Plan spatial_plan() {
   return p;
 }
 
+// A malformed plan: one mutation of a good document, the JSON path the reader must name and
+// part of its one-line message.
+struct ReaderCase {
+  const char* name;
+  std::function<void(Json&)> mutate;
+  std::string path;
+  std::string cause;
+};
+
+void expect_refused(const Json& good, const std::vector<ReaderCase>& cases) {
+  ASSERT_NO_THROW(regrasp::io::plan_from_json(good));
+  for (const auto& c : cases) {
+    Json doc = good;
+    c.mutate(doc);
+    try {
+      regrasp::io::plan_from_json(doc);
+      ADD_FAILURE() << c.name << ": accepted";
+    } catch (const regrasp::io::InputError& e) {
+      EXPECT_EQ(e.path, c.path) << c.name << ": " << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.cause), std::string::npos) << c.name << ": " << e.what();
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << c.name;
+    }
+  }
+}
+
 }  // namespace
 
 TEST(PlanIo, FixtureRoundTripsExactly) {
@@ -170,13 +195,7 @@ TEST(PlanIo, FailedWriteKeepsThePreviousFile) {
 
 // Each kind of malformed plan is rejected with the JSON path of the offending value.
 TEST(PlanIo, ReaderRejectsMalformedPlansWithThePath) {
-  struct Case {
-    const char* name;
-    std::function<void(Json&)> mutate;
-    std::string path;
-    std::string cause;  // part of the message
-  };
-  const std::vector<Case> cases = {
+  const std::vector<ReaderCase> cases = {
       {"unknown top-level field", [](Json& d) { d["extra"] = 1; }, "extra", "unknown field"},
       {"unknown sample field", [](Json& d) { d["samples"][3]["qddd"] = Json::array(); }, "samples[3].qddd", "unknown field"},
       {"unknown summary field", [](Json& d) { d["summary"]["min_mu"] = 0.1; }, "summary.min_mu", "unknown field"},
@@ -213,20 +232,7 @@ TEST(PlanIo, ReaderRejectsMalformedPlansWithThePath) {
       {"summary type", [](Json& d) { d["summary"]["regrasps"] = 1.5; }, "summary.regrasps", "expected an integer"},
       {"spatial pose of a planar plan", [](Json& d) { d["samples"][0]["pose"] = {{"position", {0, 0, 0}}, {"quaternion", {1, 0, 0, 0}}}; }, "samples[0].pose", "expected an array"},
   };
-  const Json good = fixture_doc();
-  ASSERT_NO_THROW(regrasp::io::plan_from_json(good));
-  for (const auto& c : cases) {
-    Json doc = good;
-    c.mutate(doc);
-    try {
-      regrasp::io::plan_from_json(doc);
-      ADD_FAILURE() << c.name << ": accepted";
-    } catch (const regrasp::io::InputError& e) {
-      EXPECT_EQ(e.path, c.path) << c.name << ": " << e.what();
-      EXPECT_NE(std::string(e.what()).find(c.cause), std::string::npos) << c.name << ": " << e.what();
-      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << c.name;
-    }
-  }
+  expect_refused(fixture_doc(), cases);
 }
 
 // The handover window (events[].t_contact, t_release) and `inserted` are optional: they
@@ -337,13 +343,7 @@ TEST(PlanIo, MuTBandRoundTripsExactly) {
 }
 
 TEST(PlanIo, ReaderRejectsBadBandsWithThePath) {
-  struct Case {
-    const char* name;
-    std::function<void(Json&)> mutate;
-    std::string path;
-    std::string cause;
-  };
-  const std::vector<Case> cases = {
+  const std::vector<ReaderCase> cases = {
       {"band hi below lo", [](Json& d) { d["samples"][2]["mu_T_band"][1] = d["samples"][2]["mu_T_band"][0].get<double>() * 0.99; }, "samples[2].mu_T_band[1]", "expected a number >= lo"},
       {"band above 1", [](Json& d) { d["samples"][2]["mu_T_band"][1] = 1.5; }, "samples[2].mu_T_band[1]", "expected a number in [0, 1]"},
       {"band length", [](Json& d) { d["samples"][2]["mu_T_band"].push_back(0.1); }, "samples[2].mu_T_band", "expected an array of 2 elements"},
@@ -360,20 +360,7 @@ TEST(PlanIo, ReaderRejectsBadBandsWithThePath) {
       {"band without settings", [](Json& d) { d["summary"].erase("mu_T_band"); }, "samples[0].mu_T_band", "expected summary.mu_T_band"},
       {"phase band without settings", [](Json& d) { d["summary"].erase("mu_T_band"); for (auto& s : d["samples"]) { s.erase("mu_T_band"); s.erase("band_issues"); } }, "phases[0].mu_T_band", "expected summary.mu_T_band"},
   };
-  const Json good = regrasp::io::plan_to_json(banded_fixture());
-  ASSERT_NO_THROW(regrasp::io::plan_from_json(good));
-  for (const auto& c : cases) {
-    Json doc = good;
-    c.mutate(doc);
-    try {
-      regrasp::io::plan_from_json(doc);
-      ADD_FAILURE() << c.name << ": accepted";
-    } catch (const regrasp::io::InputError& e) {
-      EXPECT_EQ(e.path, c.path) << c.name << ": " << e.what();
-      EXPECT_NE(std::string(e.what()).find(c.cause), std::string::npos) << c.name << ": " << e.what();
-      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << c.name;
-    }
-  }
+  expect_refused(regrasp::io::plan_to_json(banded_fixture()), cases);
 }
 
 TEST(PlanIo, ReaderRejectsSpatialQuaternionThatIsNotUnit) {

@@ -212,6 +212,40 @@ TEST_F(BatonPlanFixture, TransitsAreCollisionFreeWithinLimitsAndArriveAtRest) {
   EXPECT_GT(samples, 300);
 }
 
+// The plan's transits from one contact to the next (a finger released at switch p and regrasped
+// at switch p + 1), as plan_transit requests at their planned times.
+std::vector<TransitRequest> contact_transits(const Task& task, const RotationProfile& profile,
+                                             const std::vector<GraspPhase>& phases) {
+  const std::vector<HandoverWindow> windows = phase_windows(task, phases);
+  const auto point_of = [](const GraspPhase& g, int finger, Vec3* p) {
+    for (const Contact& c : g.contacts)
+      if (c.finger == finger) {
+        if (p) *p = c.p_OC;
+        return true;
+      }
+    return false;
+  };
+  std::vector<TransitRequest> out;
+  for (std::size_t p = 1; p + 1 < phases.size(); ++p)
+    for (const Contact& left : phases[p - 1].contacts) {
+      TransitRequest req;
+      if (point_of(phases[p], left.finger, nullptr) || !point_of(phases[p + 1], left.finger, &req.regrasp_point))
+        continue;
+      req.scene = &task.scene;
+      req.profile = &profile;
+      req.phases = &phases;
+      req.finger = left.finger;
+      req.from_contact = true;
+      req.release_point = left.p_OC;
+      req.t_start = windows[p - 1].t_release;
+      req.to_contact = true;
+      req.t_end = windows[p].t_contact;
+      req.handover_time = task.planner.handover_time;
+      out.push_back(req);
+    }
+  return out;
+}
+
 // The search's time check (transit_in_time) is a necessary condition of plan_transit: on the
 // baton's transits between two contacts, it holds at the planned times, and wherever it says no
 // on a shortened interval, plan_transit, given the same ends, finds no transit either. The
@@ -219,46 +253,26 @@ TEST_F(BatonPlanFixture, TransitsAreCollisionFreeWithinLimitsAndArriveAtRest) {
 TEST_F(BatonPlanFixture, TransitTimeCheckIsNecessaryForThePlanner) {
   const Task& task = model_->task();  // the scene the transits were planned in
   const RotationProfile profile(task.motion);
-  const std::vector<HandoverWindow> windows = phase_windows(task, phases_);
   int compared = 0, refused = 0;
-  for (std::size_t p = 1; p + 1 < phases_.size(); ++p)
-    for (const Contact& left : phases_[p - 1].contacts) {
-      const auto held_in = [&](const GraspPhase& g) {
-        for (const Contact& c : g.contacts)
-          if (c.finger == left.finger) return true;
-        return false;
-      };
-      if (held_in(phases_[p]) || !held_in(phases_[p + 1])) continue;  // released at p, regrasped at p + 1
-      Contact next;
-      for (const Contact& c : phases_[p + 1].contacts)
-        if (c.finger == left.finger) next = c;
-      const double t0 = windows[p - 1].t_release, t1 = windows[p].t_contact;
-      EXPECT_TRUE(transit_in_time(task.scene, profile, left.finger, left.p_OC, t0, next.p_OC, t1))
-          << "the planned transit of finger " << left.finger << " fails the check";
-      for (const double frac : {0.6, 0.4, 0.25, 0.15, 0.1, 0.05}) {
-        const double t_end = t0 + frac * (t1 - t0);
-        const bool in_time = transit_in_time(task.scene, profile, left.finger, left.p_OC, t0, next.p_OC, t_end);
-        TransitRequest req;
-        req.scene = &task.scene;
-        req.profile = &profile;
-        req.phases = &phases_;
-        req.finger = left.finger;
-        req.from_contact = true;
-        req.release_point = left.p_OC;
-        req.t_start = t0;
-        req.to_contact = true;
-        req.regrasp_point = next.p_OC;
-        req.t_end = t_end;
-        req.handover_time = task.planner.handover_time;
-        const TransitResult r = plan_transit(req);
-        ++compared;
-        if (!in_time) {
-          ++refused;
-          EXPECT_FALSE(r.ok) << "finger " << left.finger << " planned a transit in " << frac
-                             << " of its interval that the time check refuses";
-        }
+  for (const TransitRequest& planned : contact_transits(task, profile, phases_)) {
+    const double t0 = planned.t_start, t1 = planned.t_end;
+    EXPECT_TRUE(transit_in_time(task.scene, profile, planned.finger, planned.release_point, t0,
+                                planned.regrasp_point, t1))
+        << "the planned transit of finger " << planned.finger << " fails the check";
+    for (const double frac : {0.6, 0.4, 0.25, 0.15, 0.1, 0.05}) {
+      TransitRequest req = planned;
+      req.t_end = t0 + frac * (t1 - t0);
+      const bool in_time = transit_in_time(task.scene, profile, req.finger, req.release_point, t0,
+                                           req.regrasp_point, req.t_end);
+      const TransitResult r = plan_transit(req);
+      ++compared;
+      if (!in_time) {
+        ++refused;
+        EXPECT_FALSE(r.ok) << "finger " << req.finger << " planned a transit in " << frac
+                           << " of its interval that the time check refuses";
       }
     }
+  }
   EXPECT_GT(compared, 0);
   EXPECT_GT(refused, 0) << "no shortened interval was refused: the comparison says nothing";
   EXPECT_GT(compared - refused, 0);
@@ -272,48 +286,28 @@ TEST_F(BatonPlanFixture, TransitTimeCheckIsNecessaryForThePlanner) {
 TEST_F(BatonPlanFixture, GridFallbackFindsTheTransitsWithoutRrtConnect) {
   const Task& task = model_->task();
   const RotationProfile profile(task.motion);
-  const std::vector<HandoverWindow> windows = phase_windows(task, phases_);
   int found = 0;
-  for (std::size_t p = 1; p + 1 < phases_.size(); ++p)
-    for (const Contact& left : phases_[p - 1].contacts) {
-      bool kept = false, back = false;
-      Contact next;
-      for (const Contact& c : phases_[p].contacts) kept = kept || c.finger == left.finger;
-      for (const Contact& c : phases_[p + 1].contacts)
-        if (c.finger == left.finger) {
-          back = true;
-          next = c;
-        }
-      if (kept || !back) continue;
-      TransitRequest req;
-      req.scene = &task.scene;
-      req.profile = &profile;
-      req.phases = &phases_;
-      req.finger = left.finger;
-      req.from_contact = true;
-      req.release_point = left.p_OC;
-      req.t_start = windows[p - 1].t_release;
-      req.to_contact = true;
-      req.regrasp_point = next.p_OC;
-      req.t_end = windows[p].t_contact;
-      req.handover_time = task.planner.handover_time;
-      req.max_iterations = 0;
-      const TransitResult r = plan_transit(req);
-      ASSERT_TRUE(r.ok) << r.error;
-      EXPECT_TRUE(r.grid);
-      ++found;
-      JointState held;
-      ASSERT_TRUE(contact_joint_state(task.scene, profile, next, req.t_end, held));
-      const JointState arrive = r.motion.state(req.t_end);
-      EXPECT_LT((arrive.q - held.q).cwiseAbs().maxCoeff(), 1e-9);
-      EXPECT_LT((arrive.qd - held.qd).cwiseAbs().maxCoeff(), 1e-7);
-      // Plus the first and last segments' Hermite terms, which carry the end velocities.
-      const double delta = transit_piece_time(req.t_start, req.t_end);
-      const double ends = std::max(r.motion.state(req.t_start + delta).qd.cwiseAbs().maxCoeff(),
-                                   r.motion.state(req.t_end - delta).qd.cwiseAbs().maxCoeff());
-      for (double t = req.t_start + delta + 1e-6; t < req.t_end - delta; t += 0.002)
-        EXPECT_LE(r.motion.state(t).qd.cwiseAbs().maxCoeff(), 1.875 * kTransitJointSpeed + ends + 1e-6) << t;
-    }
+  for (TransitRequest req : contact_transits(task, profile, phases_)) {
+    req.max_iterations = 0;
+    const TransitResult r = plan_transit(req);
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_TRUE(r.grid);
+    ++found;
+    Contact next;
+    next.finger = req.finger;
+    next.p_OC = req.regrasp_point;
+    JointState held;
+    ASSERT_TRUE(contact_joint_state(task.scene, profile, next, req.t_end, held));
+    const JointState arrive = r.motion.state(req.t_end);
+    EXPECT_LT((arrive.q - held.q).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((arrive.qd - held.qd).cwiseAbs().maxCoeff(), 1e-7);
+    // Plus the first and last segments' Hermite terms, which carry the end velocities.
+    const double delta = transit_piece_time(req.t_start, req.t_end);
+    const double ends = std::max(r.motion.state(req.t_start + delta).qd.cwiseAbs().maxCoeff(),
+                                 r.motion.state(req.t_end - delta).qd.cwiseAbs().maxCoeff());
+    for (double t = req.t_start + delta + 1e-6; t < req.t_end - delta; t += 0.002)
+      EXPECT_LE(r.motion.state(t).qd.cwiseAbs().maxCoeff(), 1.875 * kTransitJointSpeed + ends + 1e-6) << t;
+  }
   EXPECT_GT(found, 0);
 }
 
