@@ -443,10 +443,9 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
   const int vy = m->jnt_dofadr[id(mjOBJ_JOINT, "object/y")];
   const int vphi = m->jnt_dofadr[id(mjOBJ_JOINT, "object/phi")];
   const int object_geom_id = id(mjOBJ_GEOM, "object");
-  std::vector<int> tip_geom(nf), tip_site(nf), last_body(nf);
+  std::vector<int> tip_geom(nf), last_body(nf);
   for (int j = 0; j < nf; ++j) {
     tip_geom[j] = id(mjOBJ_GEOM, scene.fingers[j].name + "/tip");
-    tip_site[j] = id(mjOBJ_SITE, scene.fingers[j].name + "/tip");
     last_body[j] = id(mjOBJ_BODY, scene.fingers[j].name + "/link2");
   }
 
@@ -699,7 +698,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       PhysicsContact& pc = r.contacts[pi];
       if (!covers(hp, t, t_final)) continue;
       const int j = hp.finger;
-      const mjtNum* tip = d->site_xpos + 3 * tip_site[j];
+      const mjtNum* tip = d->geom_xpos + 3 * tip_geom[j];  // the sphere's centre: what touches
       const Vec2 rel(tip[0] - sim_pose.x(), tip[1] - sim_pose.y());
       const Vec2 in_o(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y());
       const mjtNum* xm = d->xmat + 9 * last_body[j];
@@ -796,6 +795,8 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       for (const HoldingPeriod& hp : periods)
         if (covers(hp, t, t_final)) cs.points[hp.finger] = hp.contact;
       object_hook->apply(cs, cmd);
+      for (int a = 0; a < nj; ++a)  // the guarded approach of the holding fingers out of the grasp
+        cmd[a] += r.kp[a] * object_hook->seek_dq[a] + r.kd[a] * object_hook->seek_dqd[a];
     }
     for (int a = 0; a < nj; ++a) {
       double tau = cmd[a];

@@ -96,7 +96,7 @@
 //
 // Reported (PhysicsReport): object pose error against the plan (max over the run, final at the
 // last sample), per holding period the fingertip's slip (tangential displacement of the fingertip
-// point in the object frame since the period started), contact losses (holding fingertip without
+// sphere's centre in the object frame since the period started), contact losses (holding fingertip without
 // a MuJoCo contact for longer than contact_loss_time), the contact force against the plan's,
 // applied minus feedforward torque (peak, RMS), MuJoCo's warnings. The check fails (ok() false)
 // when the final pose is farther from the plan's than the tolerance, a slip exceeds its threshold,
@@ -144,8 +144,11 @@ inline constexpr double kDefaultTrackingFrequency = 20.0;  // rad/s
 //                    planned contact, expressed in the last link's frame at the planned
 //                    configuration of the period's first sample (so at the planned pose the sphere
 //                    touches the flat face value * L away, with no normal offset). The joints
-//                    follow the plan unchanged; the site "<finger>/tip", on which the slips are
-//                    measured, stays on the modelled fingertip point.
+//                    follow the plan unchanged; the site "<finger>/tip" stays on the modelled
+//                    fingertip point. Slips are measured at the sphere's centre, the point that
+//                    touches: measured at the site, the link's rotation relative to the object
+//                    (up to ~3 rad over a long holding period) turned the offset into a
+//                    displacement of up to 2 value L sin(rotation / 2), counted as slip.
 //   start            the object's start pose: x and y offsets in fractions of L, and an angle in
 //                    radians; the start velocity and the hand are the plan's. An offset that moves
 //                    the object away from a holding fingertip opens a gap that the squeeze of the

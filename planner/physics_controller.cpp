@@ -109,10 +109,27 @@ ObjectControlOutput object_control(const Scene& scene, const ObjectControlOption
     J_ref[i] = fk.J.topLeftCorner<2, 2>();
   }
   const Eigen::MatrixXd W = planar_grasp_matrix(a);
-  const Eigen::Matrix3d WWt = W * W.transpose();
+  const Eigen::Matrix2d R_d = rotation(in.x.z() - in.x_ref.z());
+  // Load shares (see the file comment): D = diag(d_i I2), d_i the plan's normal force of contact
+  // i plus share_floor times their mean; all 1 where a normal is unknown.
+  Eigen::VectorXd d = Eigen::VectorXd::Ones(2 * k);
+  if (o.share_floor > 0.0) {
+    bool known = true;
+    double sum = 0.0;
+    for (int i = 0; i < k; ++i) {
+      const ObjectControlFinger& f = in.fingers[static_cast<std::size_t>(i)];
+      known = known && f.n_ref.squaredNorm() > 0.5;
+      const double fn = std::max(f.n_ref.dot(f.f_ref), 0.0);
+      d.segment<2>(2 * i).setConstant(fn);
+      sum += fn;
+    }
+    if (known && sum > 0.0) d.array() += o.share_floor * sum / k;
+    else d.setOnes();
+  }
+  const Eigen::Matrix3d WWt = W * d.asDiagonal() * W.transpose();
   Eigen::LDLT<Eigen::Matrix3d> ldlt(WWt);
   if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > kSingular * WWt.trace())) return out;
-  const Eigen::MatrixXd W_pinv = W.transpose() * ldlt.solve(Eigen::Matrix3d::Identity());
+  const Eigen::MatrixXd W_pinv = d.asDiagonal() * W.transpose() * ldlt.solve(Eigen::Matrix3d::Identity());
   const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(2 * k, 2 * k) - W_pinv * W;
 
   Eigen::Matrix3d M_O = Eigen::Matrix3d::Zero();
@@ -123,7 +140,6 @@ ObjectControlOutput object_control(const Scene& scene, const ObjectControlOption
   out.w_c = out.Lambda * (w * w * e) + M_O * (2.0 * zeta * w * e_dot);
 
   // The plan's forces carried with the object, and the measured ones.
-  const Eigen::Matrix2d R_d = rotation(in.x.z() - in.x_ref.z());
   Eigen::VectorXd f_turned(2 * k), f_meas(2 * k);
   for (int i = 0; i < k; ++i) {
     f_turned.segment<2>(2 * i) = R_d * in.fingers[static_cast<std::size_t>(i)].f_ref;
@@ -214,6 +230,34 @@ ObjectControlHook::ObjectControlHook(const Plan& plan, const Scene& scene, const
     }
   joined_.assign(nf, 0);
   absent_.assign(nf, 0.0);
+  seek_.assign(nf, 0.0);
+  int nj = 0;
+  for (const auto& fj : joints_) nj = std::max({nj, fj[0] + 1, fj[1] + 1});
+  seek_dq = Eigen::VectorXd::Zero(nj);
+  seek_dqd = Eigen::VectorXd::Zero(nj);
+}
+
+void ObjectControlHook::seek(const Step& s, int j, const Eigen::Vector2d& n_ref, double dphi) {
+  const auto J = static_cast<std::size_t>(j);
+  double speed = 0.0;
+  if (!joined_[J] && options_.seek_speed > 0.0 && n_ref.squaredNorm() > 0.0) {
+    speed = seek_[J] < options_.seek_limit ? options_.seek_speed : 0.0;
+    seek_[J] = std::min(seek_[J] + speed * s.dt, options_.seek_limit);
+  }
+  if (joined_[J] || seek_[J] == 0.0) return;  // in the grasp: the object controller's torques
+  const Finger& finger = scene_.fingers[J];
+  FingerVec q = FingerVec::Zero();
+  for (int i = 0; i < 2; ++i) q[i] = s.q_ref[joints_[J][static_cast<std::size_t>(i)]];
+  FingerKinematics fk;
+  forward_kinematics(finger, q, fk);
+  const Eigen::Matrix2d Jt = fk.J.topLeftCorner<2, 2>();
+  if (!invertible(Jt)) return;
+  const Eigen::Vector2d n = (rotation(dphi) * n_ref).normalized();
+  const Eigen::Vector2d dq = Jt.lu().solve(seek_[J] * n), dqd = Jt.lu().solve(speed * n);
+  for (int i = 0; i < 2; ++i) {
+    seek_dq[joints_[J][static_cast<std::size_t>(i)]] = dq[i];
+    seek_dqd[joints_[J][static_cast<std::size_t>(i)]] = dqd[i];
+  }
 }
 
 bool ObjectControlHook::apply(const Step& s, Eigen::VectorXd& tau) {
@@ -235,10 +279,13 @@ bool ObjectControlHook::apply(const Step& s, Eigen::VectorXd& tau) {
   in.xd_ref = (d00 * pose3(sa) + d10 * h * va + d01 * pose3(sb) + d11 * h * vb) / h;
   const double c = std::cos(in.x_ref.z()), sn = std::sin(in.x_ref.z());
   bool any_holding = false;
+  seek_dq.setZero();
+  seek_dqd.setZero();
   for (int j = 0; j < nf; ++j) {
     const auto J = static_cast<std::size_t>(j);
     if (!s.holding[J]) {
       joined_[J] = 0;
+      seek_[J] = 0.0;
       continue;
     }
     any_holding = true;
@@ -254,6 +301,17 @@ bool ObjectControlHook::apply(const Step& s, Eigen::VectorXd& tau) {
     } else if (joined_[J] && (absent_[J] += s.dt) > options_.absence + 1e-12) {
       joined_[J] = 0;
     }
+    // The plan's normal: the sample's on the side of t (a finger's normal is 0 where it holds not).
+    Eigen::Vector2d n_ref = Eigen::Vector2d::Zero();
+    {
+      const Eigen::Vector2d& na = normal_[static_cast<std::size_t>(k)][J];
+      const Eigen::Vector2d& nb = normal_[static_cast<std::size_t>(k + 1)][J];
+      const Eigen::Vector2d nm = (na.squaredNorm() == 0.0 || (s.ff_steps && !s.ff_left)) ? nb
+                                 : (nb.squaredNorm() == 0.0 || (s.ff_steps && s.ff_left)) ? na
+                                                                                            : Eigen::Vector2d((1.0 - u) * na + u * nb);
+      if (nm.squaredNorm() > 0.0) n_ref = nm.normalized();
+    }
+    seek(s, j, n_ref, in.x.z() - in.x_ref.z());
     if (!joined_[J]) continue;
     ObjectControlFinger f;
     f.finger = j;
@@ -267,14 +325,7 @@ bool ObjectControlHook::apply(const Step& s, Eigen::VectorXd& tau) {
     }
     f.f_ref = f_ref;
     f.f_meas = s.f_meas[J];
-    {  // the plan's normal: the sample's on the side of t (a finger's normal is 0 where it holds not)
-      const Eigen::Vector2d& na = normal_[static_cast<std::size_t>(k)][J];
-      const Eigen::Vector2d& nb = normal_[static_cast<std::size_t>(k + 1)][J];
-      const Eigen::Vector2d nm = (na.squaredNorm() == 0.0 || (s.ff_steps && !s.ff_left)) ? nb
-                                 : (nb.squaredNorm() == 0.0 || (s.ff_steps && s.ff_left)) ? na
-                                                                                            : Eigen::Vector2d((1.0 - u) * na + u * nb);
-      f.n_ref = nm.squaredNorm() > 0.0 ? Eigen::Vector2d(nm.normalized()) : Eigen::Vector2d::Zero();
-    }
+    f.n_ref = n_ref;
     in.fingers.push_back(f);
   }
   const ObjectControlOutput out = object_control(scene_, options_, in);

@@ -30,8 +30,11 @@
 //               mass centre
 //   W         = [W_1 ... W_k], W_i = [[1, 0], [0, 1], [-a_i,y, a_i,x]] (MODEL.md's grasp matrix:
 //               the wrench about the mass centre of a force at a_i)
-//   W#        = W^T (W W^T)^-1, P = I - W# W (projector onto the internal forces, null W;
-//               MODEL.md's E E^T)
+//   D         = diag(d_i I2), d_i = max(n_i . f_ref,i, 0) + share_floor * mean_j max(n_j . f_ref,j, 0)
+//               (n_i the plan's inward normal; D = I when a normal is unknown or share_floor = 0)
+//   W#        = D W^T (W D W^T)^-1, P = I - W# W: the load-weighted pseudo-inverse (the forces of
+//               least sum_i |f_i|^2 / d_i that exert a wrench) and the projector onto the internal
+//               forces along it (W P = 0; with D = I, MODEL.md's E E^T)
 //   J_i, M_i  = fingertip Jacobian and joint-space inertia of finger i at q_i (core/kinematics.hpp)
 //   Lambda    = M_O + sum_i W_i J_i^-T M_i J_i^-1 W_i^T: the object-space inertia seen through
 //               the grasp (object plus the fingers moving with it; equal to (Lambda_O J^T W#)^-1
@@ -49,6 +52,31 @@
 //         + k_f J_i^T [s P R_d f_ref - P f_meas]_i                 internal-force regulation
 //         + 2 zeta w_o M_i (qd_ref,i - qd_i)                       joint-space damping
 // and every other finger (in transit, parked, or holding but not yet touching) keeps joint-pd.
+// Load shares: W# w is what each contact adds for a wrench w. With equal shares (D = I) a finger
+// that the plan is unloading in a handover window (f_ref,i -> 0) takes as large a part of the
+// corrective wrench as the fingers that carry the object, which can ask it to pull (a negative
+// normal force): its fingertip then chatters on the surface and knocks the others' contacts. With
+// D the shares follow the plan's normal forces, so the controller unloads a contact when the plan
+// does, and at the plan's state f_d = f_ref whatever D is (W# W f_ref + P f_ref = f_ref).
+// share_floor (default 0.1) keeps every contact of the grasp in W D W^T.
+// Guarded approach: a finger of the holding set that does not touch the object (a regrasping
+// fingertip before its first contact, or one whose contact was lost) tracks its planned path moved
+// by s_j n along the plan's inward normal n (turned by R_d), s_j growing at seek_speed (default
+// 0.05 m/s) up to seek_limit (0.01 m) while it does not touch and held while it does (reset when
+// the finger leaves the holding set); the joint-PD reference becomes q_ref + J(q_ref)^-1 s_j n,
+// qd_ref + J(q_ref)^-1 s_j' n. The plan brings a regrasping fingertip to the surface with zero
+// penetration and relies on its force ramp to press it on, so any error that opens a gap (a
+// fingertip calibration error turned by the finger's rotation relative to the object, a pose
+// error) would otherwise leave it short of the surface until the ramp has grown past the servo's
+// stiffness times the gap.
+// Measured with the Monte Carlo trials (planner/physics_trials.hpp, default SPEC: friction 0.2,
+// mass 0.15, inertia 0.2, contact 0.005, start 0.002, torque noise 0.02) on the baton (200
+// trials) and the nine suite plans that plan (100 each): with both, the baton passes 200 and
+// every suite plan at least 96; without the guarded approach 186, and six suite plans fall below
+// 90 % (the lowest 22 %: fingertips that touch late); without the load shares (share_floor 0)
+// 200, and pentagon_handover_ccw_150_arc4 falls to 67 % (its releasing fingertips chatter under
+// their equal share of the correction). seek_speed 0.02 / 0.05 / 0.1 m/s: the lowest suite rate
+// 88 % (box_movable_switch_ccw_180) / 96 % / 94 % (pentagon_handover), the baton 200 at each.
 // s >= 1 is the squeeze guard: the corrective wrench W# w_c can take a contact's force towards
 // the edge of its friction cone (the plans keep margins of a few newtons on hundreds); then the
 // internal force is raised by the smallest s in [1, max_squeeze] that gives every contact back
@@ -154,6 +182,14 @@ struct ObjectControlOptions {
   // contact's cone margin at the plan's (1: never raised).
   double max_squeeze = 3.0;
   double absence = 0.01;  // s: a holding finger's contact absent this long leaves the grasp (the replay's contact_loss_time)
+  // Guarded approach (see the file comment): a finger of the holding set that is not in the grasp
+  // moves its joint-PD reference along the plan's inward normal at seek_speed, up to seek_limit
+  // (0 speed: no seeking; the reference is then the plan's, as under joint-pd).
+  // Load shares: the corrective wrench is shared among the contacts in proportion to the plan's
+  // normal force plus this fraction of their mean (0: the plain pseudo-inverse).
+  double share_floor = 0.1;
+  double seek_speed = 0.05;  // m/s
+  double seek_limit = 0.01;  // m
 };
 
 // Planar grasp matrix of forces at a_i (columns of `a`, relative to the mass centre, in U):
@@ -231,8 +267,12 @@ class ObjectControlHook {
     std::vector<Eigen::Vector2d> f_meas;           // per finger: measured force on the object
   };
   // Overwrites `tau` (joint_names order) for the fingers in the grasp; false when there is none
-  // (tau untouched).
+  // (tau untouched). Also sets seek_dq / seek_dqd (below) for this step.
   bool apply(const Step& step, Eigen::VectorXd& tau);
+
+  // The guarded approach's shift of the joint-PD reference (joint_names order; zero for every
+  // joint but those of the fingers that seek): q_ref + seek_dq, qd_ref + seek_dqd.
+  Eigen::VectorXd seek_dq, seek_dqd;
 
   ObjectControlReport report;
 
@@ -246,6 +286,10 @@ class ObjectControlHook {
   std::vector<std::vector<Eigen::Vector2d>> normal_;       // [sample][finger] plan normal (0: none)
   std::vector<int> joined_;                                // per finger: in the grasp
   std::vector<double> absent_;                             // per finger: s without a contact
+  std::vector<double> seek_;                               // per finger: the guarded approach's distance, m
+  // Advances finger j's guarded approach by one step (n_ref: the plan's inward normal, dphi: the
+  // measured minus the planned object angle) and writes its reference shift.
+  void seek(const Step& s, int j, const Eigen::Vector2d& n_ref, double dphi);
 };
 
 }  // namespace regrasp::planner

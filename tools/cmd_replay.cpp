@@ -337,6 +337,12 @@ void setup_replay(CLI::App& sub) {
   sub.add_option("--max-squeeze", po.object_control.max_squeeze,
                  "physics: the object controller's largest factor on the plan's internal force to keep the cone margins (1: never)")
       ->capture_default_str()->check(CLI::Range(1.0, 100.0))->needs(ph);
+  sub.add_option("--share-floor", po.object_control.share_floor,
+                 "physics: the object controller's load shares: the corrective wrench is shared in proportion to the plan's normal forces plus this fraction of their mean (0: equal shares, the plain pseudo-inverse)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber)->needs(ph);
+  sub.add_option("--seek-speed", po.object_control.seek_speed,
+                 "physics: the object controller's guarded approach: speed along the plan's inward normal of a holding finger that has not touched (m/s; 0: none)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber)->needs(ph);
   auto* tr = sub.add_option("--trials", o->trials, "physics: also replay in N perturbed worlds (Monte Carlo; see --perturb)")
                  ->check(CLI::PositiveNumber)->needs(ph);
   sub.add_option("--seed", o->seed, "physics trials: seed of the draws (trial i's from (seed, i))")->capture_default_str()->needs(tr);

@@ -417,6 +417,57 @@ TEST(PhysicsBaton, ObjectControllerPassesWhereSofterServosFail) {
   EXPECT_DOUBLE_EQ(obj.tracking_frequency, 40.0);
 }
 
+// A fingertip calibration error (PhysicsPerturbation::contact_offset) of 0.5 % of the length on
+// one holding period at a time, both ways: the period's slip is measured at the sphere that
+// touches, so a fingertip that sticks slips about as much as in the nominal run (to a tenth of
+// the offset). Measured at the modelled fingertip point instead, the link's rotation relative to
+// the baton (about 2.8 rad over f1's last period) turned the 6 mm offset into up to 12 mm of
+// "slip".
+TEST(PhysicsBaton, SlipIsMeasuredWhereTheFingertipTouches) {
+  const PhysicsReport nominal = simulate_plan(baton_plan());
+  ASSERT_TRUE(nominal.ok()) << format_physics_report(nominal);
+  for (std::size_t p = 0; p < nominal.contacts.size(); ++p)
+    for (const double v : {-0.005, 0.005}) {
+      PhysicsOptions o;
+      o.perturbation.contact_offset.assign(nominal.contacts.size(), 0.0);
+      o.perturbation.contact_offset[p] = v;
+      const PhysicsReport r = simulate_plan(baton_plan(), o);
+      const double change = std::abs(r.contacts[p].max_slip - nominal.contacts[p].max_slip);
+      std::cout << r.contacts[p].finger << " period " << p << ", offset " << v * r.object_length * 1e3 << " mm: slip "
+                << r.contacts[p].max_slip * 1e3 << " mm (nominal " << nominal.contacts[p].max_slip * 1e3 << ")\n";
+      EXPECT_LT(change, 0.1 * std::abs(v) * r.object_length) << r.contacts[p].finger << " period " << p;
+    }
+}
+
+// The guarded approach: a regrasping fingertip with a calibration error of 0.5 % of the length
+// (each regrasp's period in turn, both ways). The plan brings the nominal fingertip to the surface
+// with zero penetration; the offset sphere, turned by the finger's rotation relative to the baton,
+// stays short of it. Without seeking, at least one such fingertip touches too late and counts as a
+// contact loss; with the default guarded approach every one of them holds.
+TEST(PhysicsBaton, GuardedApproachReachesTheSurfaceUnderACalibrationError) {
+  const PhysicsReport nominal = simulate_plan(baton_plan());
+  int late_without = 0, regrasps = 0;
+  for (std::size_t p = 0; p < nominal.contacts.size(); ++p) {
+    if (nominal.contacts[p].t_start <= baton_plan().samples.front().t) continue;  // holds from the start
+    ++regrasps;
+    for (const double v : {-0.005, 0.005}) {
+      PhysicsOptions o;
+      o.perturbation.contact_offset.assign(nominal.contacts.size(), 0.0);
+      o.perturbation.contact_offset[p] = v;
+      const PhysicsReport with = simulate_plan(baton_plan(), o);
+      o.object_control.seek_speed = 0.0;
+      const PhysicsReport without = simulate_plan(baton_plan(), o);
+      std::cout << with.contacts[p].finger << " period " << p << ", offset " << v << " L: losses " << with.contacts[p].losses
+                << " with seeking, " << without.contacts[p].losses << " without\n";
+      EXPECT_EQ(with.contacts[p].losses, 0) << with.contacts[p].finger << " period " << p << " offset " << v;
+      EXPECT_TRUE(with.ok()) << format_physics_report(with);
+      late_without += without.contacts[p].losses > 0 ? 1 : 0;
+    }
+  }
+  EXPECT_GE(regrasps, 3);
+  EXPECT_GE(late_without, 1);
+}
+
 // The perturbations change the world, and the margins are what holds in it: the baton planned
 // with a 1 N squeeze and no friction or mass margin, and the same planned with the margins
 // (friction 0.2, mass 0.15), replayed by the default object controller in worlds with 20 % less

@@ -81,6 +81,25 @@ ObjectControlInput input_at(int k) {
   return in;
 }
 
+// The load shares D of physics_controller.hpp, by hand: d_i = max(n_i . f_ref,i, 0) + floor *
+// their mean, per force component.
+Eigen::VectorXd load_shares(const ObjectControlInput& in, double floor) {
+  const auto k = static_cast<Eigen::Index>(in.fingers.size());
+  Eigen::VectorXd d(2 * k);
+  double mean = 0.0;
+  for (Eigen::Index i = 0; i < k; ++i) {
+    const ObjectControlFinger& f = in.fingers[static_cast<std::size_t>(i)];
+    d.segment<2>(2 * i).setConstant(std::max(f.n_ref.dot(f.f_ref), 0.0));
+    mean += d[2 * i] / static_cast<double>(k);
+  }
+  return d.array() + floor * mean;
+}
+
+// W# = D W^T (W D W^T)^-1.
+Eigen::MatrixXd weighted_pinv(const Eigen::MatrixXd& W, const Eigen::VectorXd& d) {
+  return d.asDiagonal() * W.transpose() * (W * d.asDiagonal() * W.transpose()).inverse();
+}
+
 Eigen::Matrix2d jacobian(const Finger& finger, const Eigen::Vector2d& q2) {
   FingerVec q = FingerVec::Zero();
   q.head<2>() = q2;
@@ -283,8 +302,51 @@ TEST(PhysicsController, UnderAPoseErrorTheForcesExertTheCorrectiveWrench) {
   EXPECT_LT((out.w_c - w_c).norm(), 1e-9 * w_c.norm());
   EXPECT_LT((wrench - (in.w_plan + w_c)).norm(), 1e-8 * (in.w_plan.norm() + w_c.norm()));
   const Eigen::MatrixXd W = planar_grasp_matrix(a);
-  const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(2 * k, 2 * k) - W.transpose() * (W * W.transpose()).inverse() * W;
+  const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(2 * k, 2 * k) - weighted_pinv(W, load_shares(in, o.share_floor)) * W;
   EXPECT_LT((P * f - P * f_turned).norm(), 1e-8 * f.norm());
+}
+
+// Load shares: a contact that the plan is unloading (a releasing finger in a handover window)
+// takes a part of the corrective wrench in proportion to its planned normal force; with equal
+// shares it takes as much as the others. The forces still exert w_plan + w_c either way.
+TEST(PhysicsController, LoadSharesUnloadWhatThePlanUnloads) {
+  const Scene& scene = setup().task.scene;
+  ObjectControlInput in = input_at(60);
+  ASSERT_GE(in.fingers.size(), 2u);
+  in.x += Eigen::Vector3d(0.004, -0.003, 0.02);
+  const int k = static_cast<int>(in.fingers.size());
+  // A third, unloaded contact: the first finger's again, its planned force scaled to 1 %.
+  ObjectControlFinger leaving = in.fingers[0];
+  in.fingers[0].f_ref *= 0.99;  // the others keep the plan's wrench: f_1 is split 99 : 1
+  leaving.f_ref *= 0.01;
+  leaving.f_meas = leaving.f_ref;
+  in.fingers.push_back(leaving);
+  ObjectControlOptions o, equal;
+  o.force_gain = equal.force_gain = 0.0;
+  o.max_squeeze = equal.max_squeeze = 1.0;
+  equal.share_floor = 0.0;
+  const ObjectControlOutput w = object_control(scene, o, in), u = object_control(scene, equal, in);
+  ASSERT_TRUE(w.ok && u.ok);
+  // The correction each contact adds to its turned plan force.
+  const Eigen::Matrix2d R_d = Eigen::Rotation2Dd(in.x.z() - in.x_ref.z()).toRotationMatrix();
+  auto correction = [&](const ObjectControlOutput& out, int i) {
+    return (out.f_d.segment<2>(2 * i) - R_d * in.fingers[static_cast<std::size_t>(i)].f_ref).norm();
+  };
+  const double big_w = correction(w, 0), small_w = correction(w, k), big_u = correction(u, 0), small_u = correction(u, k);
+  EXPECT_GT(small_u, 0.3 * big_u);  // equal shares: comparable corrections
+  const Eigen::VectorXd d = load_shares(in, o.share_floor);
+  EXPECT_LT(small_w / big_w, 3.0 * d[2 * k] / d[0]) << small_w << " vs " << big_w;  // weighted: ~ d_k / d_0
+  EXPECT_LT(small_w, 0.5 * small_u);
+  // Both exert the same wrench: f_d = W# (w_plan + w_c) + P R_d f_ref with W P = 0.
+  Eigen::Matrix2Xd a(2, k + 1);
+  for (int i = 0; i <= k; ++i) {
+    const ObjectControlFinger& x = in.fingers[static_cast<std::size_t>(i)];
+    FingerVec q = FingerVec::Zero();
+    q.head<2>() = x.q;
+    a.col(i) = fingertip(scene.fingers[static_cast<std::size_t>(x.finger)], q).head<2>() - in.x.head<2>();
+  }
+  const Eigen::MatrixXd W = planar_grasp_matrix(a);
+  EXPECT_LT((W * w.f_d - W * u.f_d).norm(), 1e-8 * (W * u.f_d).norm());
 }
 
 // Internal-force feedback: a measured internal force short of the plan's by d gets k_f d more.
@@ -302,12 +364,12 @@ TEST(PhysicsController, InternalForceFeedbackActsOnTheInternalPartOnly) {
     a.col(i) = fingertip(scene.fingers[static_cast<std::size_t>(x.finger)], q).head<2>() - in.x.head<2>();
   }
   const Eigen::MatrixXd W = planar_grasp_matrix(a);
-  const Eigen::MatrixXd W_pinv = W.transpose() * (W * W.transpose()).inverse();
+  ObjectControlOptions o;
+  const Eigen::MatrixXd W_pinv = weighted_pinv(W, load_shares(in, o.share_floor));
   const Eigen::MatrixXd P = Eigen::MatrixXd::Identity(2 * k, 2 * k) - W_pinv * W;
   Eigen::VectorXd d_int = P * Eigen::VectorXd::LinSpaced(2 * k, 1.0, -2.0);
   const Eigen::VectorXd d_man = W_pinv * Eigen::Vector3d(5.0, -3.0, 1.0);
   for (int i = 0; i < k; ++i) in.fingers[static_cast<std::size_t>(i)].f_meas -= (d_int + d_man).segment<2>(2 * i);
-  ObjectControlOptions o;
   o.force_gain = 0.7;
   o.max_squeeze = 1.0;
   const ObjectControlOutput ref = object_control(scene, o, base), out = object_control(scene, o, in);
