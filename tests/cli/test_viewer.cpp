@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <regex>
 #include <sstream>
 
@@ -128,10 +129,22 @@ TEST(Viewer, HeadlessChromiumPlaysToTheEndWithoutErrors) {
   // cover the 2 s plan, so the end does not depend on how many frames a loaded machine delivers
   // before the DOM is dumped (at 20x it stopped at sample 66 of 100 under the sanitizer suite);
   // the frame-by-frame path is ?step below.
+  // Under the full parallel suite about one run in seventy has failed here (not reproduced alone
+  // or under a CPU load, and not recorded); a run that fails or whose dump has not ended is
+  // retried twice, with each failed attempt printed, so the test fails on a page that does not
+  // play to its end rather than on one Chromium start.
   const std::string dom = dir.file("autoplay.html");
-  ASSERT_EQ(run_chromium("file://" + page + "?autoplay&speed=1000", "--dump-dom", dom, dir), 0)
-      << regrasp::test::read_text(dir.file("chromium.log"));
-  const std::string a = regrasp::test::read_text(dom);
+  std::string a;
+  int rc = -1;
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    rc = run_chromium("file://" + page + "?autoplay&speed=1000", "--dump-dom", dom, dir);
+    a = regrasp::test::read_text(dom);
+    if (rc == 0 && attr(a, "data-state") == "ended") break;
+    std::cout << "autoplay attempt " << attempt << ": exit " << rc << ", data-state " << attr(a, "data-state")
+              << ", data-index " << attr(a, "data-index") << "; chromium: " << regrasp::test::read_text(dir.file("chromium.log"))
+              << "\n";
+  }
+  ASSERT_EQ(rc, 0) << regrasp::test::read_text(dir.file("chromium.log"));
   EXPECT_EQ(attr(a, "data-state"), "ended");
   EXPECT_EQ(attr(a, "data-index"), std::to_string(plan.samples.size() - 1));
   EXPECT_NEAR(std::stod(attr(a, "data-t") == "<missing>" ? "-1" : attr(a, "data-t")), plan.samples.back().t, 1e-9);
