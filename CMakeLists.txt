@@ -7,6 +7,7 @@ if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
 endif()
 option(REGRASP_BUILD_TESTS "Build the tests" ${REGRASP_TOP_LEVEL})
 option(REGRASP_BUILD_BENCH "Build the benchmarks" ${REGRASP_TOP_LEVEL})
+option(REGRASP_BUILD_TOOLS "Build the regrasp command line" ON)
 option(REGRASP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 # The allocation check (tests/CMakeLists.txt) builds a second copy of the core; the sanitized
 # pass of tools/test leaves it out (allocations do not change under the sanitizers, and the same
@@ -50,7 +51,9 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(planner)
-add_subdirectory(tools)
+if(REGRASP_BUILD_TOOLS OR REGRASP_BUILD_BENCH)
+  add_subdirectory(tools)
+endif()
 
 if(REGRASP_BUILD_TESTS)
   enable_testing()
@@ -60,11 +63,15 @@ if(REGRASP_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 
+# The package: `find_package(regrasp)` gives regrasp::core and regrasp::planner, and
+# regrasp::physics where MuJoCo is found (tools/cmake/regraspConfig.cmake.in). The libraries are
+# static, so the config finds their private dependencies too. tests/cmake_export is a consumer.
 include(CMakePackageConfigHelpers)
 install(EXPORT regraspTargets NAMESPACE regrasp:: DESTINATION lib/cmake/regrasp)
+install(EXPORT regraspPhysicsTargets NAMESPACE regrasp:: DESTINATION lib/cmake/regrasp)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/regraspConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/regraspConfig.cmake
-  "include(CMakeFindDependencyMacro)\nfind_dependency(Eigen3)\nfind_dependency(nlohmann_json)\nfind_dependency(Qhull)\nfind_dependency(fcl)\ninclude(\${CMAKE_CURRENT_LIST_DIR}/regraspTargets.cmake)\n")
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/tools/cmake/regraspConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/regraspConfig.cmake @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/regraspConfig.cmake
   ${CMAKE_CURRENT_BINARY_DIR}/regraspConfigVersion.cmake DESTINATION lib/cmake/regrasp)

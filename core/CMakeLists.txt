@@ -6,10 +6,12 @@ add_library(regrasp_core ${REGRASP_CORE_SOURCES})
 add_library(regrasp::core ALIAS regrasp_core)
 target_compile_features(regrasp_core PUBLIC cxx_std_17)
 target_include_directories(regrasp_core PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/regrasp>)
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/regrasp> $<INSTALL_INTERFACE:include>)
 target_link_libraries(regrasp_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE Qhull::qhull_r fcl)
 target_compile_options(regrasp_core PRIVATE -Wall -Wextra)
-set_target_properties(regrasp_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+set_target_properties(regrasp_core PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME core)
 install(TARGETS regrasp_core EXPORT regraspTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
+# Headers under include/regrasp/core; consumers include <regrasp/core/...> (include/ is on their
+# path), the headers themselves "core/..." (include/regrasp is too).
 install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION include/regrasp/core FILES_MATCHING PATTERN "*.hpp")

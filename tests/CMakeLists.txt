@@ -12,7 +12,7 @@ function(regrasp_test_binary name dir)
     return()
   endif()
   add_executable(${name} ${srcs})
-  target_link_libraries(${name} PRIVATE regrasp::core regrasp::planner GTest::gtest_main ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE regrasp::core regrasp::planner regrasp::physics GTest::gtest_main ${ARG_UNPARSED_ARGUMENTS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     REGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" REGRASP_BINARY_DIR="${CMAKE_BINARY_DIR}")
@@ -34,8 +34,10 @@ regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Su
 # test_cli: the physics replays, and the two proofs that the baton has no sequence under soft
 # servos (7 s each in Release, 150-170 s under the sanitizers: the exhaustive analysis on both
 # lattices with every way to insert regrasps).
-regrasp_test_binary(test_cli cli LONG
-  "PhysicsCli.*:PlanCli.SoftServosMakeTheBatonInfeasibleAndSayWhy:Catalogue/BadInput.FailsWithOneLineNamingTheCause/task_servos_too_soft")
+if(TARGET regrasp)  # REGRASP_BUILD_TOOLS
+  regrasp_test_binary(test_cli cli LONG
+    "PhysicsCli.*:PlanCli.SoftServosMakeTheBatonInfeasibleAndSayWhy:Catalogue/BadInput.FailsWithOneLineNamingTheCause/task_servos_too_soft")
+endif()
 # The suite test lists tasks/suite/ when it is discovered (after each link): a task file added or
 # removed re-runs CMake (CONFIGURE_DEPENDS) and rebuilds the test, so its cases follow the directory.
 file(GLOB REGRASP_SUITE_TASKS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tasks/suite/*.json)
@@ -58,3 +60,14 @@ if(REGRASP_NO_MALLOC_TEST)
   target_compile_options(test_no_malloc PRIVATE -UNDEBUG)
   gtest_discover_tests(test_no_malloc DISCOVERY_TIMEOUT 60)
 endif()
+
+# The consumer test (tests/cmake_export, in the manner of OMPL's tests/cmake_export): installs this
+# build into a temporary prefix, builds a small project against it with find_package(regrasp),
+# plans the baton twirl with regrasp::planner alone (no MuJoCo on its link line) and replays the
+# plan with regrasp::physics. Labelled long: the sanitized pass skips it (its static libraries
+# would need the sanitizer runtime in the consumer).
+add_test(NAME CMakeExport.ConsumerPlansAndReplaysTheBaton
+  COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}
+          -DWORK=${CMAKE_BINARY_DIR}/tests/cmake_export -DCONFIG=$<CONFIG>
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake_export/run.cmake)
+set_tests_properties(CMakeExport.ConsumerPlansAndReplaysTheBaton PROPERTIES LABELS long TIMEOUT 900)

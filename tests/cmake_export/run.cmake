@@ -1,0 +1,43 @@
+# The consumer test (ctest CMakeExport.ConsumerPlansAndReplaysTheBaton): installs the build
+# tree BUILD into WORK/prefix, configures and builds this directory against it with
+# find_package(regrasp), plans the baton twirl (SOURCE/tasks/baton_twirl.json) with the planner
+# alone and replays the plan with the physics library.
+#   cmake -DBUILD=... -DSOURCE=... -DWORK=... [-DCONFIG=Release] -P run.cmake
+foreach(var BUILD SOURCE WORK)
+  if(NOT DEFINED ${var})
+    message(FATAL_ERROR "run.cmake needs -D${var}=...")
+  endif()
+endforeach()
+if(NOT DEFINED CONFIG)
+  set(CONFIG Release)
+endif()
+file(REMOVE_RECURSE ${WORK})
+function(step name)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  message(STATUS "${name}: exit ${rc}")
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "${name} failed (${rc}):\n${out}\n${err}")
+  endif()
+  set(step_output "${out}" PARENT_SCOPE)
+endfunction()
+step(install ${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix --config ${CONFIG})
+foreach(header core/model.hpp core/io/plan_io.hpp planner/plan_task.hpp planner/physics.hpp)
+  if(NOT EXISTS ${WORK}/prefix/include/regrasp/${header})
+    message(FATAL_ERROR "not installed: include/regrasp/${header}")
+  endif()
+endforeach()
+if(EXISTS ${WORK}/prefix/include/regrasp/planner/sequence_space_ompl.hpp)
+  message(FATAL_ERROR "the internal header sequence_space_ompl.hpp was installed")
+endif()
+step(configure ${CMAKE_COMMAND} -S ${SOURCE}/tests/cmake_export -B ${WORK}/build
+  -DCMAKE_BUILD_TYPE=${CONFIG} -DCMAKE_PREFIX_PATH=${WORK}/prefix)
+step(build ${CMAKE_COMMAND} --build ${WORK}/build --config ${CONFIG})
+# The planner alone does not link MuJoCo.
+file(STRINGS ${WORK}/build/CMakeFiles/plan_baton.dir/link.txt link_line)
+if(link_line MATCHES "mujoco")
+  message(FATAL_ERROR "plan_baton links MuJoCo: ${link_line}")
+endif()
+step(plan ${WORK}/build/plan_baton ${SOURCE}/tasks/baton_twirl.json ${WORK}/baton.plan.json)
+message(STATUS "${step_output}")
+step(replay ${WORK}/build/replay_baton ${WORK}/baton.plan.json)
+message(STATUS "${step_output}")
