@@ -44,6 +44,8 @@
 #include <set>
 #include <memory>
 #include <string>
+#include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 namespace regrasp::planner {
@@ -281,16 +283,16 @@ class SequenceModel {
   std::vector<std::vector<double>> switch_angles_;
   std::vector<double> half_;
   std::map<std::array<int, 3>, PhaseSamples> samples_;
-  std::map<std::string, std::pair<bool, GraspNode>> placement_cache_;
-  std::map<std::string, NodeInfo> info_cache_;
-  std::map<std::string, bool> switch_cache_;
-  std::map<std::string, bool> in_time_cache_;
-  std::map<std::string, bool> release_binds_cache_;
+  std::unordered_map<std::string, std::pair<bool, GraspNode>> placement_cache_;
+  std::unordered_map<std::string, NodeInfo> info_cache_;
+  std::unordered_map<std::string, bool> switch_cache_;
+  std::unordered_map<std::string, bool> in_time_cache_;
+  std::unordered_map<std::string, bool> release_binds_cache_;
   std::map<std::array<int, 5>, bool> cell_cache_;
   std::map<std::array<int, 7>, bool> pair_cache_;
   std::map<std::vector<int>, std::vector<int>> candidates_cache_;
-  std::set<std::string> forbidden_;
-  std::map<std::string, bool> continuation_;
+  std::unordered_set<std::string> forbidden_;
+  std::unordered_map<std::string, bool> continuation_;
   std::vector<std::vector<GraspNode>> continuable_;
   bool analysed_ = false;
   int face_count_ = 1;
