@@ -4,6 +4,7 @@
 #include "core/shape.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 namespace regrasp::planner {
@@ -173,5 +174,54 @@ OptimizeFile parse_optimize_file(const io::Json& doc) {
 }
 
 OptimizeFile read_optimize_file(const std::string& filename) { return parse_optimize_file(io::read_file_strict(filename)); }
+
+namespace {
+
+io::Json numbers(const Eigen::VectorXd& v) {
+  io::Json a = io::Json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+io::Json pose_json(const Pose& p, int dimension) {
+  if (dimension == 2) return {p.position.x(), p.position.y(), p.phi};
+  const Quat q(p.R);
+  return {{"position", {p.position.x(), p.position.y(), p.position.z()}}, {"quaternion", {q.w(), q.x(), q.y(), q.z()}}};
+}
+
+}  // namespace
+
+io::Json optimize_result_to_json(const OptimizeFile& f, const OptimizeResult& result) {
+  const Scene& s = f.scene;
+  io::Json out;
+  io::Json contacts = io::Json::array();
+  const std::size_t nfixed = f.request.fixed.size();
+  for (std::size_t i = 0; i < result.contacts.size(); ++i) {
+    const Contact& c = result.contacts[i];
+    io::Json cj;
+    cj["finger"] = s.fingers[static_cast<std::size_t>(c.finger)].name;
+    cj["point"] = numbers(c.p_OC.head(s.dimension));
+    cj["free"] = i >= nfixed;
+    if (i >= nfixed) cj["face"] = result.faces[i - nfixed];
+    const Eigen::Index c2 = s.contact_dim();
+    cj["force"] = numbers(result.check.contact_forces.segment(c2 * static_cast<Eigen::Index>(i), c2));
+    cj["joint_angles"] = numbers(result.check.q.row(static_cast<Eigen::Index>(i)).transpose());
+    contacts.push_back(cj);
+  }
+  out["contacts"] = contacts;
+  out["pose"] = pose_json(result.pose, s.dimension);
+  out["mu_T"] = result.mu_T;
+  out["internal_force"] = numbers(result.check.lambda);
+  out["holding_margin"] = result.check.holding_margin;
+  out["epsilon"] = result.check.epsilon;
+  if (std::isfinite(result.check.clearance)) out["clearance"] = result.check.clearance;
+  out["torques"] = numbers(result.check.tau);
+  out["status"] = planner::status_name(result.status);
+  out["ipopt_status"] = result.ipopt_status;
+  out["evaluations"] = result.evaluations;
+  out["sample_evaluations"] = result.samples;
+  out["starts"] = result.starts_used;
+  return out;
+}
 
 }  // namespace regrasp::planner

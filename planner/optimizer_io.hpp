@@ -64,4 +64,10 @@ struct OptimizeFile {
 OptimizeFile parse_optimize_file(const io::Json& doc);
 OptimizeFile read_optimize_file(const std::string& filename);
 
+// `regrasp optimize`'s result (also the Python bindings'): {contacts [{finger, point, free, face
+// (free ones), force, joint_angles}], pose, mu_T, internal_force, holding_margin, epsilon,
+// clearance (when finite), torques, status, ipopt_status, evaluations, sample_evaluations,
+// starts}.
+io::Json optimize_result_to_json(const OptimizeFile& file, const OptimizeResult& result);
+
 }  // namespace regrasp::planner

@@ -3,6 +3,7 @@
 
 #include "core/dynamics.hpp"
 #include "core/io/json_reader.hpp"
+#include "core/io/measure_io.hpp"
 #include "tools/cli.hpp"
 
 #include <string>
@@ -26,11 +27,6 @@ auto load_or_fail(F&& load) -> decltype(load()) {
   }
 }
 
-// "<contacts_path>[i]: <cause>" for a per-contact status, "<contacts_path>: <cause>" otherwise.
-inline std::string eval_error_message(const EvalStatus& st, const std::string& contacts_path) {
-  if (st.contact >= 0)
-    return contacts_path + "[" + std::to_string(st.contact) + "]: " + st.message();
-  return contacts_path + ": " + st.message();
-}
+using io::eval_error_message;  // core/io/measure_io.hpp
 
 }  // namespace regrasp::cli

@@ -1,0 +1,33 @@
+#include "core/io/measure_io.hpp"
+
+namespace regrasp::io {
+namespace {
+
+nlohmann::ordered_json numbers(const Eigen::VectorXd& v) {
+  nlohmann::ordered_json a = nlohmann::ordered_json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+}  // namespace
+
+nlohmann::ordered_json measure_to_json(const Scene& scene, const Grasp& grasp, const MeasureResult& r) {
+  nlohmann::ordered_json out;
+  out["mu_T"] = r.mu_T;
+  out["singular_values"] = numbers(r.singular_values);
+  out["directions"] = {{"most_accurate", numbers(r.most_accurate)}, {"least_accurate", numbers(r.least_accurate)}};
+  nlohmann::ordered_json q = nlohmann::ordered_json::object();
+  for (std::size_t i = 0; i < grasp.contacts.size(); ++i)
+    q[scene.fingers[static_cast<std::size_t>(grasp.contacts[i].finger)].name] =
+        numbers(r.joint_angles.row(static_cast<Eigen::Index>(i)).transpose());
+  out["joint_angles"] = q;
+  out["weights"] = numbers(scene.weights);
+  return out;
+}
+
+std::string eval_error_message(const EvalStatus& st, const std::string& contacts_path) {
+  if (st.contact >= 0) return contacts_path + "[" + std::to_string(st.contact) + "]: " + st.message();
+  return contacts_path + ": " + st.message();
+}
+
+}  // namespace regrasp::io
