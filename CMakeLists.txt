@@ -8,6 +8,7 @@ endif()
 option(REGRASP_BUILD_TESTS "Build the tests" ${REGRASP_TOP_LEVEL})
 option(REGRASP_BUILD_BENCH "Build the benchmarks" ${REGRASP_TOP_LEVEL})
 option(REGRASP_BUILD_TOOLS "Build the regrasp command line" ON)
+option(REGRASP_BUILD_PYTHON "Build the Python module (tools/python, pybind11)" ON)
 option(REGRASP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 # The allocation check (tests/CMakeLists.txt) builds a second copy of the core; the sanitized
 # pass of tools/test leaves it out (allocations do not change under the sanitizers, and the same
@@ -51,7 +52,7 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(planner)
-if(REGRASP_BUILD_TOOLS OR REGRASP_BUILD_BENCH)
+if(REGRASP_BUILD_TOOLS OR REGRASP_BUILD_BENCH OR REGRASP_BUILD_PYTHON)
   add_subdirectory(tools)
 endif()
 

@@ -17,7 +17,8 @@ target_include_directories(regrasp_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
 target_link_libraries(regrasp_planner PUBLIC regrasp_core PRIVATE PkgConfig::IPOPT ${OMPL_LIBRARIES}
   Boost::serialization Boost::filesystem Boost::system Threads::Threads)
 target_compile_options(regrasp_planner PRIVATE -Wall -Wextra)
-set_target_properties(regrasp_planner PROPERTIES EXPORT_NAME planner)  # regrasp::planner when installed
+# regrasp::planner when installed; position-independent, like the core, for the Python module.
+set_target_properties(regrasp_planner PROPERTIES EXPORT_NAME planner POSITION_INDEPENDENT_CODE ON)
 
 add_library(regrasp_physics ${REGRASP_PHYSICS_SOURCES})
 add_library(regrasp::physics ALIAS regrasp_physics)
@@ -26,7 +27,7 @@ target_include_directories(regrasp_physics PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/regrasp> $<INSTALL_INTERFACE:include>)
 target_link_libraries(regrasp_physics PUBLIC regrasp_planner PRIVATE mujoco::mujoco Threads::Threads)
 target_compile_options(regrasp_physics PRIVATE -Wall -Wextra)
-set_target_properties(regrasp_physics PROPERTIES EXPORT_NAME physics)
+set_target_properties(regrasp_physics PROPERTIES EXPORT_NAME physics POSITION_INDEPENDENT_CODE ON)
 
 install(TARGETS regrasp_planner EXPORT regraspTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(TARGETS regrasp_physics EXPORT regraspPhysicsTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)

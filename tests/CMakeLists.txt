@@ -71,3 +71,11 @@ add_test(NAME CMakeExport.ConsumerPlansAndReplaysTheBaton
           -DWORK=${CMAKE_BINARY_DIR}/tests/cmake_export -DCONFIG=$<CONFIG>
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake_export/run.cmake)
 set_tests_properties(CMakeExport.ConsumerPlansAndReplaysTheBaton PROPERTIES LABELS long TIMEOUT 900)
+
+# The Python module's tests (tools/python/tests, pytest), with the module built into build/python.
+if(TARGET regrasp_python)
+  add_test(NAME Python.Pytest
+    COMMAND ${REGRASP_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tools/python/tests)
+  set_tests_properties(Python.Pytest PROPERTIES TIMEOUT 600
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;REGRASP_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endif()

@@ -29,3 +29,7 @@ if(REGRASP_BUILD_BENCH)
   target_link_libraries(regrasp_bench PRIVATE regrasp::core regrasp::planner regrasp::physics benchmark::benchmark)
   target_compile_definitions(regrasp_bench PRIVATE REGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+if(REGRASP_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
