@@ -266,7 +266,7 @@ std::string mu_script(const Plan& plan, const Task& task) {
   const double top = ymax > 0.0 ? 1.18 * ymax : 1.0;
   s << d.str() << "set grid lc rgb '#dddddd'\nset xlabel '{/Symbol f} (deg)'\nset ylabel '{/Symbol m}_T'\n"
     << "set xrange [0:" << fmt(std::abs(task.motion.rotate) * 180.0 / kPi) << "]\nset yrange [0:" << fmt(top) << "]\n"
-    << "set key outside bottom center horizontal\nset title 'Task-oriented measure during the twirl'\n";
+    << "set key outside right top vertical Left reverse spacing 1.3\nset title 'Task-oriented measure during the twirl'\n";
   int tag = 1;
   for (const PlanEvent& ev : plan.events) {
     s << "set arrow " << tag << " from " << fmt(ev.phi_deg) << ", graph 0 to " << fmt(ev.phi_deg)
@@ -275,11 +275,11 @@ std::string mu_script(const Plan& plan, const Task& task) {
       << ", graph 0.96 offset 0.5,0 left tc rgb '#c0392b' font ',11'\n";
     ++tag;
   }
-  std::string t = terminals("mu_T", 900, 560);
+  std::string t = terminals("mu_T", 1100, 560);
   std::string band_plot;
   if (band) {
     char title[160];
-    std::snprintf(title, sizeof title, "band: contacts +-%.3g mm along the surface", 1000.0 * plan.summary.mu_T_band->delta);
+    std::snprintf(title, sizeof title, "band: contacts +-%.3g mm", 1000.0 * plan.summary.mu_T_band->delta);
     band_plot = std::string("$band using 1:2:3 with filledcurves fc rgb '#1f4e9c' fs transparent solid 0.22 noborder title '") +
                 title + "', ";
   }
