@@ -31,12 +31,12 @@ endfunction()
 # the sanitizers) and the task suite (tasks/suite/, one case per file).
 regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
 regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:Lattice.*:MuBand.BatonPlanBand")
-# test_cli: the physics replays, and the two proofs that the baton has no sequence under soft
+# test_cli: the physics replays, the study recipe (plans and trials), and the two proofs that the baton has no sequence under soft
 # servos (7 s each in Release, 150-170 s under the sanitizers: the exhaustive analysis on both
 # lattices with every way to insert regrasps).
 if(TARGET regrasp)  # REGRASP_BUILD_TOOLS
   regrasp_test_binary(test_cli cli LONG
-    "PhysicsCli.*:PlanCli.SoftServosMakeTheBatonInfeasibleAndSayWhy:Catalogue/BadInput.FailsWithOneLineNamingTheCause/task_servos_too_soft")
+    "PhysicsCli.*:Study.*:PlanCli.SoftServosMakeTheBatonInfeasibleAndSayWhy:Catalogue/BadInput.FailsWithOneLineNamingTheCause/task_servos_too_soft")
 endif()
 # The suite test lists tasks/suite/ when it is discovered (after each link): a task file added or
 # removed re-runs CMake (CONFIGURE_DEPENDS) and rebuilds the test, so its cases follow the directory.

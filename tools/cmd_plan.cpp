@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <iostream>
+#include <optional>
 
 namespace regrasp::cli {
 namespace {
@@ -59,6 +60,7 @@ void setup_plan(CLI::App& sub) {
     bool compare_paper = false;
     bool no_timing = false;
     std::string objective;
+    std::optional<unsigned> seed;
     bool no_band = false;
     BandCli band;
   };
@@ -69,6 +71,7 @@ void setup_plan(CLI::App& sub) {
                "also evaluate the paper's fixed sequence (fingers 1-2, 2-3, 3-1, 1-2) and print both objectives");
   sub.add_flag("--no-timing", o->no_timing, "write planning_seconds = 0 and the band's seconds = 0 (byte-identical reruns)");
   sub.add_option("--objective", o->objective, "override planner.objective: paper | min_mu");
+  sub.add_option("--seed", o->seed, "override planner.seed (recorded in the plan's embedded task)");
   auto* no_band = sub.add_flag("--no-band", o->no_band,
                                "do not compute the mu_T band under contact errors (planner/mu_band.hpp)");
   o->band.add(sub);
@@ -76,7 +79,10 @@ void setup_plan(CLI::App& sub) {
     sub.get_option(name)->excludes(no_band);
   sub.callback([o]() {
     const auto t0 = std::chrono::steady_clock::now();
-    const nlohmann::json doc = load_or_fail([&] { return io::read_file_strict(o->task_file); });
+    nlohmann::json doc = load_or_fail([&] { return io::read_file_strict(o->task_file); });
+    if (o->seed) {
+      if (doc.is_object() && (!doc.contains("planner") || doc["planner"].is_object())) doc["planner"]["seed"] = *o->seed;
+    }
     Task task = load_or_fail([&] { return io::parse_task(doc); });
     if (!o->objective.empty()) {
       if (o->objective != "paper" && o->objective != "min_mu")

@@ -64,6 +64,23 @@ TEST(PlanCli, SameSeedGivesAByteIdenticalPlanAcrossProcesses) {
   EXPECT_TRUE(ta == tb) << "plans differ";
 }
 
+// --seed overrides planner.seed and is recorded in the plan's embedded task: the plan equals the
+// one of a task file that names the same seed.
+TEST(PlanCli, SeedOptionIsTheTasksSeed) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.plan.json"), b = dir.file("b.plan.json"), task = dir.file("seed7.json");
+  ASSERT_EQ(run_regrasp("plan '" + kBatonTask + "' --seed 7 --no-timing --no-band -o '" + a + "'").code, 0);
+  nlohmann::json doc = nlohmann::json::parse(read_text(kBatonTask));
+  doc["planner"]["seed"] = 7;
+  { std::ofstream(task) << doc.dump(2); }
+  ASSERT_EQ(run_regrasp("plan '" + task + "' --no-timing --no-band -o '" + b + "'").code, 0);
+  const nlohmann::json pa = nlohmann::json::parse(read_text(a)), pb = nlohmann::json::parse(read_text(b));
+  EXPECT_EQ(pa["task"]["planner"]["seed"], 7);
+  EXPECT_EQ(pa, pb);
+  EXPECT_NE(run_regrasp("plan '" + kBatonTask + "' --seed -3 -o '" + dir.file("c.json") + "'").code, 0);
+  EXPECT_FALSE(std::filesystem::exists(dir.file("c.json")));
+}
+
 TEST(PlanCli, ComparePaperReportsBothSequences) {
   const CommandResult r = run_regrasp("plan '" + kBatonTask + "' --compare-paper");
   ASSERT_EQ(r.code, 0) << r.err;
