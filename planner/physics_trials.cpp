@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <mutex>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -169,8 +170,16 @@ TrialsReport run_physics_trials(const Plan& plan, const PhysicsOptions& base, co
   rep.options.threads = threads;
   rep.trials.resize(static_cast<std::size_t>(to.trials));
   std::atomic<int> next{0};
+  std::mutex progress_mutex;
+  int done = 0;
   auto worker = [&] {
-    for (int i; (i = next.fetch_add(1)) < to.trials;) rep.trials[static_cast<std::size_t>(i)] = run_trial(plan, base, to, i, periods);
+    for (int i; (i = next.fetch_add(1)) < to.trials;) {
+      rep.trials[static_cast<std::size_t>(i)] = run_trial(plan, base, to, i, periods);
+      if (to.progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        to.progress(++done, to.trials);
+      }
+    }
   };
   std::vector<std::thread> pool;
   for (int w = 1; w < threads; ++w) pool.emplace_back(worker);

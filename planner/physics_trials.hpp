@@ -40,6 +40,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -67,6 +68,9 @@ struct TrialsOptions {
   int threads = 0;          // 0: std::thread::hardware_concurrency()
   int worst_traces = 5;     // pose error traces kept for the worst trials
   double min_success = 0.95;  // passed() threshold on the success rate
+  // Called after each trial with the number done so far (from the worker threads, one call at a
+  // time), e.g. for a progress line.
+  std::function<void(int done, int total)> progress;
 };
 
 // One trial's pose error against the plan at the trace samples.

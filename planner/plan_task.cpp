@@ -94,7 +94,8 @@ bool build_and_check(Attempt& at, const nlohmann::json& task_json, const Sequenc
   return true;
 }
 
-void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& task_json) {
+void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& task_json, const PlanProgress& progress,
+                    const std::string& stage) {
   PlanTaskResult& out = at.result;
   const Task& task = at.task;
   SequenceOptions opt = sequence_options(task);
@@ -114,6 +115,7 @@ void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& tas
     out.sequence.time_capped = out.lattice.time_capped;
     out.sequence.seconds = out.lattice.seconds;
   };
+  if (progress) progress(stage + ": search");
   search();
   // Lazy validation: a regrasp whose transit fails, or after which the finished plan fails the
   // verifier (a check the lattice does not make, e.g. a link near a contact during a retreat), is
@@ -155,6 +157,8 @@ void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& tas
     const auto b = static_cast<std::size_t>(blame);
     out.model->forbid(out.lattice.grasps[b - 1], out.lattice.grasps[b]);
     ++out.transit_repairs;
+    if (progress)
+      progress(stage + ": repair " + std::to_string(out.transit_repairs) + " of " + std::to_string(kMaxTransitRepairs));
     search();
     if (!out.sequence.ok()) {
       out.sequence.message += " (after removing " + std::to_string(out.transit_repairs) +
@@ -237,7 +241,7 @@ SequenceOptions sequence_options(const Task& task) {
   return opt;
 }
 
-PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
+PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, const PlanProgress& progress) {
   // On the task's lattice, then (when that admits no sequence) on one twice as fine, since a grasp
   // that only holds near a corner or an edge may have no cell centre there: the task's own
   // switches first; only when they admit no sequence (proved on the lattice), the same with 1,
@@ -264,7 +268,8 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
     auto own = std::make_unique<Attempt>();
     own->task = at_lattice(task, lattices[li]);
     own->inserted.assign(task.phases.size(), false);
-    search_attempt(*own, budget, task_json);
+    const std::string lattice = std::to_string(lattices[li]) + " cells per face";
+    search_attempt(*own, budget, task_json, progress, lattice);
     budget -= own->result.model ? own->result.model->placements() : 0;
     if (li == 0)
       failing = std::clamp(own->result.model ? own->result.model->deepest_phase() : 0, 0,
@@ -289,7 +294,9 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json) {
           }
           auto at = std::make_unique<Attempt>();
           at->task = at_lattice(with_inserted(task, splits, at->inserted), lattices[li]);
-          search_attempt(*at, budget, task_json);
+          search_attempt(*at, budget, task_json, progress,
+                         lattice + ", " + std::to_string(extra) + " inserted, way " + std::to_string(attempts) + " of " +
+                             std::to_string(kMaxInsertionAttempts));
           budget -= at->result.model ? at->result.model->placements() : 0;
           if (settled(*at)) {
             best_ptr = std::move(at);

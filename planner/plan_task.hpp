@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -61,8 +62,13 @@ struct PlanTaskResult {
   TransitPlan transits;
 };
 
+// Where a plan_task call is, for a progress line: called at the start of each search attempt
+// (lattice, inserted regrasps) and of each transit repair, on the calling thread.
+using PlanProgress = std::function<void(const std::string& stage)>;
+
 // Plans `task` (planar). `task_json` is embedded in the plan verbatim. Needs seed_ompl().
-[[nodiscard]] PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json);
+[[nodiscard]] PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json,
+                                       const PlanProgress& progress = {});
 
 // A plan summary's free-form planner statistics.
 nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r);

@@ -9,6 +9,7 @@
 #include "tools/band_cli.hpp"
 #include "tools/cli.hpp"
 #include "tools/eval_error.hpp"
+#include "tools/progress.hpp"
 
 #include <chrono>
 #include <iostream>
@@ -94,7 +95,11 @@ void setup_plan(CLI::App& sub) {
     const BandOptions band = o->band.options();
     seed_ompl(task.planner.seed);
 
-    PlanTaskResult r = plan_task(task, doc);
+    PlanTaskResult r;
+    {
+      ProgressLine line;
+      r = plan_task(task, doc, [&](const std::string& stage) { line.show("plan: " + stage); });
+    }
     if (o->compare_paper) {
       nlohmann::json cmp;
       cmp["objective"] = task.planner.objective;

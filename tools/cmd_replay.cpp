@@ -77,6 +77,7 @@
 #include "tools/band_cli.hpp"
 #include "tools/cli.hpp"
 #include "tools/figures.hpp"
+#include "tools/progress.hpp"
 #include "tools/viewer_html.hpp"
 
 #include <cstdint>
@@ -215,6 +216,11 @@ std::optional<planner::TrialsReport> simulate_trials(const LoadedPlan& p, const 
   to.ranges = planner::parse_perturbation_ranges(o.perturb);  // checked in the callback already
   to.threads = o.threads;
   to.min_success = o.min_success;
+  ProgressLine line;
+  if (line.active())
+    to.progress = [&line](int done, int total) {
+      line.show("physics trials: " + std::to_string(done) + " / " + std::to_string(total));
+    };
   return simulated([&] { return planner::run_physics_trials(p.plan, o.physics_options, to); }, error);
 }
 
