@@ -36,6 +36,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace py = pybind11;
 using namespace regrasp;
@@ -202,14 +203,26 @@ py::dict physics(const py::object& plan_in, const py::kwargs& kwargs) {
   for (const auto& kv : kwargs) {
     const std::string key = kv.first.cast<std::string>();
     const py::handle v = kv.second;
+    // The value as a T, or an InputError naming the option.
+    auto as = [&](auto tag, const char* expected) {
+      using T = typename decltype(tag)::type;
+      try {
+        return v.cast<T>();
+      } catch (const py::cast_error&) {
+        throw io::InputError(key, std::string("expected ") + expected + ", found " + py::str(py::type::of(v)).cast<std::string>());
+      }
+    };
     auto number = [&] {
-      const double x = v.cast<double>();
+      const double x = as(std::common_type<double>{}, "a number");
       if (!std::isfinite(x)) throw io::InputError(key, "expected a finite number");
       return x;
     };
+    auto text = [&] { return as(std::common_type<std::string>{}, "a string"); };
+    auto integer = [&] { return as(std::common_type<long long>{}, "an integer"); };
     if (key == "controller") {
-      const auto c = planner::parse_controller(v.cast<std::string>());
-      if (!c) throw io::InputError("controller", "expected \"object\" or \"joint-pd\", found \"" + v.cast<std::string>() + "\"");
+      const std::string name = text();
+      const auto c = planner::parse_controller(name);
+      if (!c) throw io::InputError("controller", "expected \"object\" or \"joint-pd\", found \"" + name + "\"");
       o.controller = *c;
     } else if (key == "timestep") o.timestep = number();
     else if (key == "tracking_frequency") o.tracking_frequency = number();
@@ -219,11 +232,26 @@ py::dict physics(const py::object& plan_in, const py::kwargs& kwargs) {
     else if (key == "share_floor") o.object_control.share_floor = number();
     else if (key == "seek_speed") o.object_control.seek_speed = number();
     else if (key == "trials") {
-      trials = v.cast<int>();
-      if (*trials < 1) throw io::InputError("trials", "expected a positive number of trials");
-    } else if (key == "seed") to.seed = v.cast<std::uint64_t>();
-    else if (key == "perturb") to.ranges = planner::parse_perturbation_ranges(v.cast<std::string>());
-    else if (key == "threads") to.threads = v.cast<int>();
+      const long long n = integer();
+      if (n < 1 || n > 1000000) throw io::InputError("trials", "expected 1 to 1,000,000 trials");
+      trials = static_cast<int>(n);
+    } else if (key == "seed") {
+      const long long n = integer();
+      if (n < 0) throw io::InputError("seed", "expected a non-negative integer");
+      to.seed = static_cast<std::uint64_t>(n);
+    } else if (key == "perturb") {
+      try {
+        to.ranges = planner::parse_perturbation_ranges(text());
+      } catch (const std::invalid_argument& e) {
+        std::string why = e.what();  // "--perturb: <key>: <cause>"
+        if (why.rfind("--perturb: ", 0) == 0) why.erase(0, 11);
+        throw io::InputError("perturb", why);
+      }
+    } else if (key == "threads") {
+      const long long n = integer();
+      if (n < 0 || n > 1024) throw io::InputError("threads", "expected 0 (one per core) to 1024");
+      to.threads = static_cast<int>(n);
+    }
     else if (key == "min_success") to.min_success = number();
     else
       throw py::type_error("physics() got an unexpected keyword argument '" + key +

@@ -176,8 +176,12 @@ def test_physics_and_trials(baton_plan):
         regrasp.physics(baton_plan, colour=1)
     with pytest.raises(ValueError, match="controller"):
         regrasp.physics(baton_plan, controller="pid")
-    with pytest.raises(ValueError, match="friction"):
+    with pytest.raises(ValueError, match="^perturb: friction"):
         regrasp.physics(baton_plan, trials=2, perturb="friction=2")
+    with pytest.raises(ValueError, match="^trials: expected an integer"):
+        regrasp.physics(baton_plan, trials="many")
+    with pytest.raises(ValueError, match="^timestep: expected a number"):
+        regrasp.physics(baton_plan, timestep=[1])
 
 
 def test_infeasible_task_and_one_seed_per_process(baton_plan):
