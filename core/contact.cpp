@@ -1,5 +1,6 @@
 #include "core/contact.hpp"
 
+#include "core/constants.hpp"
 #include "core/shape.hpp"
 
 #include <Eigen/Dense>
@@ -20,7 +21,6 @@ namespace regrasp {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kUnitNormalTolerance = 1e-9;
 
 void check_params(const ConeParams& p) {

@@ -1,6 +1,7 @@
 #include "core/verify.hpp"
 
 #include "core/collision.hpp"
+#include "core/constants.hpp"
 #include "core/contact.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
@@ -22,7 +23,6 @@
 namespace regrasp {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::string num(double v) {
   char buf[64];

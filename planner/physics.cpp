@@ -4,6 +4,7 @@
 #include "planner/physics_handover.hpp"
 #include "planner/physics_random.hpp"
 
+#include "core/constants.hpp"
 #include "core/contact.hpp"
 #include "core/io/atomic_write.hpp"
 #include "core/io/json_reader.hpp"
@@ -27,7 +28,6 @@
 namespace regrasp::planner {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kTimeEps = 1e-9;  // s: io::kSampleRateTolerance, times k * dt round off far below
 // A contact starts with zero penetration and builds its force within a few time constants; the
 // force comparison skips the samples before that.

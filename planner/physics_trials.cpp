@@ -2,6 +2,7 @@
 #include "planner/physics_trials.hpp"
 #include "planner/physics_random.hpp"
 
+#include "core/constants.hpp"
 #include "core/io/atomic_write.hpp"
 
 #include <algorithm>
@@ -19,7 +20,6 @@
 namespace regrasp::planner {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::string fmt(const char* f, double v) {
   char buf[64];

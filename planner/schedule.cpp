@@ -1,6 +1,7 @@
 // The time-indexed plan: phi(t), kinematic closure, inverse dynamics (see schedule.hpp).
 #include "planner/schedule.hpp"
 
+#include "core/constants.hpp"
 #include "core/contact.hpp"
 #include "core/dynamics.hpp"
 #include "core/kinematics.hpp"
@@ -16,7 +17,6 @@
 namespace regrasp::planner {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // s(u) = 10u^3 - 15u^4 + 6u^5 and its derivatives in u.
 double quintic(double u) { return u * u * u * (10.0 + u * (-15.0 + 6.0 * u)); }

@@ -60,7 +60,7 @@ std::string degrees_free(double v) {
 
 std::string degrees_text(double rad) {
   char b[32];
-  std::snprintf(b, sizeof b, "%.6g", rad * 180.0 / 3.14159265358979323846);
+  std::snprintf(b, sizeof b, "%.6g", rad * 180.0 / kPi);
   return b;
 }
 

@@ -3,6 +3,7 @@
 #include "planner/sequence_space.hpp"
 
 #include "core/collision.hpp"
+#include "core/constants.hpp"
 #include "core/dynamics.hpp"
 #include "core/measure.hpp"
 #include "core/shape.hpp"
@@ -21,7 +22,6 @@ namespace regrasp::planner {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 void append_bits(std::string& key, double v) {
   char buf[sizeof(double)];

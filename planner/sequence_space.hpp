@@ -33,6 +33,7 @@
 // (the model they share) does not, so that front ends and tests need only regrasp::planner.
 #pragma once
 
+#include "core/constants.hpp"
 #include "core/model.hpp"
 #include "planner/contact_optimizer.hpp"
 #include "planner/grasp_check.hpp"
@@ -60,7 +61,7 @@ struct SequenceOptions {
   SequenceObjectiveKind objective = SequenceObjectiveKind::Paper;
   // Spacing of the feasibility samples across a phase (rad): 5 deg resolves the baton's 30 to
   // 65 deg phases with 7 to 14 samples, each a full check_grasp.
-  double check_step = 5.0 * 3.14159265358979323846 / 180.0;
+  double check_step = 5.0 * kPi / 180.0;
   FeasibilityOptions feasibility;
   bool dynamic_holding = true;  // holding checked with the object's acceleration at each sample
   // Cone margin (N) the placement asks of the static holding force, so that the contact stays
@@ -86,7 +87,7 @@ struct SequenceOptions {
   int max_placements = 400000;
   int max_listed = 4000;
   // Grid spacing (rad) of a movable switch's candidate angles, at most max_switch_choices of them.
-  double switch_step = 5.0 * 3.14159265358979323846 / 180.0;
+  double switch_step = 5.0 * kPi / 180.0;
   int max_switch_choices = 7;
 };
 

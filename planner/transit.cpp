@@ -3,6 +3,7 @@
 #include "core/build_info.hpp"
 
 #include "core/collision.hpp"
+#include "core/constants.hpp"
 #include "core/shape.hpp"
 
 #include <ompl/base/MotionValidator.h>
@@ -30,7 +31,6 @@ namespace og = ompl::geometric;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 double quintic(double u) { return u * u * u * (10.0 + u * (-15.0 + 6.0 * u)); }
 double quintic_d(double u) { return 30.0 * u * u * (1.0 - u) * (1.0 - u); }

@@ -1,5 +1,6 @@
 #include "tools/figures.hpp"
 
+#include "core/constants.hpp"
 #include "core/io/atomic_write.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
@@ -22,7 +23,6 @@ namespace regrasp {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kPi = 3.14159265358979323846;
 
 std::string quote(const std::string& s) {
   std::string q = "'";

@@ -1,5 +1,6 @@
 #include "core/io/scene_io.hpp"
 
+#include "core/constants.hpp"
 #include "core/shape.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -12,7 +13,6 @@ namespace regrasp::io {
 namespace {
 constexpr double kUnitQuaternionTolerance = 1e-6;
 constexpr double kAxisUnitTolerance = 1e-6;
-constexpr double kPi = 3.14159265358979323846;
 
 Vec3 vec3_of(const Node& node, int dimension) {
   const Eigen::VectorXd v = node.vector(static_cast<std::size_t>(dimension));
