@@ -1,6 +1,7 @@
 // Reader of the optimisation file (format in optimizer_io.hpp).
 #include "planner/optimizer_io.hpp"
 
+#include "core/io/json_numbers.hpp"
 #include "core/shape.hpp"
 
 #include <algorithm>
@@ -177,12 +178,6 @@ OptimizeFile read_optimize_file(const std::string& filename) { return parse_opti
 
 namespace {
 
-io::Json numbers(const Eigen::VectorXd& v) {
-  io::Json a = io::Json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
-
 io::Json pose_json(const Pose& p, int dimension) {
   if (dimension == 2) return {p.position.x(), p.position.y(), p.phi};
   const Quat q(p.R);
@@ -200,22 +195,22 @@ io::Json optimize_result_to_json(const OptimizeFile& f, const OptimizeResult& re
     const Contact& c = result.contacts[i];
     io::Json cj;
     cj["finger"] = s.fingers[static_cast<std::size_t>(c.finger)].name;
-    cj["point"] = numbers(c.p_OC.head(s.dimension));
+    cj["point"] = io::numbers_json(c.p_OC.head(s.dimension));
     cj["free"] = i >= nfixed;
     if (i >= nfixed) cj["face"] = result.faces[i - nfixed];
     const Eigen::Index c2 = s.contact_dim();
-    cj["force"] = numbers(result.check.contact_forces.segment(c2 * static_cast<Eigen::Index>(i), c2));
-    cj["joint_angles"] = numbers(result.check.q.row(static_cast<Eigen::Index>(i)).transpose());
+    cj["force"] = io::numbers_json(result.check.contact_forces.segment(c2 * static_cast<Eigen::Index>(i), c2));
+    cj["joint_angles"] = io::numbers_json(result.check.q.row(static_cast<Eigen::Index>(i)).transpose());
     contacts.push_back(cj);
   }
   out["contacts"] = contacts;
   out["pose"] = pose_json(result.pose, s.dimension);
   out["mu_T"] = result.mu_T;
-  out["internal_force"] = numbers(result.check.lambda);
+  out["internal_force"] = io::numbers_json(result.check.lambda);
   out["holding_margin"] = result.check.holding_margin;
   out["epsilon"] = result.check.epsilon;
   if (std::isfinite(result.check.clearance)) out["clearance"] = result.check.clearance;
-  out["torques"] = numbers(result.check.tau);
+  out["torques"] = io::numbers_json(result.check.tau);
   out["status"] = planner::status_name(result.status);
   out["ipopt_status"] = result.ipopt_status;
   out["evaluations"] = result.evaluations;

@@ -7,6 +7,7 @@
 #include "core/constants.hpp"
 #include "core/contact.hpp"
 #include "core/io/atomic_write.hpp"
+#include "core/io/json_numbers.hpp"
 #include "core/io/json_reader.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/model.hpp"
@@ -943,11 +944,7 @@ PhysicsModelTerms model_terms(const Plan& plan, int sample, const PhysicsOptions
 
 nlohmann::json physics_report_to_json(const PhysicsReport& r) {
   using nlohmann::json;
-  auto vec = [](const Eigen::VectorXd& v) {
-    json a = json::array();
-    for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-    return a;
-  };
+  auto vec = [](const Eigen::VectorXd& v) { return io::numbers_json(v); };
   json j;
   j["ok"] = r.ok();
   j["failures"] = r.failures;

@@ -162,8 +162,6 @@ const PhaseSamples& SequenceModel::samples(int phase, int sw_in, int sw_out) {
 
 std::string SequenceModel::node_key(const GraspNode& n) const {
   std::string key;
-  key.reserve(3 * sizeof(int) + static_cast<std::size_t>(n.count) * (sizeof(int) + 3 * sizeof(double)) +
-              sizeof(int) + 4 * sizeof(double));  // room for state_key's release
   append_int(key, n.phase);
   append_int(key, n.sw_in);
   append_int(key, n.sw_out);
@@ -355,8 +353,6 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
   const std::vector<Contact> no_obstacles;
   const std::vector<Contact>& obstacles = lattice_ ? no_obstacles : releasing;
   std::string key;
-  key.reserve((5 + 2 * free.size()) * sizeof(int) +
-              (fixed.size() + obstacles.size()) * (sizeof(int) + 3 * sizeof(double)));
   append_int(key, phase);
   append_int(key, sw_in);
   append_int(key, sw_out);

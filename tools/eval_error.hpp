@@ -10,13 +10,6 @@
 
 namespace regrasp::cli {
 
-// A vector as a JSON array of numbers.
-inline nlohmann::json vector_json(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
-
 // Runs a loader; an io::InputError becomes a Failure with its "path: cause" message.
 template <typename F>
 auto load_or_fail(F&& load) -> decltype(load()) {

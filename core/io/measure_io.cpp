@@ -1,13 +1,11 @@
 #include "core/io/measure_io.hpp"
 
+#include "core/io/json_numbers.hpp"
+
 namespace regrasp::io {
 namespace {
 
-nlohmann::ordered_json numbers(const Eigen::VectorXd& v) {
-  nlohmann::ordered_json a = nlohmann::ordered_json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
+nlohmann::ordered_json numbers(const Eigen::Ref<const Eigen::VectorXd>& v) { return numbers_json<nlohmann::ordered_json>(v); }
 
 }  // namespace
 

@@ -2,6 +2,7 @@
 #include "core/io/plan_io.hpp"
 
 #include "core/io/atomic_write.hpp"
+#include "core/io/json_numbers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -282,11 +283,7 @@ PlanSummary read_summary(const Node& n) {
   return s;
 }
 
-Json vec_json(const Eigen::VectorXd& v) {
-  Json a = Json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
+Json vec_json(const Eigen::VectorXd& v) { return numbers_json(v); }
 
 Json pose_json(const PlanPose& pose, int dimension) {
   if (dimension == 2) return Json::array({pose.position.x(), pose.position.y(), pose.phi});

@@ -259,12 +259,6 @@ TEST(PlanIo, EventWindowsRoundTripExactly) {
 }
 
 TEST(PlanIo, ReaderRejectsBadWindowsWithThePath) {
-  struct Case {
-    const char* name;
-    std::function<void(Json&)> mutate;
-    std::string path;
-    std::string cause;
-  };
   const auto window = [](Json& e, double before, double after) {
     e["t_contact"] = e["t"].get<double>() - before;
     e["t_release"] = e["t"].get<double>() + after;
@@ -278,7 +272,7 @@ TEST(PlanIo, ReaderRejectsBadWindowsWithThePath) {
     window(second, second_before, 0.1);
     d["events"].push_back(second);
   };
-  const std::vector<Case> cases = {
+  const std::vector<ReaderCase> cases = {
       {"contact after the switch", [&](Json& d) { window(d["events"][0], -0.05, 0.1); }, "events[0].t_contact", "expected a time <= the event's t"},
       {"release before the switch", [&](Json& d) { window(d["events"][0], 0.1, -0.05); }, "events[0].t_release", "expected a time >= the event's t"},
       {"contact without release", [](Json& d) { d["events"][0]["t_contact"] = 0.9; }, "events[0].t_contact", "expected t_release with t_contact"},
@@ -292,18 +286,7 @@ TEST(PlanIo, ReaderRejectsBadWindowsWithThePath) {
   Json good = fixture_doc();
   two_events(good, 0.2, 0.2);  // touching windows are allowed: [0.9, 1.2], [1.3, 1.6]
   ASSERT_NO_THROW(regrasp::io::plan_from_json(good));
-  for (const auto& c : cases) {
-    Json doc = fixture_doc();
-    c.mutate(doc);
-    try {
-      regrasp::io::plan_from_json(doc);
-      ADD_FAILURE() << c.name << ": accepted";
-    } catch (const regrasp::io::InputError& e) {
-      EXPECT_EQ(e.path, c.path) << c.name << ": " << e.what();
-      EXPECT_NE(std::string(e.what()).find(c.cause), std::string::npos) << c.name << ": " << e.what();
-      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << c.name;
-    }
-  }
+  expect_refused(fixture_doc(), cases);
 }
 
 // The mu_T band (samples[].mu_T_band / band_issues, phases[].mu_T_band, summary.mu_T_band) is

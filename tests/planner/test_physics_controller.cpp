@@ -335,7 +335,9 @@ TEST(PhysicsController, LoadSharesUnloadWhatThePlanUnloads) {
   const double big_w = correction(w, 0), small_w = correction(w, k), big_u = correction(u, 0), small_u = correction(u, k);
   EXPECT_GT(small_u, 0.3 * big_u);  // equal shares: comparable corrections
   const Eigen::VectorXd d = load_shares(in, o.share_floor);
-  EXPECT_LT(small_w / big_w, 3.0 * d[2 * k] / d[0]) << small_w << " vs " << big_w;  // weighted: ~ d_k / d_0
+  // The two contacts act at one point (identical blocks of W), so the weighted pseudo-inverse splits
+  // their correction exactly as d_k : d_0; the factor 3 only says "of that order".
+  EXPECT_LT(small_w / big_w, 3.0 * d[2 * k] / d[0]) << small_w << " vs " << big_w;
   EXPECT_LT(small_w, 0.5 * small_u);
   // Both exert the same wrench: f_d = W# (w_plan + w_c) + P R_d f_ref with W P = 0.
   Eigen::Matrix2Xd a(2, k + 1);
