@@ -12,6 +12,7 @@
 #include <ompl/base/ScopedState.h>
 #include <ompl/base/SpaceInformation.h>
 #include <ompl/base/goals/GoalState.h>
+#include <ompl/base/goals/GoalStates.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/base/terminationconditions/IterationTerminationCondition.h>
 #include <ompl/geometric/PathGeometric.h>
@@ -271,28 +272,34 @@ class TimedMotionValidator : public ob::MotionValidator {
   Ends ends_;
 };
 
-// A configuration clear of the object and the contacting fingers over [t0, t1]: the tip at
-// candidate points near the base (folded finger), first one that is clear at every check time.
-bool home_configuration(const Environment& env, double t0, double t1, FingerVec& q) {
+// Configurations clear of the object and the contacting fingers over [t0, t1]: the tip at
+// candidate points near the base (folded finger), in the order tried, those clear at every check
+// time (at most `limit` of them).
+std::vector<FingerVec> home_candidates(const Environment& env, double t0, double t1, std::size_t limit) {
+  std::vector<FingerVec> out;
   const Finger& f = env.scene->fingers[env.finger];
   const Vec3 base = f.base_position;
   const double reach = f.planar_links[0].length + f.planar_links[1].length;
   const double r = 0.45 * reach;
-  for (int k = 0; k < 16; ++k) {
+  for (int k = 0; k < 16 && out.size() < limit; ++k) {
     const double ang = kPi / 2 + (k % 2 ? 1 : -1) * (k / 2) * kPi / 8;
     const Vec3 tip = base + r * Vec3(std::cos(ang), std::sin(ang), 0.0);
     FingerVec qq = FingerVec::Zero();
     if (inverse_kinematics(f, env.scene->dimension, tip, qq) != IkStatus::Ok) continue;
     bool clear = true;
-    const int n = std::max(2, static_cast<int>(std::ceil((t1 - t0) / 0.01)));
+    const int n = t1 > t0 ? std::max(2, static_cast<int>(std::ceil((t1 - t0) / 0.01))) : 0;
     for (int i = 0; i <= n && clear; ++i)
-      clear = env.clearance_at(qq, t0 + (t1 - t0) * i / n) > env.min_clearance;
-    if (clear) {
-      q = qq;
-      return true;
-    }
+      clear = env.clearance_at(qq, n > 0 ? t0 + (t1 - t0) * i / n : t0) > env.min_clearance;
+    if (clear) out.push_back(qq);
   }
-  return false;
+  return out;
+}
+
+bool home_configuration(const Environment& env, double t0, double t1, FingerVec& q) {
+  const std::vector<FingerVec> c = home_candidates(env, t0, t1, 1);
+  if (c.empty()) return false;
+  q = c.front();
+  return true;
 }
 
 // The fallback of a two-joint finger's middle piece when RRTConnect finds no path: a search of
@@ -301,7 +308,8 @@ bool home_configuration(const Environment& env, double t0, double t1, FingerVec&
 // joint; time layers dt' = (t1 - t0) / K apart with K the most layers for which a move to a
 // neighbouring cell stays within kTransitJointSpeed. Layer k + 1 holds the cells within one cell
 // of a reached cell of layer k whose centre is clear at t_k+1 and from which q1 can still be
-// reached in time; the start and the goal are the exact configurations. The path found is checked
+// reached in time; the starts and the goals are exact configurations (any start, any goal: a free
+// end of a transit has several candidates, plan_transit). The path found is checked
 // segment by segment with the exact motion validator (the executed quintic, every
 // kTransitCheckStep); a failing segment's end cell is dropped from its layer and the search runs
 // again. Work budget: kGridEvaluations clearance evaluations in all (repeatable).
@@ -310,7 +318,8 @@ constexpr int kGridEvaluations = 40000;
 constexpr int kGridRounds = 24;
 
 bool grid_path(const Environment& env, const ob::SpaceInformationPtr& si, const ob::RealVectorBounds& bounds,
-               const FingerVec& q0, double t0, const FingerVec& q1, double t1, og::PathGeometric& path) {
+               const std::vector<FingerVec>& q0s, double t0, const std::vector<FingerVec>& q1s, double t1,
+               og::PathGeometric& path) {
   const int N = kGridCells;
   double h[2], lo[2];
   for (int j = 0; j < 2; ++j) {
@@ -330,6 +339,9 @@ bool grid_path(const Environment& env, const ob::SpaceInformationPtr& si, const 
   const auto within = [&](const FingerVec& a, const FingerVec& b, double d) {
     return std::abs(a[0] - b[0]) <= d && std::abs(a[1] - b[1]) <= d;
   };
+  const auto within_any = [&](const FingerVec& a, const std::vector<FingerVec>& bs, double d) {
+    return std::any_of(bs.begin(), bs.end(), [&](const FingerVec& b) { return within(a, b, d); });
+  };
   // valid[k][c]: -1 unknown, 0 blocked (or dropped), 1 clear.
   std::vector<std::vector<signed char>> valid(static_cast<std::size_t>(K), std::vector<signed char>(N * N, -1));
   int evaluations = 0;
@@ -337,6 +349,7 @@ bool grid_path(const Environment& env, const ob::SpaceInformationPtr& si, const 
     std::vector<std::vector<int>> parent(static_cast<std::size_t>(K), std::vector<int>(N * N, -2));
     std::vector<int> layer;  // reached cells of layer k (k >= 1)
     int goal_parent = -1;
+    std::size_t goal = 0;
     for (int k = 1; k < K && goal_parent < 0; ++k) {
       const double t = t0 + k * dt;
       std::vector<int> next;
@@ -344,7 +357,7 @@ bool grid_path(const Environment& env, const ob::SpaceInformationPtr& si, const 
         auto& pk = parent[static_cast<std::size_t>(k)];
         if (pk[static_cast<std::size_t>(c)] != -2) return;
         const FingerVec q = centre(c);
-        if (!within(q, q1, kTransitJointSpeed * (t1 - t) + 1e-12)) return;  // q1 out of reach in time
+        if (!within_any(q, q1s, kTransitJointSpeed * (t1 - t) + 1e-12)) return;  // no goal in reach in time
         auto& v = valid[static_cast<std::size_t>(k)][static_cast<std::size_t>(c)];
         if (v < 0) {
           if (evaluations >= kGridEvaluations) return;
@@ -356,14 +369,18 @@ bool grid_path(const Environment& env, const ob::SpaceInformationPtr& si, const 
         next.push_back(c);
       };
       if (k == 1) {
-        const int a0 = std::clamp(static_cast<int>((q0[0] - lo[0]) / h[0]), 0, N - 1);
-        const int b0 = std::clamp(static_cast<int>((q0[1] - lo[1]) / h[1]), 0, N - 1);
-        for (int da = -1; da <= 1; ++da)
-          for (int db = -1; db <= 1; ++db) {
-            const int a = a0 + da, b = b0 + db;
-            if (a < 0 || b < 0 || a >= N || b >= N) continue;
-            if (within(centre(a * N + b), q0, step)) consider(a * N + b, -1);
-          }
+        // Parent -1 - i: reached from start i.
+        for (std::size_t i = 0; i < q0s.size(); ++i) {
+          const FingerVec& q0 = q0s[i];
+          const int a0 = std::clamp(static_cast<int>((q0[0] - lo[0]) / h[0]), 0, N - 1);
+          const int b0 = std::clamp(static_cast<int>((q0[1] - lo[1]) / h[1]), 0, N - 1);
+          for (int da = -1; da <= 1; ++da)
+            for (int db = -1; db <= 1; ++db) {
+              const int a = a0 + da, b = b0 + db;
+              if (a < 0 || b < 0 || a >= N || b >= N) continue;
+              if (within(centre(a * N + b), q0, step)) consider(a * N + b, -1 - static_cast<int>(i));
+            }
+        }
       } else {
         for (const int c : layer)
           for (int da = -1; da <= 1; ++da)
@@ -375,20 +392,26 @@ bool grid_path(const Environment& env, const ob::SpaceInformationPtr& si, const 
       }
       layer.swap(next);
       if (k == K - 1)
-        for (const int c : layer)
-          if (within(centre(c), q1, step)) {
-            goal_parent = c;
-            break;
-          }
+        for (const int c : layer) {
+          for (std::size_t i = 0; i < q1s.size() && goal_parent < 0; ++i)
+            if (within(centre(c), q1s[i], step)) {
+              goal_parent = c;
+              goal = i;
+            }
+          if (goal_parent >= 0) break;
+        }
       if (layer.empty()) break;
     }
     if (goal_parent < 0) return false;
     // The waypoints, start to goal.
     std::vector<std::pair<int, int>> cells;  // (layer, cell)
-    for (int k = K - 1, c = goal_parent; k >= 1; --k) {
+    int c = goal_parent;
+    for (int k = K - 1; k >= 1; --k) {
       cells.emplace_back(k, c);
       c = parent[static_cast<std::size_t>(k)][static_cast<std::size_t>(c)];
     }
+    const FingerVec& q0 = q0s[static_cast<std::size_t>(-1 - c)];
+    const FingerVec& q1 = q1s[goal];
     std::reverse(cells.begin(), cells.end());
     const auto make = [&](const FingerVec& q, double t) {
       ob::State* st = si->allocState();
@@ -549,7 +572,6 @@ TransitResult plan_transit(const TransitRequest& req) {
     // first tries to stay at its retreat's (approach's) offset, following the object: no middle.
     JointState s0, s1;
     traj->has_middle = false;
-    FingerVec home;
     // The retreat and the approach: the first of a few directions and lengths (transit.hpp)
     // along which the tip leaves (reaches) its contact within reach, clear of the object away
     // from the tip and of the other fingers. A finger stretched at its contact may not reach
@@ -590,26 +612,45 @@ TransitResult plan_transit(const TransitRequest& req) {
     const bool follow = req.from_contact != req.to_contact &&
                         (req.from_contact ? piece_clear(traj->retreat_end, req.t_end)
                                           : piece_clear(req.t_start, traj->approach_start));
-    if (!follow && (!req.from_contact || !req.to_contact) && !home_configuration(env, req.t_start, req.t_end, home)) {
-      res.error = "finger \"" + f.name + "\": no collision-free home configuration";
-      return res;
-    }
     if (!follow) {
+      // The middle piece's ends. A contact end is the retreat's end (the approach's start). A
+      // free end (free from t = 0, or released for good) may be any configuration clear at its
+      // time, so it has several candidates and the search takes whichever it reaches: following
+      // the object at the other end's offset, standing still where that end's piece ends or
+      // begins, and the folded home configurations near the base.
+      std::vector<FingerVec> starts, goals;
       if (req.from_contact) {
         if (!traj->eval(traj->retreat_end, s0)) {
           res.error = "retreat unreachable";
           return res;
         }
-      } else {
-        s0.q = home;
+        starts.push_back(s0.q);
       }
       if (req.to_contact) {
         if (!traj->eval(traj->approach_start, s1)) {
           res.error = "approach unreachable";
           return res;
         }
-      } else {
-        s1.q = home;
+        goals.push_back(s1.q);
+      }
+      const auto free_end = [&](double t, const FingerVec* still, std::vector<FingerVec>& out) {
+        std::vector<FingerVec> c;
+        JointState js;
+        // No middle yet: the offset that follows the object.
+        if ((req.from_contact || req.to_contact) && traj->eval(t, js)) c.push_back(js.q);
+        if (still) c.push_back(*still);
+        for (const FingerVec& q : home_candidates(env, t, t, 16)) c.push_back(q);
+        for (const FingerVec& q : c)
+          if (q.allFinite() && env.clearance_at(q, t) > env.min_clearance) out.push_back(q);
+      };
+      if (!req.from_contact) free_end(req.t_start, req.to_contact ? &s1.q : nullptr, starts);
+      if (!req.to_contact) free_end(req.t_end, req.from_contact ? &s0.q : nullptr, goals);
+      if (starts.empty() || goals.empty()) {
+        res.start_blocked = starts.empty();
+        res.goal_blocked = goals.empty();
+        res.error = "finger \"" + f.name + "\": no collision-free " +
+                    (starts.empty() ? std::string("start") : std::string("end")) + " configuration";
+        return res;
       }
       auto space = std::make_shared<ob::RealVectorStateSpace>(dofs + 1);
       ob::RealVectorBounds bounds(dofs + 1);
@@ -641,22 +682,22 @@ TransitResult plan_transit(const TransitRequest& req) {
       }
       si->setMotionValidator(std::make_shared<TimedMotionValidator>(si, &env, dofs, ends));
       si->setup();
-      ob::ScopedState<ob::RealVectorStateSpace> start(space), goal(space);
-      for (int j = 0; j < dofs; ++j) {
-        start[j] = s0.q[j];
-        goal[j] = s1.q[j];
-      }
-      start[dofs] = traj->retreat_end;
-      goal[dofs] = traj->approach_start;
-      auto pdef = std::make_shared<ob::ProblemDefinition>(si);
-      pdef->setStartAndGoalStates(start, goal);
-      auto rrt = std::make_shared<og::RRTConnect>(si);
-      rrt->setProblemDefinition(pdef);
-      rrt->setup();
-      // A blocked end fails at once: RRTConnect would otherwise wait for a valid goal, sleeping
-      // between termination checks until the iterations run out.
-      const bool start_valid = si->satisfiesBounds(start.get()) && si->isValid(start.get());
-      const bool goal_valid = si->satisfiesBounds(goal.get()) && si->isValid(goal.get());
+      // Only ends that are within bounds and clear; a blocked contact end fails at once
+      // (RRTConnect would otherwise wait for a valid goal, sleeping between termination checks
+      // until the iterations run out).
+      const auto usable = [&](std::vector<FingerVec>& qs, double t) {
+        std::vector<FingerVec> kept;
+        for (const FingerVec& q : qs) {
+          ob::ScopedState<ob::RealVectorStateSpace> st(space);
+          for (int j = 0; j < dofs; ++j) st[j] = q[j];
+          st[dofs] = t;
+          if (si->satisfiesBounds(st.get()) && si->isValid(st.get())) kept.push_back(q);
+        }
+        qs.swap(kept);
+        return !qs.empty();
+      };
+      const bool start_valid = usable(starts, traj->retreat_end);
+      const bool goal_valid = usable(goals, traj->approach_start);
       if (!start_valid || !goal_valid) {
         res.start_blocked = !start_valid;
         res.goal_blocked = !goal_valid;
@@ -665,6 +706,24 @@ TransitResult plan_transit(const TransitRequest& req) {
                     (goal_valid ? std::string() : std::string(" (its goal configuration is in collision or out of bounds)"));
         return res;
       }
+      auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+      for (const FingerVec& q : starts) {
+        ob::ScopedState<ob::RealVectorStateSpace> st(space);
+        for (int j = 0; j < dofs; ++j) st[j] = q[j];
+        st[dofs] = traj->retreat_end;
+        pdef->addStartState(st);
+      }
+      auto goal_states = std::make_shared<ob::GoalStates>(si);
+      for (const FingerVec& q : goals) {
+        ob::ScopedState<ob::RealVectorStateSpace> st(space);
+        for (int j = 0; j < dofs; ++j) st[j] = q[j];
+        st[dofs] = traj->approach_start;
+        goal_states->addState(st);
+      }
+      pdef->setGoal(goal_states);
+      auto rrt = std::make_shared<og::RRTConnect>(si);
+      rrt->setProblemDefinition(pdef);
+      rrt->setup();
       ob::IterationTerminationCondition iter(req.max_iterations);
       const auto deadline =
           std::chrono::steady_clock::now() + std::chrono::duration<double>(req.time_limit * kWallClockScale);
@@ -688,7 +747,7 @@ TransitResult plan_transit(const TransitRequest& req) {
       og::PathGeometric* path = nullptr;
       if (st == ob::PlannerStatus::EXACT_SOLUTION) {
         path = pdef->getSolutionPath()->as<og::PathGeometric>();
-      } else if (dofs == 2 && grid_path(env, si, bounds, s0.q, traj->retreat_end, s1.q, traj->approach_start, grid)) {
+      } else if (dofs == 2 && grid_path(env, si, bounds, starts, traj->retreat_end, goals, traj->approach_start, grid)) {
         path = &grid;  // both ends valid (checked above); RRTConnect missed a path the grid has
         res.grid = true;
       } else {
@@ -777,6 +836,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
   // object, the holding fingers and each other throughout the motion; then the transits, each
   // clear of the transits planned before it and of the parked fingers.
   std::vector<FingerState> parked;
+  std::vector<int> unused_moving;
   std::vector<bool> used(static_cast<std::size_t>(nf), false);
   for (std::size_t p = 0; p < phases.size(); ++p)
     for (const Contact& c : phases[p].contacts) used[static_cast<std::size_t>(c.finger)] = true;
@@ -791,16 +851,40 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
     env.handover_time = task.planner.handover_time;
     env.parked = &parked;
     if (!home_configuration(env, 0.0, D, out.rest[static_cast<std::size_t>(fi)])) {
-      out.error = "transit: finger \"" + scene.fingers[static_cast<std::size_t>(fi)].name +
-                  "\" is never used and has no rest configuration clear of the object and the other fingers";
-      out.blame_phase = -1;
-      return out;
+      // No place to wait still: the finger moves out of the way, a transit from a free start to
+      // a free end (kept with the transits; later transits clear it).
+      unused_moving.push_back(fi);
+      continue;
     }
     FingerState st;
     st.finger = fi;
     st.q = out.rest[static_cast<std::size_t>(fi)];
     st.in_contact = false;
     parked.push_back(st);
+  }
+  std::vector<FreeMotion> moving;  // the unused fingers that cannot wait still
+  for (const int fi : unused_moving) {
+    TransitRequest req;
+    req.scene = &scene;
+    req.profile = &profile;
+    req.phases = &phases;
+    req.finger = fi;
+    req.min_clearance = min_clearance;
+    req.handover_time = task.planner.handover_time;
+    req.t_start = 0.0;
+    req.t_end = D;
+    req.others = &moving;
+    req.parked = &parked;
+    const TransitResult r = plan_transit(req);
+    if (!r.ok) {
+      out.error = "transit: finger \"" + scene.fingers[static_cast<std::size_t>(fi)].name +
+                  "\" is never used and can neither wait clear of the object and the other fingers nor move "
+                  "clear of them" + (r.time_capped ? " (" + r.error + ")" : std::string());
+      out.time_capped = r.time_capped;
+      out.blame_phase = -1;
+      return out;
+    }
+    moving.push_back(r.motion);
   }
   // The transits in a finger order: each clears those planned before it. When one fails where
   // an earlier-planned transit overlaps it in time, its finger goes first and all are planned
@@ -810,7 +894,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
     if (used[static_cast<std::size_t>(fi)]) order.push_back(fi);
   std::vector<bool> promoted(static_cast<std::size_t>(nf), false);
   for (;;) {
-    out.motions.clear();
+    out.motions = moving;
     int failed = -1;
     bool overlapped = false;
     for (const int fi : order) {
@@ -852,6 +936,11 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
           const bool blame_release = p > 0 && (r.start_blocked || !r.goal_blocked || q >= phases.size());
           out.blame_phase = blame_release || q >= phases.size() ? static_cast<int>(p) : static_cast<int>(q);
           failed = fi;
+          out.failed_finger = fi;
+          out.failed_from = static_cast<int>(p);
+          out.failed_to = static_cast<int>(q);
+          out.start_blocked = r.start_blocked;
+          out.goal_blocked = r.goal_blocked;
           for (const FreeMotion& m : out.motions)
             overlapped = overlapped || (m.t_start < req.t_end && m.t_end > req.t_start);
           break;

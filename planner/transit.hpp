@@ -31,7 +31,13 @@
 //            the same way). When no candidate works for either piece, the transit fails at
 //            once with its end blocked, before any search.
 // A finger free at t = 0 starts at its approach offset (following the object, at rest at t = 0);
-// a finger released for good retreats and then follows the object at the offset until D.
+// a finger released for good retreats and then follows the object at the offset until D. When
+// that collides, the free end of the middle piece may be any configuration clear at its time
+// (the search takes whichever it reaches, RRTConnect from several starts to several goals, the
+// grid likewise): following the object at the offset, standing still where the other end's
+// piece meets the middle, or folded near the base (16 tip positions). A finger that is never
+// used waits folded near its base, or, when no such configuration stays clear throughout, makes
+// a transit from a free start to a free end that the other transits then clear.
 // The whole trajectory is re-checked at kTransitCheckStep; any failure is reported.
 #pragma once
 
@@ -119,6 +125,13 @@ struct TransitPlan {
   // another release point, while forbidding the regrasp would remove it for every history).
   int blame_phase = -1;
   bool time_capped = false;  // a query hit its wall-clock limit: an error, nothing to blame
+  // On failure: the failed transit's finger and free interval, phases [from, to) (from = 0: free
+  // from the start; to = the phase count: free to the end), and which of its ends was blocked.
+  int failed_finger = -1;
+  int failed_from = -1;
+  int failed_to = -1;
+  bool start_blocked = false;
+  bool goal_blocked = false;
   std::vector<FreeMotion> motions;
   std::vector<FingerVec> rest;
 };

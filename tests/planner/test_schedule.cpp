@@ -311,5 +311,87 @@ TEST_F(BatonPlanFixture, GridFallbackFindsTheTransitsWithoutRrtConnect) {
   EXPECT_GT(found, 0);
 }
 
+// A free end of a transit (a finger free from the start, or released for good) may be any
+// configuration clear at its time (transit.hpp). With RRTConnect given no iterations, the grid
+// searches from all the start candidates to all the goal candidates at once: every such transit
+// of the baton plan is still found, starts or ends at rest, clear of the object and the holding
+// fingers, and meets its contact end exactly.
+TEST_F(BatonPlanFixture, FreeEndsTakeAnyClearConfiguration) {
+  const Task& task = model_->task();
+  const RotationProfile profile(task.motion);
+  const std::vector<HandoverWindow> windows = phase_windows(task, phases_);
+  const double D = profile.duration();
+  const auto point_of = [](const GraspPhase& g, int finger, Vec3* p) {
+    for (const Contact& c : g.contacts)
+      if (c.finger == finger) {
+        if (p) *p = c.p_OC;
+        return true;
+      }
+    return false;
+  };
+  int free_starts = 0, free_ends = 0, grids = 0;
+  for (int fi = 0; fi < static_cast<int>(task.scene.fingers.size()); ++fi) {
+    TransitRequest req;
+    req.scene = &task.scene;
+    req.profile = &profile;
+    req.phases = &phases_;
+    req.finger = fi;
+    req.handover_time = task.planner.handover_time;
+    req.max_iterations = 0;
+    const std::size_t n = phases_.size();
+    if (!point_of(phases_[0], fi, nullptr)) {
+      // Free from the start: to its first contact.
+      std::size_t q = 1;
+      while (q < n && !point_of(phases_[q], fi, &req.regrasp_point)) ++q;
+      if (q == n) continue;
+      req.to_contact = true;
+      req.t_start = 0.0;
+      req.t_end = windows[q - 1].t_contact;
+      ++free_starts;
+    } else if (!point_of(phases_[n - 1], fi, nullptr)) {
+      // Released for good: from its last contact to the end.
+      std::size_t p = n - 1;
+      while (!point_of(phases_[p - 1], fi, &req.release_point)) --p;
+      req.from_contact = true;
+      req.t_start = windows[p - 1].t_release;
+      req.t_end = D;
+      ++free_ends;
+    } else {
+      continue;
+    }
+    const TransitResult r = plan_transit(req);
+    ASSERT_TRUE(r.ok) << task.scene.fingers[static_cast<std::size_t>(fi)].name << ": " << r.error;
+    grids += r.grid ? 1 : 0;
+    const double t_free = req.from_contact ? req.t_end : req.t_start;
+    const JointState free_end = r.motion.state(t_free);
+    EXPECT_LT(free_end.qd.cwiseAbs().maxCoeff(), 1e-9) << "a free end is at rest";
+    FingerState me;
+    me.finger = fi;
+    me.q = free_end.q;
+    me.in_contact = false;
+    std::vector<FingerState> all{me};
+    const std::size_t ph = req.from_contact ? n - 1 : 0;
+    for (const Contact& c : phases_[ph].contacts) {
+      JointState js;
+      ASSERT_TRUE(contact_joint_state(task.scene, profile, c, t_free, js));
+      FingerState st;
+      st.finger = c.finger;
+      st.q = js.q;
+      all.push_back(st);
+    }
+    EXPECT_GT(clearance(task.scene, profile.pose(t_free), all).clearance, 0.0);
+    // The contact end is the contact itself, reached (left) at rest relative to it.
+    Contact c;
+    c.finger = fi;
+    c.p_OC = req.from_contact ? req.release_point : req.regrasp_point;
+    const double t_contact = req.from_contact ? req.t_start : req.t_end;
+    JointState held;
+    ASSERT_TRUE(contact_joint_state(task.scene, profile, c, t_contact, held));
+    EXPECT_LT((r.motion.state(t_contact).q - held.q).cwiseAbs().maxCoeff(), 1e-9);
+  }
+  EXPECT_GT(free_starts + free_ends, 0) << "the baton plan has no free end: the test says nothing";
+  EXPECT_GT(grids, 0) << "no free end needed the grid's middle piece: the test says nothing";
+}
+
 }  // namespace
 }  // namespace regrasp::planner
