@@ -10,6 +10,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <unordered_map>
 
 namespace regrasp::planner {
 
@@ -94,6 +95,26 @@ bool build_and_check(Attempt& at, const nlohmann::json& task_json, const Sequenc
   return true;
 }
 
+// The class (SequenceModel::transit_classes) of the transit that failed in `tp`, on the lattice
+// sequence `g`; empty when no regrasp determines it.
+std::string failed_transit_class(const SequenceModel& model, const std::vector<GraspNode>& g, const TransitPlan& tp) {
+  const int n = static_cast<int>(g.size());
+  const int p = tp.failed_from, q = tp.failed_to;
+  if (tp.failed_finger < 0 || p < 0 || q <= p || q > n) return {};
+  const auto at = [&](int i) -> const GraspNode& { return g[static_cast<std::size_t>(i)]; };
+  if (tp.start_blocked && p > 0) return model.transit_class('R', at(p - 1), at(p));
+  if (tp.goal_blocked && !tp.start_blocked && q < n) return model.transit_class('A', at(q - 1), at(q));
+  if (p > 0 && q == p + 1 && q < n) {
+    const GraspNode& before = at(p - 1);
+    for (int i = 0; i < before.count; ++i)
+      if (before.finger[static_cast<std::size_t>(i)] == tp.failed_finger)
+        return model.transit_class('C', at(p), at(q), &before.point[static_cast<std::size_t>(i)]);
+  }
+  if (p == 0 && q < n) return model.transit_class('I', at(q - 1), at(q));
+  if (p > 0) return model.transit_class('O', at(p - 1), at(p));  // free to the end, or for several phases
+  return {};
+}
+
 void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& task_json, const PlanProgress& progress,
                     const std::string& stage) {
   PlanTaskResult& out = at.result;
@@ -117,6 +138,7 @@ void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& tas
   };
   if (progress) progress(stage + ": search");
   search();
+  std::unordered_map<std::string, int> class_failures;
   // Lazy validation: a regrasp whose transit fails, or after which the finished plan fails the
   // verifier (a check the lattice does not make, e.g. a link near a contact during a retreat), is
   // removed from the lattice and the search runs again, until a sequence plans and verifies,
@@ -156,18 +178,38 @@ void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& tas
     }
     const auto b = static_cast<std::size_t>(blame);
     out.model->forbid(out.lattice.grasps[b - 1], out.lattice.grasps[b]);
+    if (!at.transits.ok) {
+      // The second failure of a transit class removes the whole class (SequenceModel::
+      // transit_classes): a heuristic, so a search that then runs out of sequences says so.
+      const std::string key = failed_transit_class(*out.model, out.lattice.grasps, at.transits);
+      if (!key.empty() && ++class_failures[key] == 2) {
+        out.model->forbid_class(key);
+        ++out.transit_classes;
+      }
+    }
     ++out.transit_repairs;
     if (progress)
       progress(stage + ": repair " + std::to_string(out.transit_repairs) + " of " + std::to_string(kMaxTransitRepairs));
     search();
     if (!out.sequence.ok()) {
       out.sequence.message += " (after removing " + std::to_string(out.transit_repairs) +
-                              " regrasps whose transit or check failed; last: " + failure + ")";
+                              " regrasps whose transit or check failed" +
+                              (out.transit_classes > 0
+                                   ? " and " + std::to_string(out.transit_classes) +
+                                         " classes of regrasps whose transits failed twice, which is not a proof"
+                                   : std::string()) +
+                              "; last: " + failure + ")";
     }
   }
   at.status = out.sequence.status;
-  if (!out.sequence.ok()) out.error = "plan: " + out.sequence.message;
-  else out.error.clear();
+  if (!out.sequence.ok()) {
+    out.error = "plan: " + out.sequence.message;
+    if (at.status == SequenceStatus::Infeasible && out.transit_classes > 0)
+      out.error = "plan: no sequence is left once the classes of regrasps whose transits failed twice are removed "
+                  "(a heuristic, not a proof of infeasibility): " + out.sequence.message;
+  } else {
+    out.error.clear();
+  }
 }
 
 // The task with `splits[j]` regrasps inserted inside phase j, at i / (m + 1) of the phase
@@ -363,6 +405,7 @@ nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r) {
                         {"optimised_contacts", r.polish.accepted},
                         {"optimiser_calls", r.polish.attempted},
                         {"transit_repairs", r.transit_repairs},
+                        {"transit_classes", r.transit_classes},
                         {"inserted_regrasps", inserted}};
 }
 

@@ -5,7 +5,12 @@
 //
 // Lazy validation of the transits (as in LazyPRM): when a free finger cannot make its transit,
 // the regrasp to blame (TransitPlan::blame_phase) is removed from the search and the search runs
-// again, up to kMaxTransitRepairs times.
+// again, up to kMaxTransitRepairs times. A second failure in the same transit class (the
+// finger, the switch, the faces of its ends and of the holding fingers; SequenceModel::
+// transit_classes) removes the whole class: the search would otherwise offer the same regrasp a
+// few centimetres away, where a finger boxed in by the others' links fails again. That is a
+// heuristic: a search that runs out of sequences after it says so, and never calls the task
+// infeasible.
 //
 // Completeness on the lattice: when the task's switches admit no sequence (the continuation
 // analysis is exhaustive), the planner tries again with 1 .. planner.max_extra_regrasps regrasps
@@ -51,6 +56,7 @@ struct PlanTaskResult {
   SequenceResult sequence;            // with every contact placed in its cell
   PolishStats polish;
   int transit_repairs = 0;
+  int transit_classes = 0;            // classes of regrasps removed after two failed transits
   std::shared_ptr<SequenceModel> model;   // the lattice model (for evaluate_sequence)
   std::shared_ptr<SequenceModel> refine;  // the optimiser model
   // Per phase of the planned sequence: whether its switch was inserted by the planner inside a

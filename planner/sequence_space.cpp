@@ -506,6 +506,10 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
     reject(out.phase, "no collision-free transit", "no collision-free transit for this regrasp");
     return false;
   }
+  if (class_forbidden(from, out)) {
+    reject(out.phase, "transit class failed twice", "the transits of this regrasp's class failed twice (generalised repair)");
+    return false;
+  }
   if (!switch_clear(from, out)) {
     reject(out.phase, "regrasping finger too close to the releasing one",
            "at the switch the regrasping finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
@@ -632,6 +636,93 @@ void SequenceModel::forbid(const GraspNode& a, const GraspNode& b) {
   forbidden_.insert(node_key(a) + "|" + node_key(b));
   // Forbidding only removes regrasps: a grasp that no chain continued from still has none, so
   // only the positive answers of the analysis can change.
+  for (auto it = continuation_.begin(); it != continuation_.end();) it = it->second ? continuation_.erase(it) : std::next(it);
+  analysed_ = false;
+}
+
+int SequenceModel::region_of(const Vec3& p) const {
+  const PlanarShape shape(task_.scene.object.shape);
+  const double s = shape.project(p.head<2>());
+  if (face_count_ > 1) return shape.face_index_at(s);
+  const double u = s / shape.perimeter();
+  return std::clamp(static_cast<int>(std::floor((u - std::floor(u)) * options_.face_windows)), 0,
+                    options_.face_windows - 1);
+}
+
+std::string SequenceModel::transit_class(char kind, const GraspNode& a, const GraspNode& b, const Vec3* released) const {
+  if (a.phase < 0 || b.phase != a.phase + 1) return {};
+  int r_in = -1, r_out = -1;
+  for (int i = 0; i < b.count; ++i)
+    if (!a.holds(b.finger[i])) r_in = b.finger[i];
+  for (int i = 0; i < a.count; ++i)
+    if (!b.holds(a.finger[i])) r_out = a.finger[i];
+  if (r_in < 0 || r_out < 0) return {};
+  const auto point_of = [](const GraspNode& n, int f) {
+    for (int i = 0; i < n.count; ++i)
+      if (n.finger[i] == f) return n.point[i];
+    return Vec3(Vec3::Zero());
+  };
+  std::string key(1, kind);
+  const auto holders = [&](const GraspNode& n) {
+    for (int i = 0; i < n.count; ++i) {
+      append_int(key, n.finger[i]);
+      append_int(key, region_of(n.point[i]));
+    }
+  };
+  append_int(key, b.phase);
+  append_int(key, b.sw_in);
+  switch (kind) {
+    case 'I':  // the finger came from the start, or from a contact left before a's phase
+      if (a.released == r_in) return {};
+      append_int(key, r_in);
+      append_int(key, region_of(point_of(b, r_in)));
+      holders(a);
+      break;
+    case 'C': {
+      const Vec3* left = released ? released : (a.released == r_in ? &a.released_point : nullptr);
+      if (!left) return {};
+      append_int(key, a.sw_in);
+      append_int(key, r_in);
+      append_int(key, region_of(*left));
+      append_int(key, region_of(point_of(b, r_in)));
+      holders(a);
+      break;
+    }
+    case 'O':
+    case 'R':
+      append_int(key, r_out);
+      append_int(key, region_of(point_of(a, r_out)));
+      holders(b);
+      break;
+    case 'A':
+      append_int(key, r_in);
+      append_int(key, region_of(point_of(b, r_in)));
+      holders(a);
+      break;
+    default:
+      return {};
+  }
+  return key;
+}
+
+std::vector<SequenceModel::TransitClass> SequenceModel::transit_classes(const GraspNode& a, const GraspNode& b) const {
+  std::vector<TransitClass> out;
+  for (const char kind : {'I', 'C', 'O', 'R', 'A'}) {
+    std::string key = transit_class(kind, a, b);
+    if (!key.empty()) out.push_back({kind, std::move(key)});
+  }
+  return out;
+}
+
+bool SequenceModel::class_forbidden(const GraspNode& a, const GraspNode& b) const {
+  if (forbidden_classes_.empty()) return false;
+  for (const TransitClass& c : transit_classes(a, b))
+    if (forbidden_classes_.count(c.key) > 0) return true;
+  return false;
+}
+
+void SequenceModel::forbid_class(const std::string& key) {
+  if (key.empty() || !forbidden_classes_.insert(key).second) return;
   for (auto it = continuation_.begin(); it != continuation_.end();) it = it->second ? continuation_.erase(it) : std::next(it);
   analysed_ = false;
 }

@@ -239,6 +239,33 @@ class SequenceModel {
   bool forbidden(const GraspNode& a, const GraspNode& b) const {
     return forbidden_.count(node_key(a) + "|" + node_key(b)) > 0;
   }
+  // Generalised repair (a heuristic, never a proof; plan_task uses it). A failed transit rules out
+  // its own regrasp (forbid above), but the search then offers the same regrasp a few centimetres
+  // away, where the transit fails for the same reason: planar fingers cannot pass through each
+  // other, so a finger boxed in by the holding fingers' links fails on every point of a face.
+  // A transit class names the part of a transit that one regrasp a -> b determines, with contact
+  // points coarsened to their region (the face; on a one-face shape, the window of the
+  // perimeter): the finger, the switch, the regions of its ends and the holding fingers with
+  // their regions. Kinds, with the regrasp's incoming finger r_in and outgoing r_out:
+  //   'I' r_in comes from the start, or from a contact left before a's phase (holders: a's);
+  //   'C' r_in was released at the switch into a (a.released; holders: a's), from its region;
+  //   'O' r_out leaves its contact (holders: b's) and stays free to the end or for more than
+  //       one phase;
+  //   'R' the retreat of r_out is blocked (holders: b's);
+  //   'A' the approach of r_in is blocked (holders: a's).
+  // The search applies 'O' to every release of that class, wherever the finger goes next.
+  // forbid_class() removes every regrasp of that class from the search.
+  struct TransitClass {
+    char kind = 'S';
+    std::string key;
+  };
+  std::vector<TransitClass> transit_classes(const GraspNode& a, const GraspNode& b) const;
+  // The class of `kind` for a regrasp a -> b whose contact-to-contact finger left `released`
+  // (kind 'C' only; the other kinds read their ends from a and b). Empty when a -> b has none.
+  std::string transit_class(char kind, const GraspNode& a, const GraspNode& b, const Vec3* released = nullptr) const;
+  void forbid_class(const std::string& key);
+  int forbidden_class_count() const { return static_cast<int>(forbidden_classes_.size()); }
+  bool class_forbidden(const GraspNode& a, const GraspNode& b) const;
   // Edge cost of entering b (see the objective above); infinity when b is invalid.
   double edge_cost(const GraspNode& b);
   double combine(double a, double b) const;
@@ -273,6 +300,7 @@ class SequenceModel {
              const std::vector<int>& fixed_cells, const std::vector<int>& free,
              const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing);
   Vec3 cell_point(int cell) const;
+  int region_of(const Vec3& p) const;  // the face of a body point; on a one-face shape its window
   bool cell_ok(int phase, int sw_in, int sw_out, int finger, int cell);
   bool pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb);
   void reject(int phase, const std::string& cause, const std::string& detail);
@@ -293,6 +321,7 @@ class SequenceModel {
   std::map<std::array<int, 7>, bool> pair_cache_;
   std::map<std::vector<int>, std::vector<int>> candidates_cache_;
   std::unordered_set<std::string> forbidden_;
+  std::unordered_set<std::string> forbidden_classes_;
   std::unordered_map<std::string, bool> continuation_;
   std::vector<std::vector<GraspNode>> continuable_;
   bool analysed_ = false;

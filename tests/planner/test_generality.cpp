@@ -4,6 +4,7 @@
 // wall-clock limit as an error.
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
+#include "core/shape.hpp"
 #include "core/verify.hpp"
 #include "planner/handover.hpp"
 #include "planner/plan_task.hpp"
@@ -12,7 +13,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <string>
+#include <tuple>
 
 namespace regrasp::planner {
 namespace {
@@ -137,6 +140,79 @@ TEST(Prefilter, EnumerationUnchanged) {
         EXPECT_FALSE(plain->initial(fingers, n, code)) << "finger " << f << " cell " << c << " partner cell " << other;
       }
     }
+}
+
+// Transit classes (SequenceModel::transit_classes, the generalised repair of plan_task): of the
+// regrasps out of the optimum's initial grasp, those whose new contact lies on one face share
+// their incoming class ('I': the finger comes from the start), those on another face do not;
+// forbidding the class removes exactly the regrasps of its face from the search and leaves the
+// others placeable.
+TEST(TransitClasses, ForbiddingAClassRemovesItsFaceOnly) {
+  const Task task = io::parse_task(baton_json());
+  auto model = std::make_shared<SequenceModel>(task, sequence_options(task), place_at_cell_centres);
+  const PlanarShape shape(task.scene.object.shape);
+  const auto face_of = [&](const GraspNode& n, int finger) {
+    for (int i = 0; i < n.count; ++i)
+      if (n.finger[static_cast<std::size_t>(i)] == finger)
+        return shape.face_index_at(shape.project(n.point[static_cast<std::size_t>(i)].head<2>()));
+    return -1;
+  };
+  // An initial grasp, a regrasping finger and a face with at least two placeable regrasps (from
+  // any release): the class of that finger and face. Every other placeable regrasp out of that
+  // grasp (another finger or another face) is outside it.
+  struct Regrasp {
+    int release, regrasp, candidate;
+    GraspNode node;
+  };
+  GraspNode a;
+  int regrasp = -1, face = -1;
+  std::vector<Regrasp> same, other;
+  for (const std::vector<int>& fingers : model->initial_finger_sets()) {
+    for (const int ic : model->initial_candidates(fingers)) {
+      if (!model->initial(fingers, a, ic)) continue;
+      std::map<std::pair<int, int>, std::vector<Regrasp>> groups;  // (finger, face)
+      for (int i = 0; i < a.count; ++i)
+        for (int f = 0; f < model->finger_count(); ++f) {
+          if (a.holds(f)) continue;
+          const int r = a.finger[static_cast<std::size_t>(i)];
+          for (const int c : model->successor_candidates(a, r, f)) {
+            GraspNode n;
+            if (model->successor(a, r, f, n, c)) groups[{f, face_of(n, f)}].push_back({r, f, c, n});
+          }
+        }
+      for (const auto& [k, v] : groups)
+        if (v.size() >= 2 && face < 0 && groups.size() >= 2) std::tie(regrasp, face) = k;
+      if (face < 0) continue;
+      for (const auto& [k, v] : groups) {
+        std::vector<Regrasp>& to = k == std::make_pair(regrasp, face) ? same : other;
+        to.insert(to.end(), v.begin(), v.end());
+      }
+      break;
+    }
+    if (face >= 0) break;
+  }
+  ASSERT_GE(face, 0) << "no class with two placeable regrasps: the test says nothing";
+  const std::string key = model->transit_class('I', a, same.front().node);
+  ASSERT_FALSE(key.empty()) << "a finger not in the initial grasp comes from the start";
+  EXPECT_EQ(key.front(), 'I');
+  EXPECT_TRUE(model->transit_class('C', a, same.front().node).empty()) << "no contact was left before the initial grasp";
+  for (const char kind : {'O', 'R', 'A'}) EXPECT_FALSE(model->transit_class(kind, a, same.front().node).empty()) << kind;
+  for (const Regrasp& r : same) EXPECT_EQ(model->transit_class('I', a, r.node), key);
+  for (const Regrasp& r : other) EXPECT_NE(model->transit_class('I', a, r.node), key);
+  model->forbid_class(key);
+  EXPECT_EQ(model->forbidden_class_count(), 1);
+  for (const Regrasp& r : same) EXPECT_TRUE(model->class_forbidden(a, r.node));
+  for (const Regrasp& r : other) EXPECT_FALSE(model->class_forbidden(a, r.node));
+  for (const Regrasp& r : same) {
+    GraspNode n;
+    EXPECT_FALSE(model->successor(a, r.release, r.regrasp, n, r.candidate));
+  }
+  for (const Regrasp& r : other) {
+    GraspNode n;
+    EXPECT_TRUE(model->successor(a, r.release, r.regrasp, n, r.candidate));
+  }
+  EXPECT_NE(model->rejection_summary(1).find("transit class failed twice"), std::string::npos)
+      << model->rejection_summary(1);
 }
 
 // A movable switch's grid contains the fixed angle, so its optimum is at least as good; the
