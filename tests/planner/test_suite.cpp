@@ -5,13 +5,16 @@
 // and that plan must survive the plan writer and reader unchanged (core/io/plan_io.hpp); the
 // re-read plan is what gets verified. A task that does not plan must say why in one line; it is
 // reported as skipped with that line (ctest lists it), not failed: which of these tasks the
-// planner solves is the planner's business, not the suite's.
+// planner solves is the planner's business, not the suite's. But a task it calls infeasible is
+// checked by exhaustive enumeration on both lattices it searched (the task's switches; the
+// inserted regrasps would multiply the work by the ways to insert them).
 //
 // Label `long` (tests/CMakeLists.txt): `tools/test` runs it, `tools/test --sanitize` does not.
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/verify.hpp"
 #include "planner/plan_task.hpp"
+#include "planner/sequence_planner.hpp"
 
 #include <gtest/gtest.h>
 
@@ -70,6 +73,20 @@ TEST_P(SuiteTask, PlansVerifiesAndRoundTrips) {
   if (!r.ok) {
     ASSERT_FALSE(r.error.empty()) << "a task that does not plan must say why";
     EXPECT_EQ(r.error.find('\n'), std::string::npos) << "the reason is one line: " << r.error;
+    if (r.error.rfind("plan: infeasible", 0) == 0) {
+      // A claim of infeasibility, checked by another method: exhaustive enumeration of every
+      // sequence (enumerate_sequences, no continuation analysis, no sampling) on the task's
+      // lattice and on the finer one, with the task's own switches, finds none either.
+      EXPECT_EQ(r.transit_repairs, 0) << "a claim after transit repairs rests on the transit planner too";
+      for (const int cells : {task.planner.cells_per_face, 2 * task.planner.cells_per_face}) {
+        if (cells > 64) continue;  // the finest lattice plan_task searches
+        Task t = task;
+        t.planner.cells_per_face = cells;
+        auto model = std::make_shared<SequenceModel>(t, sequence_options(t), place_at_cell_centres);
+        const SequenceResult e = enumerate_sequences(model);
+        EXPECT_EQ(e.status, SequenceStatus::Infeasible) << cells << " cells per face: " << e.message;
+      }
+    }
     RecordProperty("does_not_plan", r.error);
     GTEST_SKIP() << "does not plan: " << r.error;
   }
