@@ -881,7 +881,29 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
                   "\" is never used and can neither wait clear of the object and the other fingers nor move "
                   "clear of them" + (r.time_capped ? " (" + r.error + ")" : std::string());
       out.time_capped = r.time_capped;
+      // The holders that box it in are to blame: the switch into the phase that holds when no
+      // folded pose near its base is clear any more (the first such instant, 10 ms steps; the
+      // first switch when that is phase 0). None without a switch, or when every instant has one.
       out.blame_phase = -1;
+      if (!r.time_capped && phases.size() > 1) {
+        Environment env;
+        env.scene = &scene;
+        env.profile = &profile;
+        env.phases = &phases;
+        env.finger = fi;
+        env.min_clearance = min_clearance;
+        env.handover_time = task.planner.handover_time;
+        env.parked = &parked;
+        const int steps = std::max(1, static_cast<int>(std::ceil(D / 0.01)));
+        for (int i = 0; i <= steps && out.blame_phase < 0; ++i) {
+          const double t = D * i / steps;
+          if (!home_candidates(env, t, t, 1).empty()) continue;
+          int p = 0;
+          for (std::size_t k = 1; k < phases.size(); ++k)
+            if (t >= profile.time_at(phases[k].from)) p = static_cast<int>(k);
+          out.blame_phase = std::max(1, p);
+        }
+      }
       return out;
     }
     moving.push_back(r.motion);

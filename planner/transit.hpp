@@ -37,7 +37,9 @@
 // grid likewise): following the object at the offset, standing still where the other end's
 // piece meets the middle, or folded near the base (16 tip positions). A finger that is never
 // used waits folded near its base, or, when no such configuration stays clear throughout, makes
-// a transit from a free start to a free end that the other transits then clear.
+// a transit from a free start to a free end that the other transits then clear; when that fails
+// too, the switch into the phase holding at the first instant without a clear folded pose is
+// blamed (TransitPlan::blame_phase), so that the search tries a sequence that frees the finger.
 // The whole trajectory is re-checked at kTransitCheckStep; any failure is reported.
 #pragma once
 

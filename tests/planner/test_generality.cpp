@@ -9,6 +9,7 @@
 #include "planner/handover.hpp"
 #include "planner/plan_task.hpp"
 #include "planner/sequence_planner.hpp"
+#include "planner/transit.hpp"
 
 #include <gtest/gtest.h>
 
@@ -307,6 +308,45 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
 // transit at once, must clear the rest. Before the transits cleared each other and an unused
 // finger parked out of the way, this task gave a plan that the verifier refused (finger f3 link
 // 2 vs finger f4 link 2 at -0.046 m).
+// A finger that is never used and can neither wait nor move (its base lies inside the object at
+// some instant, so every configuration collides then) blames a switch, so that the search goes on
+// with another sequence, instead of ending the planning: the switch into the phase that holds
+// when no folded pose is clear any more, never later than the phase in which the base is covered.
+TEST(FreeFingers, TrappedUnusedFingerBlamesASwitch) {
+  (void)seed_ompl(1);
+  const Json small = small_json();
+  const PlanTaskResult planned = plan_task(io::parse_task(small), small);
+  ASSERT_TRUE(planned.ok) << planned.error;
+  ASSERT_EQ(planned.phases.size(), 3u);
+  const Task three = io::parse_task(small);
+  const RotationProfile profile(three.motion);
+  // Bases on the baton's (1.2 x 0.3, centred at (0, 1.5)) path: at its centre (inside from the
+  // start), and 0.55 m from it at 58 deg (inside from a rotation of 58 - asin(0.15 / 0.55) =
+  // 42.2 deg, in the last phase, which starts at 40 deg).
+  const double cover = (58.0 - std::asin(0.15 / 0.55) / kDeg) * kDeg;
+  struct Case {
+    double x, y;
+    int latest;  // the latest phase that may be blamed
+  };
+  int expected_latest_2 = 0;
+  for (std::size_t k = 1; k < planned.phases.size(); ++k)
+    if (profile.time_at(cover) >= profile.time_at(planned.phases[k].from)) expected_latest_2 = static_cast<int>(k);
+  ASSERT_EQ(expected_latest_2, 2);
+  for (const Case& c : {Case{0.0, 1.5, 1}, Case{0.55 * std::cos(58.0 * kDeg), 1.5 + 0.55 * std::sin(58.0 * kDeg), 2}}) {
+    Json j = small;
+    Json f4 = j["hand"]["fingers"][1];
+    f4["name"] = "f4";
+    f4["base"] = {c.x, c.y};
+    j["hand"]["fingers"].push_back(f4);
+    const Task four = io::parse_task(j);
+    const TransitPlan tp = plan_transits(four, planned.phases, sequence_options(four).feasibility.min_clearance);
+    ASSERT_FALSE(tp.ok);
+    EXPECT_NE(tp.error.find("\"f4\" is never used"), std::string::npos) << tp.error;
+    EXPECT_GE(tp.blame_phase, 1) << tp.error;
+    EXPECT_LE(tp.blame_phase, c.latest) << tp.error;
+  }
+}
+
 TEST(FreeFingers, FourFingerBatonPlansAndVerifies) {
   (void)seed_ompl(1);
   Json j = baton_json();
