@@ -685,12 +685,16 @@ TransitResult plan_transit(const TransitRequest& req) {
       // Only ends that are within bounds and clear; a blocked contact end fails at once
       // (RRTConnect would otherwise wait for a valid goal, sleeping between termination checks
       // until the iterations run out).
+      const auto state_at = [&](const FingerVec& q, double t) {
+        ob::ScopedState<ob::RealVectorStateSpace> st(space);
+        for (int j = 0; j < dofs; ++j) st[j] = q[j];
+        st[dofs] = t;
+        return st;
+      };
       const auto usable = [&](std::vector<FingerVec>& qs, double t) {
         std::vector<FingerVec> kept;
         for (const FingerVec& q : qs) {
-          ob::ScopedState<ob::RealVectorStateSpace> st(space);
-          for (int j = 0; j < dofs; ++j) st[j] = q[j];
-          st[dofs] = t;
+          const auto st = state_at(q, t);
           if (si->satisfiesBounds(st.get()) && si->isValid(st.get())) kept.push_back(q);
         }
         qs.swap(kept);
@@ -707,19 +711,9 @@ TransitResult plan_transit(const TransitRequest& req) {
         return res;
       }
       auto pdef = std::make_shared<ob::ProblemDefinition>(si);
-      for (const FingerVec& q : starts) {
-        ob::ScopedState<ob::RealVectorStateSpace> st(space);
-        for (int j = 0; j < dofs; ++j) st[j] = q[j];
-        st[dofs] = traj->retreat_end;
-        pdef->addStartState(st);
-      }
+      for (const FingerVec& q : starts) pdef->addStartState(state_at(q, traj->retreat_end));
       auto goal_states = std::make_shared<ob::GoalStates>(si);
-      for (const FingerVec& q : goals) {
-        ob::ScopedState<ob::RealVectorStateSpace> st(space);
-        for (int j = 0; j < dofs; ++j) st[j] = q[j];
-        st[dofs] = traj->approach_start;
-        goal_states->addState(st);
-      }
+      for (const FingerVec& q : goals) goal_states->addState(state_at(q, traj->approach_start));
       pdef->setGoal(goal_states);
       auto rrt = std::make_shared<og::RRTConnect>(si);
       rrt->setProblemDefinition(pdef);
@@ -836,12 +830,8 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
   // object, the holding fingers and each other throughout the motion; then the transits, each
   // clear of the transits planned before it and of the parked fingers.
   std::vector<FingerState> parked;
-  std::vector<int> unused_moving;
-  std::vector<bool> used(static_cast<std::size_t>(nf), false);
-  for (std::size_t p = 0; p < phases.size(); ++p)
-    for (const Contact& c : phases[p].contacts) used[static_cast<std::size_t>(c.finger)] = true;
-  for (int fi = 0; fi < nf; ++fi) {
-    if (used[static_cast<std::size_t>(fi)]) continue;
+  // The collision context and the transit request of finger fi (clear of the parked fingers).
+  const auto environment = [&](int fi) {
     Environment env;
     env.scene = &scene;
     env.profile = &profile;
@@ -850,7 +840,26 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
     env.min_clearance = min_clearance;
     env.handover_time = task.planner.handover_time;
     env.parked = &parked;
-    if (!home_configuration(env, 0.0, D, out.rest[static_cast<std::size_t>(fi)])) {
+    return env;
+  };
+  const auto request = [&](int fi) {
+    TransitRequest req;
+    req.scene = &scene;
+    req.profile = &profile;
+    req.phases = &phases;
+    req.finger = fi;
+    req.min_clearance = min_clearance;
+    req.handover_time = task.planner.handover_time;
+    req.parked = &parked;
+    return req;
+  };
+  std::vector<int> unused_moving;
+  std::vector<bool> used(static_cast<std::size_t>(nf), false);
+  for (std::size_t p = 0; p < phases.size(); ++p)
+    for (const Contact& c : phases[p].contacts) used[static_cast<std::size_t>(c.finger)] = true;
+  for (int fi = 0; fi < nf; ++fi) {
+    if (used[static_cast<std::size_t>(fi)]) continue;
+    if (!home_configuration(environment(fi), 0.0, D, out.rest[static_cast<std::size_t>(fi)])) {
       // No place to wait still: the finger moves out of the way, a transit from a free start to
       // a free end (kept with the transits; later transits clear it).
       unused_moving.push_back(fi);
@@ -864,17 +873,10 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
   }
   std::vector<FreeMotion> moving;  // the unused fingers that cannot wait still
   for (const int fi : unused_moving) {
-    TransitRequest req;
-    req.scene = &scene;
-    req.profile = &profile;
-    req.phases = &phases;
-    req.finger = fi;
-    req.min_clearance = min_clearance;
-    req.handover_time = task.planner.handover_time;
+    TransitRequest req = request(fi);
     req.t_start = 0.0;
     req.t_end = D;
     req.others = &moving;
-    req.parked = &parked;
     const TransitResult r = plan_transit(req);
     if (!r.ok) {
       out.error = "transit: finger \"" + scene.fingers[static_cast<std::size_t>(fi)].name +
@@ -886,14 +888,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       // first switch when that is phase 0). None without a switch, or when every instant has one.
       out.blame_phase = -1;
       if (!r.time_capped && phases.size() > 1) {
-        Environment env;
-        env.scene = &scene;
-        env.profile = &profile;
-        env.phases = &phases;
-        env.finger = fi;
-        env.min_clearance = min_clearance;
-        env.handover_time = task.planner.handover_time;
-        env.parked = &parked;
+        const Environment env = environment(fi);
         const int steps = std::max(1, static_cast<int>(std::ceil(D / 0.01)));
         for (int i = 0; i <= steps && out.blame_phase < 0; ++i) {
           const double t = D * i / steps;
@@ -929,21 +924,14 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
         // A free interval [p, q): released at the start of p (if p > 0), regrasped at q (if any).
         std::size_t q = p;
         while (q < phases.size() && !holds(q, fi, nullptr)) ++q;
-        TransitRequest req;
-        req.scene = &scene;
-        req.profile = &profile;
-        req.phases = &phases;
-        req.finger = fi;
-        req.min_clearance = min_clearance;
+        TransitRequest req = request(fi);
         req.from_contact = p > 0;
         if (req.from_contact) holds(p - 1, fi, &req.release_point);
-        req.handover_time = task.planner.handover_time;
         req.t_start = p > 0 ? windows[p - 1].t_release : 0.0;
         req.to_contact = q < phases.size();
         if (req.to_contact) holds(q, fi, &req.regrasp_point);
         req.t_end = req.to_contact ? windows[q - 1].t_contact : D;
         req.others = &out.motions;
-        req.parked = &parked;
         const TransitResult r = plan_transit(req);
         if (!r.ok && r.time_capped) {
           out.error = "transit: " + r.error;

@@ -212,19 +212,21 @@ TEST_F(BatonPlanFixture, TransitsAreCollisionFreeWithinLimitsAndArriveAtRest) {
   EXPECT_GT(samples, 300);
 }
 
+// Whether `finger` holds in grasp g, and where (into *p, when given).
+bool point_of(const GraspPhase& g, int finger, Vec3* p) {
+  for (const Contact& c : g.contacts)
+    if (c.finger == finger) {
+      if (p) *p = c.p_OC;
+      return true;
+    }
+  return false;
+}
+
 // The plan's transits from one contact to the next (a finger released at switch p and regrasped
 // at switch p + 1), as plan_transit requests at their planned times.
 std::vector<TransitRequest> contact_transits(const Task& task, const RotationProfile& profile,
                                              const std::vector<GraspPhase>& phases) {
   const std::vector<HandoverWindow> windows = phase_windows(task, phases);
-  const auto point_of = [](const GraspPhase& g, int finger, Vec3* p) {
-    for (const Contact& c : g.contacts)
-      if (c.finger == finger) {
-        if (p) *p = c.p_OC;
-        return true;
-      }
-    return false;
-  };
   std::vector<TransitRequest> out;
   for (std::size_t p = 1; p + 1 < phases.size(); ++p)
     for (const Contact& left : phases[p - 1].contacts) {
@@ -321,14 +323,6 @@ TEST_F(BatonPlanFixture, FreeEndsTakeAnyClearConfiguration) {
   const RotationProfile profile(task.motion);
   const std::vector<HandoverWindow> windows = phase_windows(task, phases_);
   const double D = profile.duration();
-  const auto point_of = [](const GraspPhase& g, int finger, Vec3* p) {
-    for (const Contact& c : g.contacts)
-      if (c.finger == finger) {
-        if (p) *p = c.p_OC;
-        return true;
-      }
-    return false;
-  };
   int free_starts = 0, free_ends = 0, grids = 0;
   for (int fi = 0; fi < static_cast<int>(task.scene.fingers.size()); ++fi) {
     TransitRequest req;
