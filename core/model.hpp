@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <optional>
 #include <string>
 #include <vector>
@@ -158,11 +159,15 @@ struct Phase {
   Eigen::VectorXd weights;   // T for the phase
 };
 
-// Cone margin (N) a plan's contact forces keep by default (PlannerSettings::squeeze_margin),
-// inside the friction cone narrowed by the friction margin, at the worst load of the mass margin:
-// a small floor that keeps every holding contact loaded. The margins that scale with the
-// uncertainty are the two fractions below.
+// Cone margin (N) a plan's contact forces keep (PlannerSettings::squeeze_margin), inside the
+// friction cone narrowed by the friction margin, at the worst load of the mass margin: a floor
+// that keeps every holding contact loaded. Unless the task sets it, it scales with the load:
+// kDefaultSqueezeWeightFraction of the object's weight m |g|, and at least kDefaultSqueezeMargin
+// newtons (default_squeeze_margin). A fixed 1 N left a contact of a 3 kg polygon at 3 N, which
+// joint torque noise of 2 % unloads; the margins that scale with the uncertainty of the model are
+// the two fractions below.
 inline constexpr double kDefaultSqueezeMargin = 1.0;
+inline constexpr double kDefaultSqueezeWeightFraction = 0.1;
 // Planned contact forces stay inside the cone of mu (1 - friction_margin) (PlannerSettings).
 inline constexpr double kDefaultFrictionMargin = 0.25;
 // Holding stays feasible, with the plan's internal force, for the object's mass and inertia each
@@ -209,12 +214,12 @@ struct PlannerSettings {
   double min_stiffness_ratio = 0.25;
   // Cone margin (N) of the plan's contact forces: the internal force is the smallest squeeze that
   // reaches it (planner/schedule.hpp), in the narrowed cones at the worst load (ForceMargins).
-  double squeeze_margin = kDefaultSqueezeMargin;
+  // Unset: default_squeeze_margin of the task's object (squeeze_margin(const Task&)).
+  std::optional<double> squeeze_margin;
   // Uncertainty the plan's holding forces are robust to (ForceMargins): the friction coefficient
   // may be lower by this fraction, the object's mass and inertia off by this fraction.
   double friction_margin = kDefaultFrictionMargin;
   double mass_margin = kDefaultMassMargin;
-  ForceMargins force_margins() const { return ForceMargins{squeeze_margin, friction_margin, mass_margin}; }
 };
 
 struct Task {
@@ -225,5 +230,15 @@ struct Task {
   std::vector<int> initial_fingers;  // empty: the planner chooses
   PlannerSettings planner;
 };
+
+// The squeeze margin when a task does not set one: kDefaultSqueezeWeightFraction of the object's
+// weight, at least kDefaultSqueezeMargin (N).
+inline double default_squeeze_margin(const Scene& scene) {
+  return std::max(kDefaultSqueezeMargin, kDefaultSqueezeWeightFraction * scene.object.mass * scene.gravity.norm());
+}
+// The squeeze margin a task plans with: its own, else the default for its object.
+inline double squeeze_margin(const Task& task) {
+  return task.planner.squeeze_margin ? *task.planner.squeeze_margin : default_squeeze_margin(task.scene);
+}
 
 }  // namespace regrasp

@@ -12,8 +12,8 @@
 //   start         the object's start position error, x and y each u * L, and its start angle error
 //                 2 u rad (its ends, L / 2 from the centre, move by up to v * L too); on the 1.2 m
 //                 baton start = 0.002 is +-2.4 mm and +-0.23 deg
-//   torque_noise  the amplitude of the joint torque noise as a fraction of each joint's peak
-//                 planned |tau| (PhysicsPerturbation::torque_noise: held per sample interval);
+//   torque_noise  the amplitude of the joint torque noise as a fraction of each joint's RMS
+//                 planned torque (PhysicsPerturbation::torque_noise: held per sample interval);
 //                 not drawn, only its seed is
 // L is the object length (PhysicsReport::object_length). Uniform because the ranges are bounds
 // of what is not known (a tolerance, a calibration class), not measured spreads.

@@ -277,7 +277,7 @@ SequenceOptions sequence_options(const Task& task) {
   opt.require_improvement = task.planner.require_improvement;
   opt.feasibility.servo_frequency = task.planner.servo_frequency;
   opt.feasibility.min_stiffness_ratio = task.planner.min_stiffness_ratio;
-  opt.feasibility.squeeze_margin = task.planner.squeeze_margin;
+  opt.feasibility.squeeze_margin = squeeze_margin(task);
   opt.feasibility.friction_margin = task.planner.friction_margin;
   opt.feasibility.mass_margin = task.planner.mass_margin;
   return opt;

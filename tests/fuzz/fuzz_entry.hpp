@@ -227,7 +227,8 @@ inline void compare_task(Compare& c, const Task& a, const Task& b) {
   c.integer("planner.require_improvement", a.planner.require_improvement, b.planner.require_improvement);
   c.num("planner.servo_frequency", a.planner.servo_frequency, b.planner.servo_frequency);
   c.num("planner.min_stiffness_ratio", a.planner.min_stiffness_ratio, b.planner.min_stiffness_ratio);
-  c.num("planner.squeeze_margin", a.planner.squeeze_margin, b.planner.squeeze_margin);
+  c.integer("planner.squeeze_margin given", a.planner.squeeze_margin.has_value(), b.planner.squeeze_margin.has_value());
+  c.num("planner.squeeze_margin", squeeze_margin(a), squeeze_margin(b));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -366,8 +367,8 @@ inline Json task_json(const Task& t, const Json& source) {
                     {"objective", t.planner.objective},
                     {"cells_per_face", t.planner.cells_per_face},
                     {"require_improvement", t.planner.require_improvement},
-                    {"min_stiffness_ratio", t.planner.min_stiffness_ratio},
-                    {"squeeze_margin", t.planner.squeeze_margin}};
+                    {"min_stiffness_ratio", t.planner.min_stiffness_ratio}};
+  if (t.planner.squeeze_margin) out["planner"]["squeeze_margin"] = *t.planner.squeeze_margin;
   if (t.planner.servo_frequency > 0.0) out["planner"]["servo_frequency"] = t.planner.servo_frequency;
   return out;
 }

@@ -77,6 +77,38 @@ TEST(RobustHolding, MarginsAreReadAndChecked) {
   EXPECT_DOUBLE_EQ(io::parse_task(none).planner.friction_margin, kDefaultFrictionMargin);
 }
 
+// The squeeze margin scales with the load unless the task sets it: 10 % of the object's weight,
+// never below 1 N; the planner plans with it, and a plan's holding forces keep it in the narrowed
+// cones (outside the handover windows).
+TEST(RobustHolding, DefaultSqueezeMarginScalesWithTheWeight) {
+  Json j = baton_json();
+  j["planner"].erase("squeeze_margin");
+  Task t = io::parse_task(j);
+  EXPECT_FALSE(t.planner.squeeze_margin.has_value());
+  const double weight = t.scene.object.mass * t.scene.gravity.norm();
+  EXPECT_DOUBLE_EQ(squeeze_margin(t), kDefaultSqueezeWeightFraction * weight);
+  EXPECT_DOUBLE_EQ(sequence_options(t).feasibility.squeeze_margin, kDefaultSqueezeWeightFraction * weight);
+  t.scene.object.mass = 0.2;  // 0.2 N: the floor
+  EXPECT_DOUBLE_EQ(squeeze_margin(t), kDefaultSqueezeMargin);
+  j["planner"]["squeeze_margin"] = 0.5;  // the task's own, even below the floor
+  EXPECT_DOUBLE_EQ(squeeze_margin(io::parse_task(j)), 0.5);
+
+  // Planned with the default: every holding contact keeps at least that margin in the cones of
+  // mu (1 - friction_margin) (the nominal load; the mass margin's loads only add to it).
+  Json d = baton_json();
+  d["planner"].erase("squeeze_margin");
+  const Task td = io::parse_task(d);
+  const PlanTaskResult r = plan_task(td, d);
+  ASSERT_TRUE(r.ok) << r.error;
+  const double mu = td.scene.object.friction * (1.0 - td.planner.friction_margin);
+  EXPECT_GE(smallest_margin(r.plan, mu), squeeze_margin(td) * (1.0 - 1e-6));
+  // and the 1 N floor alone would leave a smaller one: the default is not vacuous here.
+  d["planner"]["squeeze_margin"] = kDefaultSqueezeMargin;
+  const PlanTaskResult floor = plan_task(io::parse_task(d), d);
+  ASSERT_TRUE(floor.ok) << floor.error;
+  EXPECT_LT(smallest_margin(floor.plan, mu), squeeze_margin(td) - 0.5);
+}
+
 // The thick box of the suite has no sequence on 12 cells per face (its grasps hold only near a
 // corner of the box); on 24 it plans, and the plan says which lattice it used.
 TEST(Lattice, FinerLatticeWhenTheTasksOwnHasNoSequence) {
