@@ -36,9 +36,11 @@ namespace regrasp::planner {
 // Work budget of the lazy transit repair: regrasps removed before the planner gives up with
 // "budget exhausted" (never "infeasible": the lattice may still hold a sequence).
 inline constexpr int kMaxTransitRepairs = 12;
-// Work budget of the insertion of regrasps: ways to insert them tried before the planner gives up
-// with "budget ran out".
-inline constexpr int kMaxInsertionAttempts = 24;
+// Work budget of the insertion of regrasps: ways to insert them tried on each lattice before the
+// planner gives up with "budget ran out". 64 covers every way to insert up to 2 regrasps into up
+// to 9 phases (9 + 45 ways), so that a task with the default max_extra_regrasps ends "infeasible"
+// or plans rather than running out; the placement budget below still bounds the work.
+inline constexpr int kMaxInsertionAttempts = 64;
 // Work budget of one plan_task call: lattice placements (each a full grasp check across a phase)
 // over all its attempts, on the task's lattice and on the finer one. The baton takes about 1,000;
 // proving a 3-finger box task infeasible on both lattices with its insertions takes tens of
