@@ -2,6 +2,8 @@
 #include "planner/plan_task.hpp"
 
 #include "core/io/plan_io.hpp"
+#include "core/io/scene_io.hpp"
+#include "core/io/scene_writer.hpp"
 #include "core/verify.hpp"
 #include "planner/schedule.hpp"
 #include "planner/transit.hpp"
@@ -281,6 +283,19 @@ SequenceOptions sequence_options(const Task& task) {
   opt.feasibility.friction_margin = task.planner.friction_margin;
   opt.feasibility.mass_margin = task.planner.mass_margin;
   return opt;
+}
+
+PlanTaskResult plan_task(const Task& task, const PlanProgress& progress) {
+  nlohmann::json doc;
+  try {
+    doc = io::task_to_json(task);
+    (void)io::parse_task(doc);
+  } catch (const std::exception& e) {  // io::InputError naming the field, or a shape the writer does not know
+    PlanTaskResult bad;
+    bad.error = std::string("task: ") + e.what();
+    return bad;
+  }
+  return plan_task(task, doc, progress);
 }
 
 PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, const PlanProgress& progress) {

@@ -77,6 +77,10 @@ using PlanProgress = std::function<void(const std::string& stage)>;
 // Plans `task` (planar). `task_json` is embedded in the plan verbatim. Needs seed_ompl().
 [[nodiscard]] PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json,
                                        const PlanProgress& progress = {});
+// Plans a task built in memory: checked as a task file is (io::validate; a bad field gives
+// ok = false and the reader's one-line error naming it, and nothing is planned) and embedded in
+// the plan as io::task_to_json writes it. Needs seed_ompl().
+[[nodiscard]] PlanTaskResult plan_task(const Task& task, const PlanProgress& progress = {});
 
 // A plan summary's free-form planner statistics.
 nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r);

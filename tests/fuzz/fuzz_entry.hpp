@@ -13,7 +13,7 @@
 //
 // Properties checked on an accepted input:
 //   grasp    the document dumped and re-read parses to the same document and to the same grasp
-//            (or to the same error); the parsed grasp written back as a grasp file (grasp_json)
+//            (or to the same error); the parsed grasp written back as a grasp file (io::grasp_to_json)
 //            is accepted and reads back to the same grasp (rotations to 1e-12: the reader
 //            normalises quaternions and axes);
 //   task     the same for task files (task_json);
@@ -30,7 +30,9 @@
 #include "core/io/atomic_write.hpp"
 #include "core/io/json_reader.hpp"
 #include "core/io/plan_io.hpp"
+#include "core/io/json_numbers.hpp"
 #include "core/io/scene_io.hpp"
+#include "core/io/scene_writer.hpp"
 #include "core/measure.hpp"
 #include "core/verify.hpp"
 
@@ -212,6 +214,8 @@ inline void compare_task(Compare& c, const Task& a, const Task& b) {
   if (c.sizes("phases", a.phases.size(), b.phases.size()))
     for (std::size_t i = 0; i < a.phases.size(); ++i) {
       c.num("phases[" + std::to_string(i) + "].from", a.phases[i].from, b.phases[i].from);
+      c.num("phases[" + std::to_string(i) + "].from_lo", a.phases[i].from_lo, b.phases[i].from_lo);
+      c.num("phases[" + std::to_string(i) + "].from_hi", a.phases[i].from_hi, b.phases[i].from_hi);
       c.mat("phases[" + std::to_string(i) + "].weights", a.phases[i].weights, b.phases[i].weights);
     }
   c.integer("grasp_size", a.grasp_size, b.grasp_size);
@@ -227,6 +231,10 @@ inline void compare_task(Compare& c, const Task& a, const Task& b) {
   c.integer("planner.require_improvement", a.planner.require_improvement, b.planner.require_improvement);
   c.num("planner.servo_frequency", a.planner.servo_frequency, b.planner.servo_frequency);
   c.num("planner.min_stiffness_ratio", a.planner.min_stiffness_ratio, b.planner.min_stiffness_ratio);
+  c.num("planner.friction_margin", a.planner.friction_margin, b.planner.friction_margin);
+  c.num("planner.mass_margin", a.planner.mass_margin, b.planner.mass_margin);
+  c.num("planner.handover_time", a.planner.handover_time, b.planner.handover_time);
+  c.integer("planner.max_extra_regrasps", a.planner.max_extra_regrasps, b.planner.max_extra_regrasps);
   c.integer("planner.squeeze_margin given", a.planner.squeeze_margin.has_value(), b.planner.squeeze_margin.has_value());
   c.num("planner.squeeze_margin", squeeze_margin(a), squeeze_margin(b));
 }
@@ -234,142 +242,13 @@ inline void compare_task(Compare& c, const Task& a, const Task& b) {
 // ---------------------------------------------------------------------------------------------
 // Writing what was read back as a file (the project has readers only for grasp and task files).
 
-template <class V>
-Json vec_json(const V& v) {
-  Json a = Json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
-
-inline Json mat3_json(const Mat3& m) {
-  Json a = Json::array();
-  for (int r = 0; r < 3; ++r) a.push_back(vec_json(m.row(r)));
-  return a;
-}
-
-inline Json quat_json(const Quat& q) { return Json::array({q.w(), q.x(), q.y(), q.z()}); }
-
-inline Json limits_json(const Finger& f, Json& out) {
-  if (!f.joint_limits.empty()) {
-    Json jl = Json::array();
-    for (const JointLimit& l : f.joint_limits) jl.push_back(Json::array({l.lo, l.hi}));
-    out["joint_limits"] = jl;
-  }
-  if (!f.torque_limits.empty()) out["torque_limits"] = f.torque_limits;
-  out["link_radius"] = f.link_radius;
-  return out;
-}
-
-inline Json finger_json(const Finger& f, int dimension) {
-  Json out;
-  out["name"] = f.name;
-  if (dimension == 2) {
-    out["base"] = vec_json(f.base);
-    out["base_angle"] = f.base_angle;
-    Json links = Json::array();
-    for (const PlanarLink& l : f.planar_links)
-      links.push_back({{"length", l.length}, {"mass", l.mass}, {"inertia", l.inertia}, {"com", l.com}});
-    out["links"] = links;
-    out["elbow"] = f.elbow;
-  } else {
-    out["base"] = {{"position", vec_json(f.base_position)}, {"quaternion", quat_json(f.base_rotation)}};
-    Json joints = Json::array();
-    for (const SpatialJoint& j : f.joints)
-      joints.push_back({{"origin", vec_json(j.origin)}, {"axis", vec_json(j.axis)}});
-    out["joints"] = joints;
-    Json links = Json::array();
-    for (const SpatialLink& l : f.links)
-      links.push_back({{"mass", l.mass}, {"com", vec_json(l.com)}, {"inertia", mat3_json(l.inertia)}});
-    out["links"] = links;
-    out["tip"] = vec_json(f.tip);
-    out["q_seed"] = vec_json(f.q_seed);
-  }
-  return limits_json(f, out);
-}
-
-inline Json shape_json(const ShapeSpec& s, int dimension) {
-  switch (s.type) {
-    case ShapeType::Box: return {{"type", "box"}, {"size", vec_json(s.size.head(dimension))}};
-    case ShapeType::Circle: return {{"type", "circle"}, {"radius", s.radius}};
-    case ShapeType::Sphere: return {{"type", "sphere"}, {"radius", s.radius}};
-    case ShapeType::Cylinder: return {{"type", "cylinder"}, {"radius", s.radius}, {"height", s.height}};
-    case ShapeType::Polygon: {
-      Json vs = Json::array();
-      for (const Vec2& v : s.vertices) vs.push_back(vec_json(v));
-      return {{"type", "polygon"}, {"vertices", vs}};
-    }
-  }
-  fail("shape_json: unknown shape type");
-}
-
-// The shared blocks of a scene (FORMATS.md), every optional field written out.
-inline Json scene_json(const Scene& s) {
-  const int d = s.dimension;
-  Json out;
-  out["dimension"] = d;
-  out["gravity"] = vec_json(s.gravity.head(d));
-  Json fingers = Json::array();
-  for (const Finger& f : s.fingers) fingers.push_back(finger_json(f, d));
-  out["hand"] = {{"fingers", fingers}};
-  Json obj;
-  obj["mass"] = s.object.mass;
-  obj["inertia"] = d == 2 ? Json(s.object.inertia_planar) : mat3_json(s.object.inertia);
-  obj["shape"] = shape_json(s.object.shape, d);
-  obj["friction"] = s.object.friction;
-  out["object"] = obj;
-  if (s.weights.size() > 0) out["weights"] = vec_json(s.weights);
-  out["output_point"] = vec_json(s.output_point.head(d));
-  return out;
-}
-
-inline Json pose_json(const Pose& p, int dimension) {
-  if (dimension == 2) return Json::array({p.position.x(), p.position.y(), p.phi});
-  return {{"position", vec_json(p.position)}, {"quaternion", quat_json(Quat(p.R))}};
-}
-
-inline Json grasp_json(const io::GraspFile& g) {
-  Json out = scene_json(g.scene);
-  out["pose"] = pose_json(g.grasp.pose, g.scene.dimension);
-  Json contacts = Json::array();
-  for (const Contact& c : g.grasp.contacts)
-    contacts.push_back({{"finger", g.scene.fingers[static_cast<std::size_t>(c.finger)].name},
-                        {"point", vec_json(c.p_OC.head(g.scene.dimension))}});
-  out["contacts"] = contacts;
-  return out;
-}
-
 // The task keeps its angles in radians; deg -> rad -> deg is not exact, so rotate_deg and the
-// phases' from_deg are copied from the document the task was read from.
+// phases' from_deg are copied from the document the task was read from. Everything else is
+// io::task_to_json's (core/io/scene_writer.hpp), which this checks against the reader.
 inline Json task_json(const Task& t, const Json& source) {
-  const int d = t.scene.dimension;
-  Json out = scene_json(t.scene);
-  Json motion;
-  motion["start"] = pose_json(t.motion.start, d);
-  motion["rotate_deg"] = source.at("motion").at("rotate_deg");
-  motion["duration"] = t.motion.duration;
-  if (d == 3) motion["axis"] = vec_json(t.motion.axis);
-  out["motion"] = motion;
-  Json phases = Json::array();
-  for (std::size_t i = 0; i < t.phases.size(); ++i)
-    phases.push_back({{"from_deg", source.at("phases").at(i).at("from_deg")},
-                      {"weights", vec_json(t.phases[i].weights)}});
-  out["phases"] = phases;
-  out["grasp_size"] = t.grasp_size;
-  if (!t.initial_fingers.empty()) {
-    Json names = Json::array();
-    for (int i : t.initial_fingers) names.push_back(t.scene.fingers[static_cast<std::size_t>(i)].name);
-    out["initial_fingers"] = names;
-  }
-  out["planner"] = {{"seed", t.planner.seed},
-                    {"time_limit", t.planner.time_limit},
-                    {"iterations", t.planner.iterations},
-                    {"sample_rate", t.planner.sample_rate},
-                    {"objective", t.planner.objective},
-                    {"cells_per_face", t.planner.cells_per_face},
-                    {"require_improvement", t.planner.require_improvement},
-                    {"min_stiffness_ratio", t.planner.min_stiffness_ratio}};
-  if (t.planner.squeeze_margin) out["planner"]["squeeze_margin"] = *t.planner.squeeze_margin;
-  if (t.planner.servo_frequency > 0.0) out["planner"]["servo_frequency"] = t.planner.servo_frequency;
+  Json out = io::task_to_json(t);
+  out["motion"]["rotate_deg"] = source.at("motion").at("rotate_deg");
+  for (std::size_t i = 0; i < t.phases.size(); ++i) out["phases"][i]["from_deg"] = source.at("phases").at(i).at("from_deg");
   return out;
 }
 
@@ -443,7 +322,7 @@ inline Outcome grasp_one(const std::string& text) {
   io::GraspFile g;
   if (json_round_trip(*doc, io::parse_grasp, compare_grasp, g, "grasp")) return Outcome::Rejected;
   // The grasp written back as a grasp file reads back to itself.
-  const Json written = grasp_json(g);
+  const Json written = io::grasp_to_json(g);
   io::GraspFile g2;
   const Json written_doc = reparse(dump(written, "grasp_json"), "grasp_json");
   const std::optional<std::string> e = read_or_error<io::GraspFile>(io::parse_grasp, written_doc, g2);
@@ -549,14 +428,14 @@ inline void check_measure_output(const MeasureWorkspace& ws, const io::GraspFile
   const MeasureResult r = result_of(ws);
   Json out;
   out["mu_T"] = r.mu_T;
-  out["singular_values"] = vec_json(r.singular_values);
-  out["directions"] = {{"most_accurate", vec_json(r.most_accurate)}, {"least_accurate", vec_json(r.least_accurate)}};
+  out["singular_values"] = io::numbers_json(r.singular_values);
+  out["directions"] = {{"most_accurate", io::numbers_json(r.most_accurate)}, {"least_accurate", io::numbers_json(r.least_accurate)}};
   Json q = Json::object();
   for (std::size_t i = 0; i < g.grasp.contacts.size(); ++i)
     q[g.scene.fingers[static_cast<std::size_t>(g.grasp.contacts[i].finger)].name] =
-        vec_json(r.joint_angles.row(static_cast<Eigen::Index>(i)));
+        io::numbers_json(r.joint_angles.row(static_cast<Eigen::Index>(i)).transpose());
   out["joint_angles"] = q;
-  out["weights"] = vec_json(g.scene.weights);
+  out["weights"] = io::numbers_json(g.scene.weights);
   try {
     (void)io::dump_json_checked(out, 2);
   } catch (const io::OutputError& e) {

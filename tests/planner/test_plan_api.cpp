@@ -1,0 +1,49 @@
+// plan_task on a Task built in memory (no task file): it is checked as a file would be, a bad
+// field gives the reader's one-line error and no plan, and the plan embeds the task as
+// io::task_to_json writes it, which reads back to the task that was planned.
+#include "core/io/scene_io.hpp"
+#include "core/verify.hpp"
+#include "planner/plan_task.hpp"
+#include "planner/sequence_planner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace regrasp::planner {
+namespace {
+
+Task baton() { return io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json"); }
+
+TEST(PlanApi, PlansATaskBuiltInMemoryAndEmbedsIt) {
+  Task t = baton();
+  (void)seed_ompl(t.planner.seed);
+  const PlanTaskResult r = plan_task(t);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_TRUE(verify_plan(r.plan).ok());
+  const Task back = io::parse_task(r.plan.task);
+  EXPECT_EQ(back.scene.fingers.size(), t.scene.fingers.size());
+  ASSERT_EQ(back.phases.size(), t.phases.size());
+  for (std::size_t i = 0; i < t.phases.size(); ++i) EXPECT_NEAR(back.phases[i].from, t.phases[i].from, 1e-12);
+  EXPECT_EQ(back.planner.squeeze_margin, t.planner.squeeze_margin);
+  EXPECT_EQ(back.planner.servo_frequency, t.planner.servo_frequency);
+  EXPECT_EQ(r.plan.events.size(), 3u);
+}
+
+TEST(PlanApi, ABadTaskIsRefusedWithThePathAndNothingIsPlanned) {
+  Task t = baton();
+  t.planner.sample_rate = -5.0;
+  const PlanTaskResult r = plan_task(t);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.error, "task: planner.sample_rate: expected a number > 0, found -5.0") << r.error;
+  EXPECT_TRUE(r.plan.samples.empty());
+  EXPECT_FALSE(r.model);  // refused before any search
+  t = baton();
+  t.grasp_size = 3;  // three of three fingers: nothing is left to regrasp with
+  const PlanTaskResult r3 = plan_task(t);
+  EXPECT_FALSE(r3.ok);
+  EXPECT_EQ(r3.error.rfind("task: hand.fingers: a regrasp needs a free finger", 0), 0u) << r3.error;
+}
+
+}  // namespace
+}  // namespace regrasp::planner
