@@ -371,6 +371,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
   if (!out.sequence.ok() || best.status != SequenceStatus::Solved || out.plan.samples.empty()) {
     if (out.error.empty()) out.error = "plan: " + out.sequence.message;
     out.plan = Plan();
+    out.status = best.status == SequenceStatus::Solved ? SequenceStatus::InvalidTask : best.status;
     if (best.status == SequenceStatus::Infeasible) {
       out.error += "; with " + std::to_string(task.planner.cells_per_face) +
                    (tried_lattices > 1 ? " and " + std::to_string(lattices.back()) : std::string()) +
@@ -397,6 +398,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
   out.phases = best.phases;
   out.transits = best.transits;
   out.plan.summary.planner = planner_statistics(planned, out);
+  out.status = SequenceStatus::Solved;
   out.ok = true;
   return out;
 }

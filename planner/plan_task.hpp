@@ -52,6 +52,11 @@ SequenceOptions sequence_options(const Task& task);
 
 struct PlanTaskResult {
   bool ok = false;
+  // Solved (ok); Infeasible: no sequence on the lattices searched (with transit_classes > 0 the
+  // claim rests on removing classes of regrasps, a heuristic, and error says so);
+  // BudgetExhausted: a work budget ended the search first; TimeLimit: the wall-clock safeguard;
+  // InvalidTask: the task was refused (a bad field, or no plan the verifier accepts can be built).
+  SequenceStatus status = SequenceStatus::InvalidTask;
   std::string error;                  // one line when not ok
   Plan plan;                          // when ok; summary.planning_seconds left 0
   SequenceResult lattice;             // the search's sequence (cell centres)

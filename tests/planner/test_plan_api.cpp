@@ -20,6 +20,7 @@ TEST(PlanApi, PlansATaskBuiltInMemoryAndEmbedsIt) {
   (void)seed_ompl(t.planner.seed);
   const PlanTaskResult r = plan_task(t);
   ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.status, SequenceStatus::Solved);
   EXPECT_TRUE(verify_plan(r.plan).ok());
   const Task back = io::parse_task(r.plan.task);
   EXPECT_EQ(back.scene.fingers.size(), t.scene.fingers.size());
@@ -35,6 +36,7 @@ TEST(PlanApi, ABadTaskIsRefusedWithThePathAndNothingIsPlanned) {
   t.planner.sample_rate = -5.0;
   const PlanTaskResult r = plan_task(t);
   EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.status, SequenceStatus::InvalidTask);
   EXPECT_EQ(r.error, "task: planner.sample_rate: expected a number > 0, found -5.0") << r.error;
   EXPECT_TRUE(r.plan.samples.empty());
   EXPECT_FALSE(r.model);  // refused before any search
@@ -43,6 +45,17 @@ TEST(PlanApi, ABadTaskIsRefusedWithThePathAndNothingIsPlanned) {
   const PlanTaskResult r3 = plan_task(t);
   EXPECT_FALSE(r3.ok);
   EXPECT_EQ(r3.error.rfind("task: hand.fingers: a regrasp needs a free finger", 0), 0u) << r3.error;
+}
+
+// A task the lattice admits no sequence for says so in its status as well as its message (the
+// suite's box with no inserted regrasps; tests/planner/test_suite.cpp confirms it by enumeration).
+TEST(PlanApi, AnInfeasibleTaskHasTheInfeasibleStatus) {
+  const Task t = io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tasks/suite/box_no_extra_regrasps_ccw_180.json");
+  (void)seed_ompl(t.planner.seed);
+  const PlanTaskResult r = plan_task(t);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.status, SequenceStatus::Infeasible) << r.error;
+  EXPECT_EQ(r.error.rfind("plan: infeasible", 0), 0u) << r.error;
 }
 
 }  // namespace
