@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
 #include <functional>
 #include <iterator>
 #include <limits>
@@ -23,6 +24,26 @@ namespace regrasp::planner {
 namespace {
 
 
+// A cache key under construction: its bytes on the stack, turned into one exactly sized string
+// at the end (appending to a std::string a few bytes at a time reallocated it several times per
+// key, a fifth of the continuation analysis). The longest key (a placement with six fixed
+// contacts, six free cells and six obstacles) is about 400 bytes.
+class KeyBytes {
+ public:
+  void put(const void* p, std::size_t k) {
+    if (n_ + k > sizeof b_) throw std::length_error("sequence model: cache key too long");
+    std::memcpy(b_ + n_, p, k);
+    n_ += k;
+  }
+  std::string str() const { return std::string(b_, n_); }
+
+ private:
+  char b_[1024];
+  std::size_t n_ = 0;
+};
+
+void append_bits(KeyBytes& key, double v) { key.put(&v, sizeof v); }
+void append_int(KeyBytes& key, int v) { key.put(&v, sizeof v); }
 void append_bits(std::string& key, double v) {
   char buf[sizeof(double)];
   std::memcpy(buf, &v, sizeof(double));
@@ -33,10 +54,20 @@ void append_int(std::string& key, int v) {
   std::memcpy(buf, &v, sizeof(int));
   key.append(buf, sizeof(int));
 }
-void append_contacts(std::string& key, const std::vector<Contact>& cs) {
+void append_contacts(KeyBytes& key, const std::vector<Contact>& cs) {
   for (const Contact& c : cs) {
     append_int(key, c.finger);
     for (int d = 0; d < 3; ++d) append_bits(key, c.p_OC[d]);
+  }
+}
+// The grasp's identity (SequenceModel::node_key).
+void append_node(KeyBytes& key, const GraspNode& n) {
+  append_int(key, n.phase);
+  append_int(key, n.sw_in);
+  append_int(key, n.sw_out);
+  for (int i = 0; i < n.count; ++i) {
+    append_int(key, n.finger[i]);
+    for (int d = 0; d < 3; ++d) append_bits(key, n.point[i][d]);
   }
 }
 
@@ -161,24 +192,28 @@ const PhaseSamples& SequenceModel::samples(int phase, int sw_in, int sw_out) {
 }
 
 std::string SequenceModel::node_key(const GraspNode& n) const {
-  std::string key;
-  append_int(key, n.phase);
-  append_int(key, n.sw_in);
-  append_int(key, n.sw_out);
-  for (int i = 0; i < n.count; ++i) {
-    append_int(key, n.finger[i]);
-    for (int d = 0; d < 3; ++d) append_bits(key, n.point[i][d]);
-  }
-  return key;
+  KeyBytes key;
+  append_node(key, n);
+  return key.str();
 }
 
 std::string SequenceModel::state_key(const GraspNode& n) const {
-  std::string key = node_key(n);
-  if (n.released < 0) return key;
-  append_int(key, -3);
-  append_int(key, n.released);
-  for (int d = 0; d < 3; ++d) append_bits(key, n.released_point[d]);
-  return key;
+  KeyBytes key;
+  append_node(key, n);
+  if (n.released >= 0) {
+    append_int(key, -3);
+    append_int(key, n.released);
+    for (int d = 0; d < 3; ++d) append_bits(key, n.released_point[d]);
+  }
+  return key.str();
+}
+
+std::string SequenceModel::pair_key(const GraspNode& a, const GraspNode& b) const {
+  KeyBytes key;
+  append_node(key, a);
+  append_int(key, -4);
+  append_node(key, b);
+  return key.str();
 }
 
 Vec3 SequenceModel::cell_point(int cell) const {
@@ -352,18 +387,19 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
   // grasp the regrasp can come from.
   const std::vector<Contact> no_obstacles;
   const std::vector<Contact>& obstacles = lattice_ ? no_obstacles : releasing;
-  std::string key;
-  append_int(key, phase);
-  append_int(key, sw_in);
-  append_int(key, sw_out);
-  append_contacts(key, fixed);
-  append_int(key, -1);
+  KeyBytes bytes;
+  append_int(bytes, phase);
+  append_int(bytes, sw_in);
+  append_int(bytes, sw_out);
+  append_contacts(bytes, fixed);
+  append_int(bytes, -1);
   for (std::size_t i = 0; i < free.size(); ++i) {
-    append_int(key, free[i]);
-    append_int(key, free_cells[i]);
+    append_int(bytes, free[i]);
+    append_int(bytes, free_cells[i]);
   }
-  append_int(key, -2);
-  append_contacts(key, obstacles);
+  append_int(bytes, -2);
+  append_contacts(bytes, obstacles);
+  std::string key = bytes.str();
   auto it = placement_cache_.find(key);
   if (it != placement_cache_.end()) {
     out = it->second.second;
@@ -633,7 +669,7 @@ bool SequenceModel::improves(const GraspNode& a, const GraspNode& b) {
 }
 
 void SequenceModel::forbid(const GraspNode& a, const GraspNode& b) {
-  forbidden_.insert(node_key(a) + "|" + node_key(b));
+  forbidden_.insert(pair_key(a, b));
   // Forbidding only removes regrasps: a grasp that no chain continued from still has none, so
   // only the positive answers of the analysis can change.
   for (auto it = continuation_.begin(); it != continuation_.end();) it = it->second ? continuation_.erase(it) : std::next(it);
@@ -867,7 +903,7 @@ OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
 
 bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
   if (a.phase < 0 || !options_.feasibility.check_collisions) return true;  // no switch / not asked
-  const std::string key = node_key(a) + "|" + node_key(b);
+  const std::string key = pair_key(a, b);
   auto it = switch_cache_.find(key);
   if (it != switch_cache_.end()) return it->second;
   const PhaseSamples& in = samples(b);

@@ -237,7 +237,7 @@ class SequenceModel {
   // planner, found it unusable).
   void forbid(const GraspNode& a, const GraspNode& b);
   bool forbidden(const GraspNode& a, const GraspNode& b) const {
-    return forbidden_.count(node_key(a) + "|" + node_key(b)) > 0;
+    return !forbidden_.empty() && forbidden_.count(pair_key(a, b)) > 0;
   }
   // Generalised repair (a heuristic, never a proof; plan_task uses it). A failed transit rules out
   // its own regrasp (forbid above), but the search then offers the same regrasp a few centimetres
@@ -291,6 +291,7 @@ class SequenceModel {
   }
   std::string node_key(const GraspNode& n) const;   // the grasp
   std::string state_key(const GraspNode& n) const;  // the grasp and its released contact
+  std::string pair_key(const GraspNode& a, const GraspNode& b) const;  // a regrasp a -> b
   // transit_in_time for `finger`, released from `left` at the window into `phase` (its switch
   // choices sw_in, sw_out) and regrasping at `next` at the window out of it.
   bool in_time(int finger, const Vec3& left, int phase, int sw_in, int sw_out, const Vec3& next);
