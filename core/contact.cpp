@@ -178,10 +178,14 @@ bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
   if (!A.allFinite() || !b.allFinite() || !c.allFinite())
     throw std::invalid_argument("solve_lp_nonneg: non-finite data");
   if ((b.array() < 0.0).any()) throw std::invalid_argument("solve_lp_nonneg: expected b >= 0");
-  // Tableau [A I b; -c 0 0]; reduced costs in the last row.
-  Eigen::MatrixXd T = Eigen::MatrixXd::Zero(m + 1, n + m + 1);
+  // Tableau [A I b; -c 0 0]; reduced costs in the last row. Row-major: every pivot is a row
+  // operation, contiguous in memory. The tableau's storage is reused across calls on a thread
+  // (the grasp checks solve many small LPs of the same size).
+  using Tableau = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  thread_local Tableau T;
+  T.setZero(m + 1, n + m + 1);
   T.topLeftCorner(m, n) = A;
-  T.block(0, n, m, m).setIdentity();
+  for (int i = 0; i < m; ++i) T(i, n + i) = 1.0;  // the slacks' identity (the rest is zero)
   T.topRightCorner(m, 1) = b;
   T.bottomLeftCorner(1, n) = -c.transpose();
   std::vector<int> basis(m);
@@ -221,9 +225,23 @@ bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
       }
     }
     if (leave < 0) return false;  // unbounded
-    T.row(leave) /= T(leave, enter);
-    for (int i = 0; i <= m; ++i)
-      if (i != leave && T(i, enter) != 0.0) T.row(i) -= T(i, enter) * T.row(leave);
+    // The pivot row's nonzero columns: the structural ones, the slacks that have left the basis
+    // and the right-hand side (a basic slack's column is a unit vector, zero in this row). Only
+    // those change in the other rows; skipping the zeros changes no bit of any result (x - f 0
+    // is x, and a zero's sign never reaches the right-hand side or a pivot choice).
+    const double pivot = T(leave, enter);
+    thread_local std::vector<int> cols;
+    cols.clear();
+    for (int j = 0; j <= n + m; ++j)
+      if (T(leave, j) != 0.0 || j == n + m) {
+        T(leave, j) /= pivot;
+        cols.push_back(j);
+      }
+    for (int i = 0; i <= m; ++i) {
+      const double f = T(i, enter);
+      if (i == leave || f == 0.0) continue;
+      for (const int j : cols) T(i, j) -= f * T(leave, j);
+    }
     basis[leave] = enter;
   }
   throw std::runtime_error("solve_lp_nonneg: pivot limit reached (internal error)");
