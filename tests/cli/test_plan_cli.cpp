@@ -14,17 +14,14 @@
 namespace {
 using namespace regrasp::test;
 
-const std::string kBin = std::string(REGRASP_BINARY_DIR) + "/bin/regrasp";
 const std::string kData = std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/";
 
+// Each call captures stderr in a scratch directory of its own (a shared file under TempDir()
+// was overwritten by another PlanCli test running at the same time under ctest -j).
 int run(const std::string& args, std::string& err) {
-  const std::string errfile = std::string(::testing::TempDir()) + "plan_cli_err.txt";
-  const int rc = std::system((kBin + " " + args + " > /dev/null 2> " + errfile).c_str());
-  std::ifstream in(errfile);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  err = ss.str();
-  return rc;
+  const CommandResult r = run_regrasp(args);
+  err = r.err;
+  return r.code;
 }
 
 bool exists(const std::string& f) { return std::ifstream(f).good(); }
@@ -110,8 +107,8 @@ TEST(PlanCli, MinMuObjectiveIsRecorded) {
 }
 
 TEST(PlanCli, UnreachableTaskFailsWithOneLineAndNoFile) {
-  const std::string out = std::string(::testing::TempDir()) + "unreachable_plan.json";
-  std::remove(out.c_str());
+  const ScratchDir dir;
+  const std::string out = dir.file("unreachable_plan.json");
   std::string err;
   EXPECT_NE(run("plan " + kData + "unreachable.json -o " + out, err), 0);
   EXPECT_FALSE(exists(out));
@@ -137,7 +134,8 @@ TEST(PlanCli, SoftServosMakeTheBatonInfeasibleAndSayWhy) {
 }
 
 TEST(PlanCli, BadTaskNamesTheJsonPath) {
-  const std::string task = std::string(::testing::TempDir()) + "bad_task.json";
+  const ScratchDir dir;
+  const std::string task = dir.file("bad_task.json");
   {
     std::ifstream in(kData + "three_finger_two_switch.json");
     std::stringstream ss;
@@ -147,8 +145,7 @@ TEST(PlanCli, BadTaskNamesTheJsonPath) {
     s.insert(pos, "\"durration\": 1, ");
     std::ofstream(task) << s;
   }
-  const std::string out = std::string(::testing::TempDir()) + "bad_plan.json";
-  std::remove(out.c_str());
+  const std::string out = dir.file("bad_plan.json");
   std::string err;
   EXPECT_NE(run("plan " + task + " -o " + out, err), 0);
   EXPECT_FALSE(exists(out));
