@@ -299,6 +299,7 @@ PlanTaskResult plan_task(const Task& task, const PlanProgress& progress) {
 }
 
 PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, const PlanProgress& progress) {
+  (void)seed_ompl(task.planner.seed);  // every call from its own seed, whatever ran before
   // On the task's lattice, then (when that admits no sequence) on one twice as fine, since a grasp
   // that only holds near a corner or an edge may have no cell centre there: the task's own
   // switches first; only when they admit no sequence (proved on the lattice), the same with 1,

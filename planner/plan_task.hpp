@@ -79,12 +79,14 @@ struct PlanTaskResult {
 // (lattice, inserted regrasps) and of each transit repair, on the calling thread.
 using PlanProgress = std::function<void(const std::string& stage)>;
 
-// Plans `task` (planar). `task_json` is embedded in the plan verbatim. Needs seed_ompl().
+// Plans `task` (planar). `task_json` is embedded in the plan verbatim. Seeds OMPL with the task's
+// planner.seed first (seed_ompl), so every call is deterministic per its own seed; calls from
+// several threads at once are not (one process-wide generator of seeds).
 [[nodiscard]] PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json,
                                        const PlanProgress& progress = {});
 // Plans a task built in memory: checked as a task file is (io::validate; a bad field gives
 // ok = false and the reader's one-line error naming it, and nothing is planned) and embedded in
-// the plan as io::task_to_json writes it. Needs seed_ompl().
+// the plan as io::task_to_json writes it.
 [[nodiscard]] PlanTaskResult plan_task(const Task& task, const PlanProgress& progress = {});
 
 // A plan summary's free-form planner statistics.

@@ -87,13 +87,11 @@ std::string infeasible_message(const SequenceModel& model) {
 }  // namespace
 
 bool seed_ompl(unsigned seed) {
-  static bool seeded = false;
-  static unsigned value = 0;
-  if (seeded) return value == seed;
+  // OMPL keeps one generator of seeds per process; every ompl::RNG takes its seed from it when it
+  // is constructed. Re-seeding it restarts that sequence (OMPL logs an error about it, silenced
+  // here), and the planners, samplers and state spaces of a plan are all constructed afresh.
   silence_ompl();
   ompl::RNG::setSeed(seed == 0 ? 1u : seed);
-  seeded = true;
-  value = seed;
   return true;
 }
 

@@ -20,8 +20,9 @@
 // being extended by every regrasp, so for enough iterations the search reaches the optimum of
 // exhaustive enumeration (enumerate_sequences below, the reference used by tests and benchmarks).
 //
-// OMPL 1.5 pitfalls handled here: the seed is set once per process before any OMPL RNG exists
-// (seed_ompl()); only PlannerStatus::EXACT_SOLUTION counts as success; termination is an
+// OMPL 1.5 pitfalls handled here: OMPL's seed is process-wide and taken by each RNG when it is
+// constructed, so seed_ompl() re-seeds before every search (plan_task does); only
+// PlannerStatus::EXACT_SOLUTION counts as success; termination is an
 // iteration count (ompl::base::IterationTerminationCondition) or'ed with the wall-clock cap
 // (time_limit); a run stopped by the cap fails with status TimeLimit instead of returning the
 // best sequence so far, so the result never depends on the machine's load; OMPL's console output
@@ -35,8 +36,11 @@
 
 namespace regrasp::planner {
 
-// Sets OMPL's global seed once per process (later calls with another seed cannot change it:
-// OMPL seeds every RNG from the first). Returns false when it was already set to another value.
+// Seeds OMPL's process-wide generator of seeds (0 counts as 1): every OMPL RNG constructed
+// afterwards draws its seed from it, so a computation whose planners, samplers and state spaces
+// are constructed after the call depends only on `seed`, not on what ran before in the process.
+// plan_task calls it with the task's planner.seed. Not for concurrent planning: two threads
+// re-seeding one generator interleave. Returns true (kept for callers that checked it).
 bool seed_ompl(unsigned seed);
 // Silences OMPL's console output (warnings and information).
 void silence_ompl();

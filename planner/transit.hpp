@@ -114,7 +114,7 @@ struct TransitResult {
   double min_clearance = 0.0;  // over the re-check
 };
 
-// Plans one transit. Needs seed_ompl() to have run (OMPL's RNG).
+// Plans one transit. Its RRTConnect takes its seed from OMPL's generator (seed_ompl()).
 [[nodiscard]] TransitResult plan_transit(const TransitRequest& request);
 
 // Plans every free interval of a sequence of grasps (one GraspPhase per phase).

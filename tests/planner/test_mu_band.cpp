@@ -142,7 +142,7 @@ TEST(MuBand, BadOptionsNameTheOption) {
 // every sample: the 3 x 3 grid alone misses up to a few % of the band's width (mu_T is not
 // monotone in the offsets everywhere), the refined band (the default) much less.
 TEST(MuBand, BatonPlanBand) {
-  (void)seed_ompl(1);  // false when another test of this process seeded OMPL first
+  (void)seed_ompl(1);
   const std::string file = std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json";
   const Task task = io::read_task_file(file);
   PlanTaskResult r = plan_task(task, io::read_file_strict(file));

@@ -1,6 +1,7 @@
 // plan_task on a Task built in memory (no task file): it is checked as a file would be, a bad
 // field gives the reader's one-line error and no plan, and the plan embeds the task as
 // io::task_to_json writes it, which reads back to the task that was planned.
+#include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/verify.hpp"
 #include "planner/plan_task.hpp"
@@ -56,6 +57,23 @@ TEST(PlanApi, AnInfeasibleTaskHasTheInfeasibleStatus) {
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.status, SequenceStatus::Infeasible) << r.error;
   EXPECT_EQ(r.error.rfind("plan: infeasible", 0), 0u) << r.error;
+}
+
+// The seed is honoured on every call: the baton planned, then another task with another seed,
+// then the baton again, in one process, gives the same plan twice (each call seeds OMPL with its
+// task's planner.seed; before, the first seed of the process held for every later call).
+TEST(PlanApi, EveryCallHonoursItsTasksSeed) {
+  const Task baton_task = baton();
+  Task other = io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tasks/suite/box_movable_switch_ccw_180.json");
+  other.planner.seed = 12345;
+  const PlanTaskResult first = plan_task(baton_task);
+  ASSERT_TRUE(first.ok) << first.error;
+  const PlanTaskResult between = plan_task(other);
+  ASSERT_TRUE(between.ok) << between.error;
+  const PlanTaskResult again = plan_task(baton_task);
+  ASSERT_TRUE(again.ok) << again.error;
+  EXPECT_EQ(io::plan_to_json(first.plan).dump(), io::plan_to_json(again.plan).dump());
+  EXPECT_EQ(first.sequence.cost, again.sequence.cost);
 }
 
 }  // namespace

@@ -29,7 +29,7 @@ SequenceOptions small_options(SequenceObjectiveKind kind) {
 }
 
 TEST(SequenceSearch, OptimumEqualsExhaustiveEnumeration) {
-  (void)seed_ompl(7);  // false when another test of this process seeded OMPL first
+  (void)seed_ompl(7);
   const Task task = load("baton_small.json");
   for (auto kind : {SequenceObjectiveKind::Paper, SequenceObjectiveKind::MinMu}) {
     auto model = std::make_shared<SequenceModel>(task, small_options(kind), place_at_cell_centres);

@@ -146,29 +146,22 @@ py::dict optimize(const py::object& problem) {
   return to_py(out);
 }
 
-// OMPL's generator is seeded once per process (planner::seed_ompl): a later plan with another
-// seed would not be reproducible, so it is refused.
-std::mutex seed_mutex;
-std::optional<unsigned> process_seed;
-
-void seed_for(unsigned seed) {
-  std::lock_guard<std::mutex> lock(seed_mutex);
-  if (process_seed && *process_seed != seed)
-    throw io::InputError("seed", "this process planned with seed " + std::to_string(*process_seed) +
-                                     "; OMPL's generator is seeded once per process, so plan with seed " +
-                                     std::to_string(seed) + " in a new process");
-  (void)planner::seed_ompl(seed);
-  process_seed = seed;
-}
+// Every plan_task call seeds OMPL's process-wide generator of seeds from its task's
+// planner.seed (planner::seed_ompl), so plans from threads that run at once would draw from one
+// sequence: they are planned one at a time.
+std::mutex plan_mutex;
 
 py::dict plan(const py::object& task_in, std::optional<unsigned> seed, bool band) {
-  const io::Json doc = document(task_in);
+  io::Json doc = document(task_in);
+  // seed= overrides planner.seed and is recorded in the plan's embedded task, as `regrasp plan
+  // --seed` does.
+  if (seed && doc.is_object() && (!doc.contains("planner") || doc["planner"].is_object())) doc["planner"]["seed"] = *seed;
   const Task task = io::parse_task(doc);
   if (task.scene.dimension != 2) throw io::InputError("dimension", "planning supports planar tasks (dimension 2) only");
-  seed_for(seed.value_or(static_cast<unsigned>(task.planner.seed)));
   io::Json out;
   {
     py::gil_scoped_release release;
+    std::lock_guard<std::mutex> lock(plan_mutex);
     const auto t0 = std::chrono::steady_clock::now();
     planner::PlanTaskResult r = planner::plan_task(task, doc);
     if (!r.ok) throw PlanningError(r.error);

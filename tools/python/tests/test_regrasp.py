@@ -184,9 +184,14 @@ def test_physics_and_trials(baton_plan):
         regrasp.physics(baton_plan, timestep=[1])
 
 
-def test_infeasible_task_and_one_seed_per_process(baton_plan):
+def test_infeasible_task_and_a_seed_per_call(baton_plan):
     with pytest.raises(regrasp.PlanningError, match="infeasible"):
         regrasp.plan(source("tests", "data", "tasks", "unreachable.json"), band=False)
     assert issubclass(regrasp.PlanningError, RuntimeError)
-    with pytest.raises(ValueError, match="seed"):
-        regrasp.plan(source("tasks", "baton_twirl.json"), seed=12345)
+    # Another seed in the same process is honoured and recorded, and the task's own seed planned
+    # again gives the fixture's plan (planning time aside).
+    other = regrasp.plan(source("tasks", "baton_twirl.json"), seed=12345, band=False)
+    assert other["task"]["planner"]["seed"] == 12345
+    again = regrasp.plan(source("tasks", "baton_twirl.json"))
+    for key in ("events", "samples", "phases"):
+        assert again[key] == baton_plan[key]
