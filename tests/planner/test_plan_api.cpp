@@ -64,7 +64,7 @@ TEST(PlanApi, AnInfeasibleTaskHasTheInfeasibleStatus) {
 // task's planner.seed; before, the first seed of the process held for every later call).
 TEST(PlanApi, EveryCallHonoursItsTasksSeed) {
   const Task baton_task = baton();
-  Task other = io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tasks/suite/box_movable_switch_ccw_180.json");
+  Task other = io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tasks/suite/box_heavy_ccw_120.json");
   other.planner.seed = 12345;
   const PlanTaskResult first = plan_task(baton_task);
   ASSERT_TRUE(first.ok) << first.error;
