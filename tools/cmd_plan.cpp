@@ -93,7 +93,6 @@ void setup_plan(CLI::App& sub) {
     if (task.scene.dimension != 2) throw Failure("dimension: regrasp plan supports planar tasks (dimension 2) only");
     if (o->out.empty() && !o->compare_paper) throw Failure("-o: expected an output plan file");
     const BandOptions band = o->band.options();
-    seed_ompl(task.planner.seed);
 
     PlanTaskResult r;
     {
