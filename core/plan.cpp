@@ -22,4 +22,16 @@ std::vector<std::string> plan_joint_names(const std::vector<std::string>& finger
   return names;
 }
 
+int phase_at(const std::vector<PlanPhase>& phases, double t, double tol, bool clamp) {
+  const int n = static_cast<int>(phases.size());
+  if (n == 0) return clamp ? 0 : -1;
+  if (t < phases.front().t_start - tol) return clamp ? 0 : -1;
+  if (t > phases.back().t_end + tol) return clamp ? n - 1 : -1;
+  int p = n - 1;
+  while (p > 0 && t < phases[static_cast<std::size_t>(p)].t_start - tol) --p;
+  // A time in a gap between two phases (a malformed plan's) is covered by neither.
+  if (!clamp && p + 1 < n && t >= phases[static_cast<std::size_t>(p)].t_end - tol) return -1;
+  return p;
+}
+
 }  // namespace regrasp

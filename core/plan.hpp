@@ -269,4 +269,10 @@ struct Plan {
 std::vector<std::string> plan_joint_names(const std::vector<std::string>& fingers,
                                           const std::vector<int>& dofs);
 
+// The phase that covers time t: the last phase p with t >= phases[p].t_start - tol, so that a
+// time within tol of a switch belongs to the phase after it. Outside [t_start of the first - tol,
+// t_end of the last + tol], in a gap between two phases, or with no phases: -1; with `clamp` the
+// nearest phase instead (0 when there are none).
+int phase_at(const std::vector<PlanPhase>& phases, double t, double tol = 0.0, bool clamp = false);
+
 }  // namespace regrasp

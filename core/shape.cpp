@@ -425,6 +425,14 @@ SurfaceCoord SpatialShape::project(const Eigen::Ref<const Vec3>& p) const {
   return c;
 }
 
+Vec3 inward_normal_at(const ShapeSpec& spec, int dimension, const Vec3& p_O) {
+  if (dimension == 2) {
+    const Vec2 n = PlanarShape(spec).normal_at(p_O.head<2>());
+    return Vec3(n.x(), n.y(), 0.0);
+  }
+  return SpatialShape(spec).normal_at(p_O);
+}
+
 std::vector<std::string> face_names(const ShapeSpec& spec, int dimension) {
   std::vector<std::string> names;
   if (dimension == 2) {

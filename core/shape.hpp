@@ -81,6 +81,8 @@ class PlanarShape {
   bool inside(const Eigen::Ref<const Vec2>& p_O) const { return signed_distance(p_O) < 0.0; }
   // Arc length of the boundary point nearest to p_O (for p_O = O on a circle: s = 0).
   double project(const Eigen::Ref<const Vec2>& p_O) const;
+  // Inward unit normal at the boundary point nearest to p_O: eval(project(p_O)).n.
+  Vec2 normal_at(const Eigen::Ref<const Vec2>& p_O) const { return eval(project(p_O)).n; }
 
   // Polygon vertices (box: its corners, CCW from s = 0); empty for the circle.
   const std::vector<Vec2>& vertices() const { return vertices_; }
@@ -150,6 +152,11 @@ class SpatialShape {
   bool inside(const Eigen::Ref<const Vec3>& p_O) const { return signed_distance(p_O) < 0.0; }
   // Face and parameters of the surface point nearest to p_O (ties broken by face order).
   SurfaceCoord project(const Eigen::Ref<const Vec3>& p_O) const;
+  // Inward unit normal at the surface point nearest to p_O.
+  Vec3 normal_at(const Eigen::Ref<const Vec3>& p_O) const {
+    const SurfaceCoord c = project(p_O);
+    return eval(c.face, c.u, c.v).n;
+  }
 
   const Vec3& half_size() const { return half_; }  // box
   double radius() const { return radius_; }
@@ -166,6 +173,11 @@ class SpatialShape {
   double margin_ = 0.0;
   std::vector<SpatialFace> faces_;
 };
+
+// Inward unit normal of the object's shape (planar by `dimension` == 2: z = 0) at the boundary
+// point nearest to p_O. Builds the shape: where many points of one shape are needed, keep a
+// PlanarShape or SpatialShape and call its normal_at.
+Vec3 inward_normal_at(const ShapeSpec& spec, int dimension, const Vec3& p_O);
 
 // Names of the faces of the object's shape (planar or spatial by `dimension`), in face order.
 std::vector<std::string> face_names(const ShapeSpec& spec, int dimension);

@@ -146,11 +146,10 @@ struct ShapeView {
   }
   Vec3 normal_O(const Vec3& p_O) const {
     if (planar) {
-      const Vec2 n = planar->eval(planar->project(p_O.head<2>())).n;
+      const Vec2 n = planar->normal_at(p_O.head<2>());
       return Vec3(n.x(), n.y(), 0.0);
     }
-    const SurfaceCoord c = spatial->project(p_O);
-    return spatial->eval(c.face, c.u, c.v).n;
+    return spatial->normal_at(p_O);
   }
 };
 
@@ -478,15 +477,6 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
   }
 
   // ---- samples --------------------------------------------------------------------------------
-  const auto phase_at = [&](double t) -> int {
-    for (std::size_t i = 0; i < plan.phases.size(); ++i) {
-      const bool last = i + 1 == plan.phases.size();
-      if (t >= plan.phases[i].t_start - tol.phase_time && (last ? t <= plan.phases[i].t_end + tol.phase_time
-                                                                : t < plan.phases[i].t_end - tol.phase_time))
-        return static_cast<int>(i);
-    }
-    return -1;
-  };
   const ConeParams cone{scene.object.friction, 0.0, ConeModel::SecondOrder, kDefaultPyramidSides};
   std::vector<SampleMotion> motion(plan.samples.size());
   double mu_min = 0.0, mu_sum = 0.0;
@@ -521,7 +511,7 @@ VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
       rec.value(kMotion, S, t, std::abs(ang - total), tol.angle, "last sample short of the full rotation by (rad)");
     if (si == 0) rec.value(kMotion, S, t, std::abs(ang), tol.angle, "first sample away from the start angle by (rad)");
 
-    const int p = phase_at(t);
+    const int p = phase_at(plan.phases, t, tol.phase_time);
     rec.condition(kContactSet, S, t, p >= 0, "t = " + num(t) + " lies in no phase");
     if (p < 0 || !phases[p].ok) continue;
     const PlanPhase& phase = plan.phases[p];

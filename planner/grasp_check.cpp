@@ -73,11 +73,10 @@ GraspChecker::~GraspChecker() = default;
 
 Vec3 GraspChecker::normal_at(const Vec3& p_OC) const {
   if (shapes_->planar) {
-    const BoundaryPoint b = shapes_->planar->eval(shapes_->planar->project(p_OC.head<2>()));
-    return Vec3(b.n.x(), b.n.y(), 0.0);
+    const Vec2 n = shapes_->planar->normal_at(p_OC.head<2>());
+    return Vec3(n.x(), n.y(), 0.0);
   }
-  const SurfaceCoord c = shapes_->spatial->project(p_OC);
-  return shapes_->spatial->eval(c.face, c.u, c.v).n;
+  return shapes_->spatial->normal_at(p_OC);
 }
 
 namespace {

@@ -496,7 +496,7 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
       h.loss_from = timeline.loss_start(j, p);
       h.loss_until = timeline.loss_end(j, p);
       h.contact = c;
-      const Vec2 n = shape.eval(shape.project(c)).n;
+      const Vec2 n = shape.normal_at(c);
       h.tangent = Vec2(-n.y(), n.x());
       periods.push_back(h);
       open = static_cast<int>(periods.size()) - 1;

@@ -23,10 +23,7 @@ HandoverTimeline::HandoverTimeline(const Plan& plan, const Scene& scene) : plan_
 }
 
 int HandoverTimeline::phase_at(double t) const {
-  const int n = static_cast<int>(plan_.phases.size());
-  for (int p = n - 1; p >= 0; --p)
-    if (t + kTimeEps >= plan_.phases[static_cast<std::size_t>(p)].t_start) return p;
-  return 0;
+  return regrasp::phase_at(plan_.phases, t, kTimeEps, /*clamp=*/true);
 }
 
 std::vector<int> HandoverTimeline::holds(double t) const {

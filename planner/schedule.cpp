@@ -81,12 +81,6 @@ Pose RotationProfile::pose_at_angle(double magnitude) const {
   return Pose::planar(start_.position.x(), start_.position.y(), start_.phi + signed_angle);
 }
 
-Vec2 inward_normal_O(const Scene& scene, const Vec3& p_OC) {
-  const PlanarShape shape(scene.object.shape);
-  const Vec2 p = p_OC.head<2>();
-  return shape.eval(shape.project(p)).n;
-}
-
 bool offset_joint_state(const Scene& scene, const RotationProfile& profile, int finger,
                         const Vec3& p_OC, const Vec3& n_out_O, double d, double dd, double ddd,
                         double t, JointState& out) {
@@ -156,8 +150,9 @@ bool grasp_forces(const Scene& scene, const RotationProfile& profile, const std:
   const Eigen::VectorXd f_m = loads.col(0);
   const Eigen::MatrixXd E = ws.E;
   out.normals.resize(2, k);
+  const PlanarShape shape(scene.object.shape);
   for (int i = 0; i < k; ++i) {
-    const Vec2 n_O = inward_normal_O(scene, contacts[i].p_OC);
+    const Vec2 n_O = shape.normal_at(contacts[i].p_OC.head<2>());
     out.normals.col(i) = pose.R.topLeftCorner<2, 2>() * n_O;
   }
   HoldingOptions hold;

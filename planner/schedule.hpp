@@ -178,7 +178,4 @@ struct ScheduleResult {
 // for the caller).
 [[nodiscard]] ScheduleResult build_schedule(const ScheduleInput& input);
 
-// The body-fixed inward normal at a body-fixed boundary point of the planar shape.
-Vec2 inward_normal_O(const Scene& scene, const Vec3& p_OC);
-
 }  // namespace regrasp::planner

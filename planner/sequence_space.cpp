@@ -870,7 +870,7 @@ OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
     const double cos_cone = 1.0 / std::sqrt(1.0 + mu * mu);
     const Vec2 p0 = contacts[0].p_OC.head<2>(), p1 = contacts[1].p_OC.head<2>();
     const Vec2 d = (p1 - p0).normalized();
-    const Vec2 n0 = shape.eval(shape.project(p0)).n, n1 = shape.eval(shape.project(p1)).n;
+    const Vec2 n0 = shape.normal_at(p0), n1 = shape.normal_at(p1);
     if (!((p1 - p0).norm() > 0.0) || n0.dot(d) < cos_cone - 1e-9 || n1.dot(-d) < cos_cone - 1e-9) {
       out.status = OptimizeStatus::Infeasible;
       out.message = "at pose: not force closure (the segment between the contacts leaves a friction cone)";

@@ -475,8 +475,7 @@ bool retime_path(const ob::SpaceInformationPtr& si, int dofs, og::PathGeometric&
 }
 
 Vec3 outward_normal(const Scene& scene, const Vec3& p) {
-  const Vec2 n = inward_normal_O(scene, p);
-  return Vec3(-n.x(), -n.y(), 0.0);
+  return -inward_normal_at(scene.object.shape, 2, p);
 }
 
 }  // namespace

@@ -247,8 +247,7 @@ std::string mu_script(const Plan& plan, const Task& task) {
     std::size_t ph = 0;
     for (std::size_t k = 0; k < plan.samples.size(); ++k) {
       const PlanSample& smp = plan.samples[k];
-      std::size_t now = ph;
-      while (now + 1 < plan.phases.size() && smp.t >= plan.phases[now].t_end) ++now;
+      const std::size_t now = static_cast<std::size_t>(phase_at(plan.phases, smp.t, 0.0, /*clamp=*/true));
       if (now != ph) d << "\n";
       ph = now;
       if (!smp.mu_T_band) continue;

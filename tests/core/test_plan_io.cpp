@@ -403,3 +403,41 @@ TEST(AtomicWrite, CheckFiniteNamesThePath) {
   }
   EXPECT_NO_THROW(regrasp::io::check_finite(Json{{"a", {1, 2.5, "x", nullptr}}}));
 }
+
+// phase_at: the phase that covers t, a switch (within tol) belonging to the later phase; times
+// outside the phases or in a gap between two give -1, or with clamp the nearest phase.
+TEST(PlanPhaseAt, CoversEachTimeOnce) {
+  std::vector<regrasp::PlanPhase> phases(3);
+  const double bounds[] = {0.0, 1.0, 2.5, 4.0};
+  for (int i = 0; i < 3; ++i) {
+    phases[static_cast<std::size_t>(i)].t_start = bounds[i];
+    phases[static_cast<std::size_t>(i)].t_end = bounds[i + 1];
+  }
+  using regrasp::phase_at;
+  EXPECT_EQ(phase_at(phases, 0.0), 0);
+  EXPECT_EQ(phase_at(phases, 0.999), 0);
+  EXPECT_EQ(phase_at(phases, 1.0), 1);
+  EXPECT_EQ(phase_at(phases, 0.999, 0.01), 1);  // within tol of the switch: the later phase
+  EXPECT_EQ(phase_at(phases, 3.0), 2);
+  EXPECT_EQ(phase_at(phases, 4.0), 2);
+  EXPECT_EQ(phase_at(phases, 4.005, 0.01), 2);
+  EXPECT_EQ(phase_at(phases, 4.02, 0.01), -1);
+  EXPECT_EQ(phase_at(phases, -0.02, 0.01), -1);
+  EXPECT_EQ(phase_at(phases, -0.02, 0.01, true), 0);
+  EXPECT_EQ(phase_at(phases, 9.0, 0.0, true), 2);
+  EXPECT_EQ(phase_at({}, 1.0), -1);
+  EXPECT_EQ(phase_at({}, 1.0, 0.0, true), 0);
+  phases[1].t_end = 2.0;  // a gap [2, 2.5) that no phase covers
+  EXPECT_EQ(phase_at(phases, 2.2), -1);
+  EXPECT_EQ(phase_at(phases, 2.2, 0.0, true), 1);
+  EXPECT_EQ(phase_at(phases, 2.5), 2);
+  // Every time of a dense grid is covered by exactly the phase whose interval holds it.
+  phases[1].t_end = 2.5;
+  for (int k = 0; k <= 400; ++k) {
+    const double t = 4.0 * k / 400.0;
+    int expect = -1;
+    for (int i = 0; i < 3; ++i)
+      if (t >= bounds[i] && (t < bounds[i + 1] || i == 2)) { expect = i; break; }
+    EXPECT_EQ(phase_at(phases, t), expect) << "t = " << t;
+  }
+}

@@ -162,6 +162,39 @@ TEST(ShapePlanar, ProjectAndDistance) {
   EXPECT_NEAR(box.project(Vec2(0.8, 1.4)), 2.0, 1e-14);  // the top-right corner
 }
 
+// normal_at is the normal of the nearest boundary point, for points on, inside and outside the
+// boundary; inward_normal_at agrees with the shapes' own normal_at, planar (z = 0) and spatial.
+TEST(ShapeNormal, NormalAtIsTheNormalOfTheNearestPoint) {
+  std::mt19937 rng(5);
+  for (const ShapeSpec& spec : planar_shapes()) {
+    const PlanarShape shape(spec);
+    std::uniform_real_distribution<double> uni(0.0, shape.perimeter());
+    for (int trial = 0; trial < 40; ++trial) {
+      const double s = uni(rng);
+      if (!shape.usable(s)) continue;
+      const BoundaryPoint b = shape.eval(s);
+      for (const double d : {0.0, 0.01, -0.01}) {
+        EXPECT_LT((shape.normal_at(b.p + d * b.n) - b.n).norm(), 1e-12);
+        const Vec3 n3 = inward_normal_at(spec, 2, Vec3(b.p.x() + d * b.n.x(), b.p.y() + d * b.n.y(), 0.3));
+        EXPECT_LT((n3 - Vec3(b.n.x(), b.n.y(), 0.0)).norm(), 1e-12);
+      }
+    }
+  }
+  for (const ShapeSpec& spec : spatial_shapes()) {
+    const SpatialShape shape(spec);
+    for (int f = 0; f < static_cast<int>(shape.faces().size()); ++f) {
+      const SpatialFace& face = shape.faces()[static_cast<std::size_t>(f)];
+      const double u = face.disk ? 0.3 * face.disk_radius : 0.6 * face.u_lo + 0.4 * face.u_hi;
+      const double v = face.disk ? -0.2 * face.disk_radius : 0.3 * face.v_lo + 0.7 * face.v_hi;
+      const SurfacePoint sp = shape.eval(f, u, v);
+      for (const double d : {0.0, 0.01, -0.01}) {
+        EXPECT_LT((shape.normal_at(sp.p + d * sp.n) - sp.n).norm(), 1e-12) << "face " << f;
+        EXPECT_LT((inward_normal_at(spec, 3, sp.p + d * sp.n) - sp.n).norm(), 1e-12);
+      }
+    }
+  }
+}
+
 TEST(ShapeSpatial, DerivativesMatchFiniteDifferences) {
   const double h = 1e-5;
   std::mt19937 rng(3);
