@@ -186,12 +186,22 @@ struct ForceMargins {
 // Handover window length (s) by default (PlannerSettings::handover_time).
 inline constexpr double kDefaultHandoverTime = 0.1;
 
+// What the sequence search optimises (the task file's planner.objective, core/io/FORMATS.md):
+//   Paper  "paper":  the sum of mu_T at the initial grasp and at every regrasp, each under its
+//                    phase's T (the paper's choice);
+//   MinMu  "min_mu": the smallest mu_T over the whole motion.
+enum class Objective { Paper, MinMu };
+
+// The file's name of an objective, and the objective of a name (std::nullopt for any other).
+const char* objective_name(Objective objective);
+std::optional<Objective> objective_from_name(const std::string& name);
+
 struct PlannerSettings {
   unsigned seed = 1;
   double time_limit = 60.0;  // s, wall-clock safeguard: reaching it is an error, never a different plan
   int iterations = 0;        // 0: planner default (iteration-based termination when > 0)
   double sample_rate = 100.0;  // Hz
-  std::string objective = "paper";  // "paper" or "min_mu"
+  Objective objective = Objective::Paper;
   // The search's contact lattice: each face of the object split into this many cells; the
   // search picks cells, the contact optimiser places each contact within its cell.
   int cells_per_face = 12;

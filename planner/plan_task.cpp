@@ -274,7 +274,7 @@ constexpr int kMaxCellsPerFace = 64;
 
 SequenceOptions sequence_options(const Task& task) {
   SequenceOptions opt;
-  opt.objective = task.planner.objective == "min_mu" ? SequenceObjectiveKind::MinMu : SequenceObjectiveKind::Paper;
+  opt.objective = task.planner.objective;
   opt.face_windows = task.planner.cells_per_face;
   opt.require_improvement = task.planner.require_improvement;
   opt.feasibility.servo_frequency = task.planner.servo_frequency;
@@ -409,7 +409,7 @@ nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r) {
   for (bool b : r.inserted) inserted += b ? 1 : 0;
   return nlohmann::json{{"sequence", "RRTstar"},
                         {"transit", "RRTConnect"},
-                        {"objective", task.planner.objective},
+                        {"objective", objective_name(task.planner.objective)},
                         {"cost", r.sequence.cost},
                         {"score", r.sequence.score},
                         {"seed", task.planner.seed},

@@ -55,7 +55,8 @@ namespace regrasp::planner {
 // and enumeration can be compared with the same placer.
 using PlaceContacts = std::function<OptimizeResult(const OptimizeRequest&)>;
 
-enum class SequenceObjectiveKind { Paper, MinMu };
+// The task's objective (core/model.hpp Objective).
+using SequenceObjectiveKind = Objective;
 
 struct SequenceOptions {
   SequenceObjectiveKind objective = SequenceObjectiveKind::Paper;

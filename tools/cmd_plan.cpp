@@ -86,9 +86,9 @@ void setup_plan(CLI::App& sub) {
     }
     Task task = load_or_fail([&] { return io::parse_task(doc); });
     if (!o->objective.empty()) {
-      if (o->objective != "paper" && o->objective != "min_mu")
-        throw Failure("--objective: expected \"paper\" or \"min_mu\", found \"" + o->objective + "\"");
-      task.planner.objective = o->objective;
+      const std::optional<Objective> objective = objective_from_name(o->objective);
+      if (!objective) throw Failure("--objective: expected \"paper\" or \"min_mu\", found \"" + o->objective + "\"");
+      task.planner.objective = *objective;
     }
     if (task.scene.dimension != 2) throw Failure("dimension: regrasp plan supports planar tasks (dimension 2) only");
     if (o->out.empty() && !o->compare_paper) throw Failure("-o: expected an output plan file");
@@ -101,7 +101,7 @@ void setup_plan(CLI::App& sub) {
     }
     if (o->compare_paper) {
       nlohmann::json cmp;
-      cmp["objective"] = task.planner.objective;
+      cmp["objective"] = objective_name(task.planner.objective);
       cmp["found"] = sequence_json(task, r.sequence);
       if (task.scene.fingers.size() == 3 && task.grasp_size == 2) {
         const SequenceResult paper = polish_sequence(r.model, r.refine, evaluate_sequence(r.model, paper_sequence(task)));

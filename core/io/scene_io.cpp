@@ -429,9 +429,9 @@ Task parse_task(const Json& doc) {
       t.planner.cells_per_face = static_cast<int>(n);
     }
     if (auto s = pl->find("objective")) {
-      t.planner.objective = s->string();
-      if (t.planner.objective != "paper" && t.planner.objective != "min_mu")
-        s->fail("expected \"paper\" or \"min_mu\", found " + brief(s->value()));
+      const std::optional<Objective> o = objective_from_name(s->string());
+      if (!o) s->fail("expected \"paper\" or \"min_mu\", found " + brief(s->value()));
+      t.planner.objective = *o;
     }
   }
   // The plan holds duration x sample_rate + 1 samples, each with the whole hand's state: a bound

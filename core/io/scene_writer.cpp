@@ -135,7 +135,7 @@ Json task_to_json(const Task& t) {
                   {"time_limit", pl.time_limit},
                   {"iterations", pl.iterations},
                   {"sample_rate", pl.sample_rate},
-                  {"objective", pl.objective},
+                  {"objective", objective_name(pl.objective)},
                   {"cells_per_face", pl.cells_per_face},
                   {"require_improvement", pl.require_improvement},
                   {"min_stiffness_ratio", pl.min_stiffness_ratio},

@@ -135,8 +135,8 @@ TEST(SceneWriter, ValidateNamesTheBadField) {
   t.initial_fingers = {0, 7};
   EXPECT_EQ(refused(t), "initial_fingers[1]: unknown finger \"?\"");
   t = good;
-  t.planner.objective = "fastest";
-  EXPECT_EQ(refused(t), "planner.objective: expected \"paper\" or \"min_mu\", found \"fastest\"");
+  t.planner.cells_per_face = 65;
+  EXPECT_EQ(refused(t), "planner.cells_per_face: expected a count from 1 to 64, found 65");
 }
 
 TEST(SceneWriter, EveryShippedGraspReadsBackToItself) {
