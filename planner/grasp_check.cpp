@@ -9,6 +9,7 @@
 
 #include "core/collision.hpp"
 #include "core/contact.hpp"
+#include "core/holding.hpp"
 #include "core/shape.hpp"
 
 #include <algorithm>
@@ -99,25 +100,16 @@ ContactConditions contact_conditions(const Scene& scene, const Workspace& sys,
                                      const FeasibilityOptions& options) {
   ContactConditions cc;
   cc.valid = true;
-  const int n = sys.n, c = sys.c, k = sys.k;
-  Eigen::VectorXd xdd = Eigen::VectorXd::Zero(n);
-  if (options.object_acceleration.size() == n) xdd = options.object_acceleration;
-  const Eigen::MatrixXd loads = load_vertices(sys.W_pinv, sys.M_O * xdd + sys.g_O, options.mass_margin);
-  const Eigen::VectorXd f_m = loads.col(0);
-  const double mu = scene.object.friction * (1.0 - options.friction_margin);
-  HoldingOptions ho;
-  ho.cone.mu = mu;
-  ho.cone.f_min = options.f_min;
-  const HoldingResult h = solve_holding_robust(loads, sys.E, normals_U, ho);
-  cc.holding_margin = h.margin;
-  cc.lambda = h.lambda;
-  cc.contact_forces = h.f_C;
-  if (options.servo_frequency > 0.0 && h.lambda.size() > 0 && h.f_C.allFinite())
-    cc.squeeze_forces = f_m + sys.E * (smallest_squeeze_robust(loads, sys.E, h.lambda, normals_U, ho.cone,
-                                                               options.squeeze_margin) * h.lambda);
-  if (!(h.margin >= options.holding_margin)) {
+  const int c = sys.c, k = sys.k;
+  // The forces a plan uses (core/holding.hpp); holding asks that the LP's best reaches the margin.
+  const HoldingForces h = holding_forces(sys, options.object_acceleration, normals_U, scene.object.friction,
+                                         options.force_margins(), options.f_min);
+  cc.holding_margin = h.best.margin;
+  cc.lambda = h.finite() ? h.lambda : h.best.lambda;
+  cc.contact_forces = h.finite() ? h.f_C : h.best.f_C;
+  if (!(h.best.margin >= options.holding_margin)) {
     cc.failure = GraspFailure::NotHolding;
-    cc.contact = h.limiting_contact;
+    cc.contact = h.best.limiting_contact;
   }
   if (options.check_force_closure) {
     Eigen::MatrixXd points(c, k);
@@ -230,8 +222,8 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
   // Stability under the joint servos, with the forces a plan would use.
   if (options.servo_frequency > 0.0 && scene.dimension == 2) {
     const GraspStiffness gs =
-        cc->squeeze_forces.size() == c * k
-            ? grasp_stiffness(scene, pose, contacts, cc->squeeze_forces, options.servo_frequency)
+        cc->contact_forces.size() == c * k && cc->contact_forces.allFinite()
+            ? grasp_stiffness(scene, pose, contacts, cc->contact_forces, options.servo_frequency)
             : GraspStiffness{};
     r.stiffness_ratio = gs.evaluable ? gs.ratio : 0.0;
     if (!gs.evaluable || !(gs.ratio >= options.min_stiffness_ratio)) first(GraspFailure::Unstable, -1);

@@ -37,11 +37,11 @@ struct FeasibilityOptions {
   double obstacle_clearance = 0.1;
   // Static stability under joint-space PD servos of this natural frequency (rad/s; 0: not
   // checked; planar only): the grasp stiffness (core/stiffness.hpp) with the contact forces a plan
-  // uses (the smallest squeeze reaching squeeze_margin, schedule.hpp) must keep at least
+  // uses (the smallest squeeze reaching squeeze_margin, core/holding.hpp) must keep at least
   // min_stiffness_ratio of the servos' own stiffness.
   double servo_frequency = 0.0;
   double min_stiffness_ratio = 0.25;
-  double squeeze_margin = kDefaultSqueezeMargin;  // N
+  double squeeze_margin = kDefaultSqueezeMargin;  // N: the plan's forces (core/holding.hpp)
   // Robust holding (core/model.hpp ForceMargins; 0: the paper's nominal conditions, as in the
   // optimiser's studies): holding and force closure are checked with the friction coefficient
   // mu (1 - friction_margin) and for the loads of the mass margin with one internal force; force
@@ -68,8 +68,11 @@ struct GraspCheck {
   GraspFailure failure = GraspFailure::None;
   int contact = -1;              // index into the contacts, where the cause is one contact
   double mu_T = 0.0;             // only when weights were given and the grasp is evaluable
-  double holding_margin = 0.0;   // best cone margin (N)
-  Eigen::VectorXd lambda;        // internal force of largest margin
+  double holding_margin = 0.0;   // the best internal force's worst cone margin (N)
+  // The forces a plan uses (core/holding.hpp): the smallest squeeze of the best internal force
+  // that reaches options.squeeze_margin; torques, torque limits and the servo stability are
+  // checked on them.
+  Eigen::VectorXd lambda;          // s lambda*
   Eigen::VectorXd contact_forces;  // f_C = W# (M_O xdd + g_O) + E lambda, stacked per contact
   double epsilon = 0.0;          // Ferrari-Canny epsilon (torque over the characteristic length)
   double clearance = 0.0;        // smallest clearance (m)
@@ -92,9 +95,8 @@ struct ContactConditions {
   GraspFailure failure = GraspFailure::None;  // None, NotHolding or NotForceClosure
   int contact = -1;
   double holding_margin = 0.0;
-  Eigen::VectorXd lambda;
+  Eigen::VectorXd lambda;          // as GraspCheck's: the forces a plan uses
   Eigen::VectorXd contact_forces;
-  Eigen::VectorXd squeeze_forces;  // with the smallest squeeze reaching options.squeeze_margin
   double epsilon = 0.0;
 };
 

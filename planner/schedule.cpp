@@ -6,6 +6,7 @@
 #include "core/dynamics.hpp"
 #include "core/kinematics.hpp"
 #include "core/measure.hpp"
+#include "core/holding.hpp"
 #include "core/shape.hpp"
 
 #include <Eigen/LU>
@@ -143,40 +144,28 @@ bool grasp_forces(const Scene& scene, const RotationProfile& profile, const std:
     error = st.message();
     return false;
   }
-  const Eigen::Vector3d xdd = profile.acceleration_vector(t);
-  const Eigen::VectorXd wrench = ws.M_O * xdd + ws.g_O;
-  // The loads of the mass margin (the nominal first) share one internal force.
-  const Eigen::MatrixXd loads = load_vertices(ws.W_pinv, wrench, margins.mass);
-  const Eigen::VectorXd f_m = loads.col(0);
-  const Eigen::MatrixXd E = ws.E;
   out.normals.resize(2, k);
   const PlanarShape shape(scene.object.shape);
   for (int i = 0; i < k; ++i) {
     const Vec2 n_O = shape.normal_at(contacts[i].p_OC.head<2>());
     out.normals.col(i) = pose.R.topLeftCorner<2, 2>() * n_O;
   }
-  HoldingOptions hold;
-  hold.cone.mu = scene.object.friction * (1.0 - margins.friction);
-  const HoldingResult h = solve_holding_robust(loads, E, out.normals, hold);
-  if (!h.f_C.allFinite()) {
+  // The squeeze (the smallest multiple of the LP's best internal force that reaches
+  // margins.squeeze: hundreds of newtons at the LP's own, which joint-space servos cannot hold
+  // stiffly; the MuJoCo replay diverged) and the forces: core/holding.hpp.
+  const HoldingForces h = holding_forces(ws, profile.acceleration_vector(t), out.normals, scene.object.friction, margins);
+  if (!h.finite()) {
     error = "holding: no finite internal force";
     return false;
   }
-  // The squeeze. The LP maximises the margin, which for a force-closure grasp keeps growing with
-  // the squeeze up to its box |lambda| <= 10 x load: hundreds of newtons on the baton, a squeeze
-  // that a joint-space PD hand cannot hold stiffly (the MuJoCo replay diverged). The plan takes
-  // the smallest multiple s lambda* (s in [0, 1]) whose worst margin over the loads, in the
-  // narrowed cones, reaches margins.squeeze (or the LP's when that is lower):
-  // smallest_squeeze_robust.
   out.lambda = h.lambda;
   out.f_C = h.f_C;
-  out.margin = h.margin;
   if (out.lambda.size() > 0) {
-    out.lambda = smallest_squeeze_robust(loads, E, h.lambda, out.normals, hold.cone, margins.squeeze) * h.lambda;
-    out.f_C = f_m + E * out.lambda;
     ConeParams cone;
     cone.mu = scene.object.friction;
     out.margin = grasp_margin(out.f_C, out.normals, cone).margin;
+  } else {
+    out.margin = h.best.margin;
   }
   return true;
 }

@@ -1,6 +1,7 @@
 // check_grasp (planner/grasp_check.hpp) on the peg-in-hole pinch of MODEL.md's reference, and its servo
 // stability check on the baton.
 #include "planner/grasp_check.hpp"
+#include "core/holding.hpp"
 #include "core/io/scene_io.hpp"
 #include "fixtures.hpp"
 #include "planner/map_sweep.hpp"
@@ -116,6 +117,82 @@ TEST(GraspCheck, TorquesBalanceGravityAndContactForces) {
         gH.head<2>() + fk.J.topLeftCorner<2, 2>().transpose() * r.contact_forces.segment<2>(2 * i);
     EXPECT_NEAR((r.tau.segment<2>(2 * i) - expected).norm(), 0.0, 1e-9 * (1.0 + expected.norm()));
   }
+}
+
+// The check's forces are the ones a plan uses (core/holding.hpp): the smallest multiple s of the
+// LP's best internal force whose worst margin reaches the squeeze margin. s is compared with a
+// dense grid over [0, 1] (an independent search of the margin along the ray).
+TEST(GraspCheck, ForcesAreTheSmallestSqueezeReachingTheMargin) {
+  const OptimizeFile f = peg();
+  std::vector<Contact> contacts;
+  Pose pose;
+  pinch_grasp(f.scene, f.map, f.request.pose, 1.5, 0.5, contacts, pose);
+  for (const double target : {0.5, 2.0, 5.0}) {
+    FeasibilityOptions o;
+    o.squeeze_margin = target;
+    GraspChecker checker(f.scene);
+    const GraspCheck r = checker.check(pose, contacts, f.scene.weights, o);
+    ASSERT_TRUE(r.ok()) << r.message();
+    const Workspace& sys = checker.measure().sys;
+    Eigen::MatrixXd normals(2, 2);
+    for (int i = 0; i < 2; ++i) normals.col(i) = (pose.R * checker.normal_at(contacts[static_cast<std::size_t>(i)].p_OC)).head<2>();
+    const HoldingForces h = holding_forces(sys, Eigen::VectorXd(), normals, f.scene.object.friction, o.force_margins());
+    ASSERT_TRUE(h.finite());
+    EXPECT_LT((r.contact_forces - h.f_C).norm(), 1e-12);
+    EXPECT_LT((r.lambda - h.lambda).norm(), 1e-12);
+    ConeParams cone;
+    cone.mu = f.scene.object.friction;
+    const double reach = std::min(target, h.best.margin);
+    double s_grid = 1.0;
+    for (int j = 0; j <= 4000; ++j) {
+      const double s = j / 4000.0;
+      const Eigen::VectorXd fc = h.loads.col(0) + sys.E * (s * h.best.lambda);
+      if (grasp_margin(fc, normals, cone).margin >= reach - 1e-12) {
+        s_grid = s;
+        break;
+      }
+    }
+    EXPECT_NEAR(h.squeeze, s_grid, 1.0 / 4000 + 1e-12) << "target " << target;
+    EXPECT_NEAR(grasp_margin(h.f_C, normals, cone).margin, reach, 1e-9) << "target " << target;
+    EXPECT_LT(h.squeeze, 1.0);  // the LP's own force squeezes harder than any of these targets need
+  }
+}
+
+// Torque limits are checked on the plan's forces, not on the LP's harder squeeze: limits between
+// the two torques pass; limits just below the plan's fail.
+TEST(GraspCheck, TorqueLimitsAreCheckedOnThePlansForces) {
+  OptimizeFile f = peg();
+  std::vector<Contact> contacts;
+  Pose pose;
+  pinch_grasp(f.scene, f.map, f.request.pose, 1.5, 0.5, contacts, pose);
+  GraspChecker checker(f.scene);
+  const GraspCheck r = checker.check(pose, contacts, f.scene.weights, {});
+  ASSERT_TRUE(r.ok()) << r.message();
+  const Workspace& sys = checker.measure().sys;
+  Eigen::MatrixXd normals(2, 2);
+  for (int i = 0; i < 2; ++i) normals.col(i) = (pose.R * checker.normal_at(contacts[static_cast<std::size_t>(i)].p_OC)).head<2>();
+  const HoldingForces h = holding_forces(sys, Eigen::VectorXd(), normals, f.scene.object.friction, FeasibilityOptions().force_margins());
+  Eigen::VectorXd state = Eigen::VectorXd::Zero(sys.nj);
+  state.tail(sys.nj - sys.n) = h.best.lambda;
+  const Eigen::VectorXd tau_lp = sys.M_sys * state + sys.g_sys;
+  bool harder = false;
+  for (int i = 0; i < 2; ++i) {
+    Finger& finger = f.scene.fingers[static_cast<std::size_t>(contacts[static_cast<std::size_t>(i)].finger)];
+    finger.torque_limits.assign(2, 0.0);
+    for (int j = 0; j < 2; ++j) {
+      const double plan = std::abs(r.tau[2 * i + j]), lp = std::abs(tau_lp[2 * i + j]);
+      harder = harder || lp > 1.1 * plan;
+      finger.torque_limits[static_cast<std::size_t>(j)] = lp > 1.1 * plan ? 0.5 * (plan + lp) : 1.05 * plan + 1e-9;
+    }
+  }
+  ASSERT_TRUE(harder) << "the LP's force does not load any joint harder than the plan's";
+  const GraspCheck between = check_grasp(f.scene, pose, contacts, f.scene.weights, {});
+  EXPECT_TRUE(between.ok()) << between.message();
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j)
+      f.scene.fingers[static_cast<std::size_t>(contacts[static_cast<std::size_t>(i)].finger)]
+          .torque_limits[static_cast<std::size_t>(j)] = 0.9 * std::abs(r.tau[2 * i + j]);
+  EXPECT_EQ(check_grasp(f.scene, pose, contacts, f.scene.weights, {}).failure, GraspFailure::TorqueLimit);
 }
 
 TEST(GraspCheck, CachedContactConditionsGiveTheSameAnswer) {
