@@ -41,6 +41,9 @@ struct ConeParams {
   int pyramid_sides = kDefaultPyramidSides;  // ConeModel::Pyramid, >= 3
 };
 
+// Throws std::invalid_argument unless n has 2 or 3 components and unit length (within 1e-9).
+void check_unit_normal(const Eigen::Ref<const Eigen::VectorXd>& n);
+
 // Tangent basis (t1, t2) of a spatial contact, right-handed with t1 x t2 = n, deterministic in
 // n: t1 = normalise(e x n) with e the unit axis of the smallest |n_i|, t2 = n x t1.
 void tangent_basis(const Vec3& n, Vec3& t1, Vec3& t2);
@@ -158,7 +161,7 @@ bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A,
                      const Eigen::Ref<const Eigen::VectorXd>& c, Eigen::VectorXd& x, double& value);
 
 // ---------------------------------------------------------------------------------------------
-// Force closure and the Ferrari-Canny epsilon (section IV-B).
+// Force closure and the Ferrari-Canny epsilon (section IV-B; defined in core/force_closure.cpp).
 //
 // Each cone is replaced by its edges with unit normal component: planar f = n +- mu tau (2 per
 // contact), spatial f = n + mu (cos a_j t1 + sin a_j t2), a_j = 2 pi j / m (m = cone_edges).
