@@ -135,6 +135,18 @@ struct Trajectory {
 
 // Collision context: contacting fingers at time t plus the free finger at q.
 struct Environment {
+  // The context of a transit request: its scene, profile, grasps, finger, clearance, handover
+  // time and the other free fingers it must clear.
+  explicit Environment(const TransitRequest& req)
+      : scene(req.scene),
+        profile(req.profile),
+        phases(req.phases),
+        finger(req.finger),
+        min_clearance(req.min_clearance),
+        handover_time(req.handover_time),
+        others(req.others),
+        parked(req.parked) {}
+
   const Scene* scene = nullptr;
   const RotationProfile* profile = nullptr;
   const std::vector<GraspPhase>* phases = nullptr;
@@ -555,15 +567,7 @@ TransitResult plan_transit(const TransitRequest& req) {
   const double delta = transit_piece_time(req.t_start, req.t_end);
   traj->retreat_end = req.from_contact ? req.t_start + delta : req.t_start;
   traj->approach_start = req.to_contact ? req.t_end - delta : req.t_end;
-  Environment env;
-  env.scene = req.scene;
-  env.profile = req.profile;
-  env.phases = req.phases;
-  env.finger = req.finger;
-  env.min_clearance = req.min_clearance;
-  env.handover_time = req.handover_time;
-  env.others = req.others;
-  env.parked = req.parked;
+  const Environment env(req);
 
   {
     // The middle piece: RRTConnect in (q, t), from the retreat's end (or the home configuration
@@ -829,18 +833,8 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
   // object, the holding fingers and each other throughout the motion; then the transits, each
   // clear of the transits planned before it and of the parked fingers.
   std::vector<FingerState> parked;
-  // The collision context and the transit request of finger fi (clear of the parked fingers).
-  const auto environment = [&](int fi) {
-    Environment env;
-    env.scene = &scene;
-    env.profile = &profile;
-    env.phases = &phases;
-    env.finger = fi;
-    env.min_clearance = min_clearance;
-    env.handover_time = task.planner.handover_time;
-    env.parked = &parked;
-    return env;
-  };
+  // The transit request of finger fi (clear of the parked fingers); Environment(request(fi)) is
+  // its collision context.
   const auto request = [&](int fi) {
     TransitRequest req;
     req.scene = &scene;
@@ -858,7 +852,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
     for (const Contact& c : phases[p].contacts) used[static_cast<std::size_t>(c.finger)] = true;
   for (int fi = 0; fi < nf; ++fi) {
     if (used[static_cast<std::size_t>(fi)]) continue;
-    if (!home_configuration(environment(fi), 0.0, D, out.rest[static_cast<std::size_t>(fi)])) {
+    if (!home_configuration(Environment(request(fi)), 0.0, D, out.rest[static_cast<std::size_t>(fi)])) {
       // No place to wait still: the finger moves out of the way, a transit from a free start to
       // a free end (kept with the transits; later transits clear it).
       unused_moving.push_back(fi);
@@ -887,7 +881,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       // first switch when that is phase 0). None without a switch, or when every instant has one.
       out.blame_phase = -1;
       if (!r.time_capped && phases.size() > 1) {
-        const Environment env = environment(fi);
+        const Environment env(request(fi));
         const int steps = std::max(1, static_cast<int>(std::ceil(D / 0.01)));
         for (int i = 0; i <= steps && out.blame_phase < 0; ++i) {
           const double t = D * i / steps;
