@@ -1,0 +1,390 @@
+// The lattice of contact cells and the placement of contacts (planner/sequence_space.hpp,
+// "Candidates"): cell c is part c % face_windows of face c / face_windows, a candidate encodes
+// cells (base cell_count(), the lowest finger the lowest digit) and then the exit switch choice;
+// the exact prefilter of cells a finger can hold alone and pairs whose links clear; the cached
+// placement of a grasp by the contact placer (planner/contact_optimizer.hpp), feasible at every
+// sample of its phase; and the lattice placer itself, which puts each free contact at its cell's
+// centre and tests planar force closure first by Nguyen's friction-cone condition.
+#include "planner/sequence_space.hpp"
+#include "planner/sequence_space_internal.hpp"
+
+#include "core/collision.hpp"
+#include "core/dynamics.hpp"
+#include "core/shape.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+namespace regrasp::planner {
+
+using sequence_internal::KeyBytes;
+using sequence_internal::append_contacts;
+using sequence_internal::append_int;
+
+namespace {
+
+// The centre of part [window_lo, window_hi] of a planar face.
+Vec3 window_centre(const PlanarShape& shape, const std::string& face, double window_lo, double window_hi) {
+  const PlanarFace& f = shape.face(face);
+  const Vec2 p = shape.eval(f.s_lo + 0.5 * (window_lo + window_hi) * (f.s_hi - f.s_lo)).p;
+  return Vec3(p.x(), p.y(), 0.0);
+}
+
+}  // namespace
+
+Vec3 SequenceModel::cell_point(int cell) const {
+  const PlanarShape shape(task_.scene.object.shape);
+  const int w = options_.face_windows;
+  return window_centre(shape, face_names_[static_cast<std::size_t>(cell / w)], static_cast<double>(cell % w) / w,
+                       static_cast<double>(cell % w + 1) / w);
+}
+
+bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int cell) {
+  const std::array<int, 5> key{phase, sw_in, sw_out, finger, cell};
+  auto it = cell_cache_.find(key);
+  if (it != cell_cache_.end()) return it->second;
+  // What check_grasp asks of this one contact alone, at every sample: reachable on the finger's
+  // branch, within its joint limits, its links clear of the object.
+  const Finger& f = task_.scene.fingers[static_cast<std::size_t>(finger)];
+  const Vec3 p = cell_point(cell);
+  CollisionOptions alone;
+  alone.finger_finger = false;
+  bool ok = true;
+  std::string cause;
+  for (const Pose& pose : samples(phase, sw_in, sw_out).poses) {
+    FingerState st;
+    st.finger = finger;
+    st.in_contact = true;
+    if (inverse_kinematics(f, 2, pose.position + contact_offset(task_.scene, pose, p), st.q) != IkStatus::Ok) {
+      ok = false;
+      cause = "contact point unreachable by its finger";
+      break;
+    }
+    if (!within_joint_limits(f, st.q)) {
+      ok = false;
+      cause = "joint limit violated";
+      break;
+    }
+    if (options_.feasibility.check_collisions &&
+        !(clearance(task_.scene, pose, {st}, alone).clearance >= options_.feasibility.min_clearance)) {
+      ok = false;
+      cause = "links collide";
+      break;
+    }
+  }
+  if (!ok) reject(phase, cause, "finger \"" + f.name + "\" at cell " + std::to_string(cell) + ": " + cause);
+  return cell_cache_.emplace(key, ok).first->second;
+}
+
+bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb) {
+  if (!options_.feasibility.check_collisions) return true;
+  if (fa > fb) {
+    std::swap(fa, fb);
+    std::swap(ca, cb);
+  }
+  const std::array<int, 7> key{phase, sw_in, sw_out, fa, ca, fb, cb};
+  auto it = pair_cache_.find(key);
+  if (it != pair_cache_.end()) return it->second;
+  // The two fingers' links clear each other at every sample (both reachable: cell_ok).
+  CollisionOptions pair_only;
+  pair_only.with_object = false;
+  const Vec3 pa = cell_point(ca), pb = cell_point(cb);
+  bool ok = true;
+  for (const Pose& pose : samples(phase, sw_in, sw_out).poses) {
+    FingerState a, b;
+    a.finger = fa;
+    b.finger = fb;
+    if (inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(fa)], 2,
+                           pose.position + contact_offset(task_.scene, pose, pa), a.q) != IkStatus::Ok ||
+        inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(fb)], 2,
+                           pose.position + contact_offset(task_.scene, pose, pb), b.q) != IkStatus::Ok ||
+        !(clearance(task_.scene, pose, {a, b}, pair_only).clearance >= options_.feasibility.min_clearance)) {
+      ok = false;
+      break;
+    }
+  }
+  if (!ok) reject(phase, "links collide", "two fingers' links collide");
+  return pair_cache_.emplace(key, ok).first->second;
+}
+
+int SequenceModel::initial_candidate_count() const {
+  int n = 1;
+  for (int i = 0; i < grasp_size(); ++i) n *= cell_count();
+  return n * exit_choices(0);
+}
+
+std::vector<int> SequenceModel::initial_candidates(const std::vector<int>& fingers_in) {
+  std::vector<int> fingers = fingers_in;
+  std::sort(fingers.begin(), fingers.end());
+  const int cells = cell_count();
+  int per_choice = 1;
+  for (std::size_t i = 0; i < fingers.size(); ++i) per_choice *= cells;
+  std::vector<int> out;
+  if (!lattice_) {
+    for (int c = 0; c < initial_candidate_count(); ++c) out.push_back(c);
+    return out;
+  }
+  const int k = static_cast<int>(fingers.size());
+  for (int choice = 0; choice < exit_choices(0); ++choice) {
+    // Cells each finger can hold alone, then every combination whose pairs clear.
+    std::vector<std::vector<int>> ok_cells(static_cast<std::size_t>(k));
+    bool any = true;
+    for (int i = 0; i < k && any; ++i) {
+      for (int c = 0; c < cells; ++c)
+        if (cell_ok(0, 0, choice, fingers[static_cast<std::size_t>(i)], c)) ok_cells[static_cast<std::size_t>(i)].push_back(c);
+      any = !ok_cells[static_cast<std::size_t>(i)].empty();
+    }
+    if (!any) continue;
+    std::vector<int> pick(static_cast<std::size_t>(k));
+    std::function<void(int)> rec = [&](int i) {
+      if (i == k) {
+        int code = 0, base = 1;
+        for (int j = 0; j < k; ++j) {
+          code += pick[static_cast<std::size_t>(j)] * base;
+          base *= cells;
+        }
+        out.push_back(code + per_choice * choice);
+        return;
+      }
+      for (int c : ok_cells[static_cast<std::size_t>(i)]) {
+        bool clear = true;
+        for (int j = 0; j < i && clear; ++j)
+          clear = pair_ok(0, 0, choice, fingers[static_cast<std::size_t>(j)], pick[static_cast<std::size_t>(j)],
+                          fingers[static_cast<std::size_t>(i)], c);
+        if (!clear) continue;
+        pick[static_cast<std::size_t>(i)] = c;
+        rec(i + 1);
+      }
+    };
+    rec(0);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int release, int regrasp) {
+  std::vector<int> out;
+  const int phase = from.phase + 1;
+  if (from.phase < 0 || phase >= phase_count()) return out;
+  // Cached by what the list depends on: the phase, its entry choice, the regrasping finger and
+  // the kept fingers' cells.
+  std::vector<int> key{phase, from.sw_out, regrasp};
+  for (int i = 0; i < from.count; ++i)
+    if (from.finger[i] != release) {
+      key.push_back(from.finger[i]);
+      key.push_back(from.cell[i]);
+    }
+  if (lattice_) {
+    auto it = candidates_cache_.find(key);
+    if (it != candidates_cache_.end()) return it->second;
+  }
+  const int cells = cell_count();
+  for (int choice = 0; choice < exit_choices(phase); ++choice)
+    for (int c = 0; c < cells; ++c) {
+      if (lattice_) {
+        if (!cell_ok(phase, from.sw_out, choice, regrasp, c)) continue;
+        bool clear = true;
+        for (int i = 0; i < from.count && clear; ++i)
+          if (from.finger[i] != release && from.cell[i] >= 0)
+            clear = pair_ok(phase, from.sw_out, choice, from.finger[i], from.cell[i], regrasp, c);
+        if (!clear) continue;
+      }
+      out.push_back(c + cells * choice);
+    }
+  if (lattice_) candidates_cache_.emplace(std::move(key), out);
+  return out;
+}
+
+bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
+                          const std::vector<int>& fixed_cells, const std::vector<int>& free,
+                          const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing) {
+  // On the lattice the releasing finger is left to switch_clear(), which applies the same
+  // clearance rule at the switch: the placement, and its cache entry, is then shared by every
+  // grasp the regrasp can come from.
+  const std::vector<Contact> no_obstacles;
+  const std::vector<Contact>& obstacles = lattice_ ? no_obstacles : releasing;
+  KeyBytes bytes;
+  append_int(bytes, phase);
+  append_int(bytes, sw_in);
+  append_int(bytes, sw_out);
+  append_contacts(bytes, fixed);
+  append_int(bytes, -1);
+  for (std::size_t i = 0; i < free.size(); ++i) {
+    append_int(bytes, free[i]);
+    append_int(bytes, free_cells[i]);
+  }
+  append_int(bytes, -2);
+  append_contacts(bytes, obstacles);
+  std::string key = bytes.str();
+  auto it = placement_cache_.find(key);
+  if (it != placement_cache_.end()) {
+    out = it->second.second;
+    return it->second.first;
+  }
+  if (placements_ >= options_.max_placements) {
+    budget_exhausted_ = true;
+    out = GraspNode();
+    out.phase = -2;
+    return false;  // not cached: the budget, not the grasp, failed
+  }
+  // On the lattice, the exact prefilter first (see successor_candidates()).
+  bool pre = true;
+  if (lattice_)
+    for (std::size_t i = 0; i < free.size() && pre; ++i) {
+      if (free_cells[i] < 0) continue;
+      pre = cell_ok(phase, sw_in, sw_out, free[i], free_cells[i]);
+      for (std::size_t k = 0; k < fixed.size() && pre; ++k)
+        if (k < fixed_cells.size() && fixed_cells[k] >= 0)
+          pre = pair_ok(phase, sw_in, sw_out, fixed[k].finger, fixed_cells[k], free[i], free_cells[i]);
+      for (std::size_t j = 0; j < i && pre; ++j)
+        if (free_cells[j] >= 0) pre = pair_ok(phase, sw_in, sw_out, free[j], free_cells[j], free[i], free_cells[i]);
+    }
+  if (!pre) {
+    out = GraspNode();
+    out.phase = -2;
+    placement_cache_.emplace(key, std::make_pair(false, out));
+    return false;
+  }
+  const PhaseSamples& ps = samples(phase, sw_in, sw_out);
+  OptimizeRequest req;
+  req.scene = &task_.scene;
+  req.pose = ps.poses[static_cast<std::size_t>(ps.i_start)];
+  req.weights = task_.phases[static_cast<std::size_t>(phase)].weights;
+  req.fixed = fixed;
+  const int w = options_.face_windows;
+  for (std::size_t i = 0; i < free.size(); ++i) {
+    FreeContact fc;
+    fc.finger = free[i];
+    const int cell = free_cells[i];
+    if (cell >= 0) {
+      fc.faces.push_back(face_names_[static_cast<std::size_t>(cell / w)]);
+      fc.window_lo = static_cast<double>(cell % w) / w;
+      fc.window_hi = static_cast<double>(cell % w + 1) / w;
+    }
+    req.free.push_back(fc);
+  }
+  req.feasibility = options_.feasibility;
+  req.feasibility.holding_margin = std::max(req.feasibility.holding_margin, options_.placement_holding_margin);
+  // The releasing finger still touches the object at the switch: the new contact must clear it.
+  for (const Contact& c : obstacles) {
+    FingerState st;
+    st.finger = c.finger;
+    st.in_contact = true;
+    const Vec3 tip = req.pose.position + contact_offset(task_.scene, req.pose, c.p_OC);
+    if (inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(c.finger)], task_.scene.dimension, tip,
+                           st.q) == IkStatus::Ok)
+      req.feasibility.obstacles.push_back(st);
+  }
+  for (std::size_t i = 0; i < ps.poses.size(); ++i)
+    if (static_cast<int>(i) != ps.i_start) req.also_feasible_at.push_back(ps.poses[i]);
+  req.starts = options_.optimizer_starts;
+  // One free contact: a fine sampling of its cell; the initial pair: the optimiser's automatic
+  // sampling (the product grid would be the square).
+  if (free.size() == 1) req.samples_per_variable = options_.optimizer_samples;
+  ++placements_;
+  const OptimizeResult r = place_(req);
+  GraspNode node;
+  bool ok = r.ok();
+  if (ok) {
+    node.phase = phase;
+    node.sw_in = sw_in;
+    node.sw_out = sw_out;
+    node.count = static_cast<int>(r.contacts.size());
+    for (int i = 0; i < node.count; ++i) {
+      node.finger[i] = r.contacts[i].finger;
+      node.point[i] = r.contacts[i].p_OC;
+      node.cell[i] = -1;
+      for (std::size_t k = 0; k < fixed.size(); ++k)  // kept contacts keep their cells
+        if (fixed[k].finger == node.finger[i] && k < fixed_cells.size()) node.cell[i] = fixed_cells[k];
+      for (std::size_t k = 0; k < free.size(); ++k)
+        if (free[k] == node.finger[i]) node.cell[i] = free_cells[k];
+    }
+    node.sort();
+    ok = info(node).valid;
+    if (!ok) reject(phase, info(node).why, info(node).why);
+  } else {
+    reject(phase, r.message, r.message);
+  }
+  placement_cache_.emplace(key, std::make_pair(ok, node));
+  out = node;
+  return ok;
+}
+
+int SequenceModel::initial_candidate_of(const GraspNode& node) const {
+  int cand = 0, base = 1;
+  for (int i = 0; i < node.count; ++i) {  // fingers ascending, as initial() orders them
+    if (node.cell[i] < 0) return -1;
+    cand += node.cell[i] * base;
+    base *= cell_count();
+  }
+  return cand + base * node.sw_out;
+}
+
+int SequenceModel::successor_candidate_of(const GraspNode& b, int regrasp) const {
+  for (int j = 0; j < b.count; ++j)
+    if (b.finger[j] == regrasp) return b.cell[j] < 0 ? -1 : b.cell[j] + cell_count() * b.sw_out;
+  return -1;
+}
+
+OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
+  OptimizeResult out;
+  out.status = OptimizeStatus::InvalidRequest;
+  if (!r.scene || r.scene->dimension != 2 || !r.free_pose.empty()) {
+    out.message = "the cell placer needs a planar scene and a fixed pose";
+    return out;
+  }
+  const PlanarShape shape(r.scene->object.shape);
+  std::vector<Contact> contacts = r.fixed;
+  for (const FreeContact& fc : r.free) {
+    if (fc.faces.size() != 1) {
+      out.message = "the cell placer needs one face per free contact";
+      return out;
+    }
+    Contact c;
+    c.finger = fc.finger;
+    c.p_OC = window_centre(shape, fc.faces.front(), fc.window_lo, fc.window_hi);
+    contacts.push_back(c);
+    out.faces.push_back(fc.faces.front());
+  }
+  out.pose = r.pose;
+  out.contacts = contacts;
+  out.evaluations = 1;
+  // Two planar point contacts are force closure exactly when the segment between them lies
+  // inside both friction cones (Nguyen): a necessary test that costs no hull.
+  if (contacts.size() == 2 && r.feasibility.check_force_closure) {
+    const double mu = r.scene->object.friction;
+    const double cos_cone = 1.0 / std::sqrt(1.0 + mu * mu);
+    const Vec2 p0 = contacts[0].p_OC.head<2>(), p1 = contacts[1].p_OC.head<2>();
+    const Vec2 d = (p1 - p0).normalized();
+    const Vec2 n0 = shape.normal_at(p0), n1 = shape.normal_at(p1);
+    if (!((p1 - p0).norm() > 0.0) || n0.dot(d) < cos_cone - 1e-9 || n1.dot(-d) < cos_cone - 1e-9) {
+      out.status = OptimizeStatus::Infeasible;
+      out.message = "at pose: not force closure (the segment between the contacts leaves a friction cone)";
+      return out;
+    }
+  }
+  FeasibilityOptions later = r.feasibility;
+  later.obstacles.clear();
+  // Force closure does not depend on the pose (the contact wrenches turn with the object, which
+  // leaves the hull's shape and so epsilon unchanged): checked at `pose` only.
+  later.check_force_closure = false;
+  for (std::size_t i = 0; i <= r.also_feasible_at.size(); ++i) {
+    const GraspCheck chk = check_grasp(*r.scene, i == 0 ? r.pose : r.also_feasible_at[i - 1], contacts,
+                                       i == 0 ? r.weights : Eigen::VectorXd(), i == 0 ? r.feasibility : later);
+    if (!chk.ok()) {
+      out.status = OptimizeStatus::Infeasible;
+      out.message = (i == 0 ? std::string("at pose: ") : "at also_feasible_at[" + std::to_string(i - 1) + "]: ") +
+                    failure_name(chk.failure);
+      return out;
+    }
+    if (i == 0) {
+      out.check = chk;
+      out.mu_T = chk.mu_T;
+    }
+  }
+  out.status = OptimizeStatus::Solved;
+  return out;
+}
+
+}  // namespace regrasp::planner

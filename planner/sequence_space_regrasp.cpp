@@ -1,0 +1,244 @@
+// The regrasps of the sequence model (planner/sequence_space.hpp): the initial grasp and the
+// successor of a grasp (one finger released, one free finger placed, the kept contacts fixed on
+// the object, core/MODEL.md "Fingers"), the motion validator's test, the structure of a
+// transition, the clearance of both grasps' fingers through the handover window
+// (planner/handover.hpp), the rise of mu_T that require_improvement asks for, and the arrival in
+// time of a finger that regrasps at the switch after its release (transit_in_time,
+// planner/transit.hpp), which decides whether the released contact is part of the state.
+#include "planner/sequence_space.hpp"
+#include "planner/sequence_space_internal.hpp"
+
+#include "core/collision.hpp"
+#include "core/dynamics.hpp"
+#include "planner/schedule.hpp"
+#include "planner/transit.hpp"
+
+#include <algorithm>
+
+namespace regrasp::planner {
+
+using sequence_internal::append_bits;
+using sequence_internal::append_int;
+
+bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out, int candidate) {
+  std::vector<int> f = fingers;
+  std::sort(f.begin(), f.end());
+  std::vector<int> cells(f.size(), -1);
+  int choice = 0;
+  if (candidate >= 0) {
+    int digits = candidate;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      cells[i] = digits % cell_count();
+      digits /= cell_count();
+    }
+    choice = digits;
+    if (choice >= exit_choices(0)) return false;
+  }
+  const bool ok = place(0, 0, choice, {}, {}, f, cells, out, {});
+  if (ok) deepest_ = std::max(deepest_, 0);
+  return ok;
+}
+
+bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate) {
+  if (from.phase < 0 || from.phase + 1 >= phase_count()) return false;
+  if (!from.holds(release) || from.holds(regrasp)) return false;
+  const int phase = from.phase + 1;
+  const int cell = candidate >= 0 ? candidate % cell_count() : -1;
+  const int choice = candidate >= 0 ? candidate / cell_count() : 0;
+  if (choice >= exit_choices(phase)) return false;
+  std::vector<Contact> fixed, releasing;
+  std::vector<int> fixed_cells;
+  const std::vector<Contact> held = from.contacts();
+  for (int i = 0; i < from.count; ++i) {
+    if (held[static_cast<std::size_t>(i)].finger == release) {
+      releasing.push_back(held[static_cast<std::size_t>(i)]);
+    } else {
+      fixed.push_back(held[static_cast<std::size_t>(i)]);
+      fixed_cells.push_back(from.cell[i]);
+    }
+  }
+  if (!place(phase, from.sw_out, choice, fixed, fixed_cells, {regrasp}, {cell}, out, releasing)) return false;
+  if (!regrasp_in_time(from, out)) {
+    reject(out.phase, "transit too short (or its ends out of reach)",
+           "finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
+               "\" cannot travel from the contact it left at the last switch to the new one in time");
+    return false;
+  }
+  if (forbidden(from, out)) {
+    reject(out.phase, "no collision-free transit", "no collision-free transit for this regrasp");
+    return false;
+  }
+  if (class_forbidden(from, out)) {
+    reject(out.phase, "transit class failed twice", "the transits of this regrasp's class failed twice (generalised repair)");
+    return false;
+  }
+  if (!switch_clear(from, out)) {
+    reject(out.phase, "regrasping finger too close to the releasing one",
+           "at the switch the regrasping finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
+               "\" collides with the releasing finger \"" +
+               task_.scene.fingers[static_cast<std::size_t>(release)].name + "\"");
+    return false;
+  }
+  if (!improves(from, out)) {
+    reject(out.phase, "mu_T does not rise",
+           "the regrasp does not raise mu_T (" + std::to_string(info(from).mu_end) + " before, " +
+               std::to_string(info(out).mu_start) + " after)");
+    return false;
+  }
+  remember_release(out, release, releasing.front().p_OC);
+  // The deepest phase a chain of regrasps from the start has reached so far.
+  deepest_ = std::max(deepest_, phase);
+  return true;
+}
+
+bool SequenceModel::reaches(const GraspNode& a, const GraspNode& b) {
+  if (!is_transition(a, b)) return false;
+  GraspNode out;
+  if (a.phase == -1) {
+    const int cand = initial_candidate_of(b);
+    if (cand < 0) return false;
+    std::vector<int> fingers(b.finger.begin(), b.finger.begin() + b.count);
+    if (!task_.initial_fingers.empty()) {
+      std::vector<int> want = task_.initial_fingers;
+      std::sort(want.begin(), want.end());
+      if (want != fingers) return false;
+    }
+    return initial(fingers, out, cand) && out.same_as(b);
+  }
+  int release = -1, regrasp = -1;
+  for (int i = 0; i < a.count; ++i)
+    if (!b.holds(a.finger[i])) release = a.finger[i];
+  for (int j = 0; j < b.count; ++j)
+    if (!a.holds(b.finger[j])) regrasp = b.finger[j];
+  const int cand = regrasp >= 0 ? successor_candidate_of(b, regrasp) : -1;
+  return release >= 0 && cand >= 0 && successor(a, release, regrasp, out, cand) && out.same_as(b);
+}
+
+bool SequenceModel::is_transition(const GraspNode& a, const GraspNode& b) const {
+  if (b.phase != a.phase + 1 || b.count != grasp_size()) return false;
+  if (a.phase == -1) return b.phase == 0;
+  if (b.sw_in != a.sw_out) return false;
+  int kept = 0;
+  for (int i = 0; i < a.count; ++i)
+    for (int j = 0; j < b.count; ++j)
+      if (a.finger[i] == b.finger[j]) {
+        if (a.point[i] != b.point[j]) return false;
+        ++kept;
+      }
+  return kept == grasp_size() - 1;
+}
+
+bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
+  if (a.phase < 0 || !options_.feasibility.check_collisions) return true;  // no switch / not asked
+  const std::string key = pair_key(a, b);
+  auto it = switch_cache_.find(key);
+  if (it != switch_cache_.end()) return it->second;
+  const PhaseSamples& in = samples(b);
+  const PhaseSamples& prev = samples(a);
+  // The window's start (b's first sample), the switch, and its end (a's last sample).
+  const std::vector<Pose> window{in.poses.front(), in.poses[static_cast<std::size_t>(in.i_start)], prev.poses.back()};
+  std::vector<Contact> all = a.contacts();
+  for (const Contact& c : b.contacts()) {
+    bool seen = false;
+    for (const Contact& d : all) seen = seen || d.finger == c.finger;
+    if (!seen) all.push_back(c);
+  }
+  bool ok = true;
+  for (std::size_t w = 0; w < window.size() && ok; ++w) {
+    const Pose& pose = window[w];
+    std::vector<FingerState> states;
+    for (const Contact& c : all) {
+      FingerState st;
+      st.finger = c.finger;
+      st.in_contact = true;
+      const Vec3 tip = pose.position + contact_offset(task_.scene, pose, c.p_OC);
+      ok = ok && inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(c.finger)], task_.scene.dimension,
+                                    tip, st.q) == IkStatus::Ok;
+      states.push_back(st);
+    }
+    if (!ok) break;
+    CollisionOptions opt;
+    opt.finger_finger = true;
+    ok = clearance(task_.scene, pose, states, opt).clearance >= options_.feasibility.min_clearance;
+    if (w != 1) continue;
+    // At the switch the released finger starts to retreat from there: every finger of b clears
+    // it by obstacle_clearance (the rule the placement applies, FeasibilityOptions::obstacles).
+    CollisionOptions pair_only;
+    pair_only.with_object = false;
+    for (std::size_t i = 0; ok && i < a.contacts().size(); ++i) {
+      const FingerState& released = states[i];
+      if (b.holds(released.finger)) continue;
+      for (std::size_t j = 0; ok && j < states.size(); ++j)
+        if (j != i)
+          ok = clearance(task_.scene, pose, {states[j], released}, pair_only).clearance >=
+               options_.feasibility.obstacle_clearance;
+    }
+  }
+  return switch_cache_.emplace(key, ok).first->second;
+}
+
+bool SequenceModel::improves(const GraspNode& a, const GraspNode& b) {
+  if (!options_.require_improvement || a.phase < 0) return true;
+  return info(b).valid && info(a).valid && info(b).mu_start > info(a).mu_end;
+}
+
+bool SequenceModel::in_time(int finger, const Vec3& left, int phase, int sw_in, int sw_out, const Vec3& next) {
+  std::string key;
+  for (const int v : {phase, sw_in, sw_out, finger}) append_int(key, v);
+  for (int d = 0; d < 3; ++d) append_bits(key, left[d]);
+  for (int d = 0; d < 3; ++d) append_bits(key, next[d]);
+  auto it = in_time_cache_.find(key);
+  if (it != in_time_cache_.end()) return it->second;
+  // Released at the end of the window into the phase, regrasped at the start of the window out
+  // of it (planner/handover.hpp).
+  const RotationProfile profile(task_.motion);
+  const double t_release = profile.time_at(switch_angles(phase)[static_cast<std::size_t>(sw_in)]) +
+                           half_[static_cast<std::size_t>(phase)];
+  const double t_contact = profile.time_at(switch_angles(phase + 1)[static_cast<std::size_t>(sw_out)]) -
+                           half_[static_cast<std::size_t>(phase) + 1];
+  const bool ok = transit_in_time(task_.scene, profile, finger, left, t_release, next, t_contact);
+  return in_time_cache_.emplace(key, ok).first->second;
+}
+
+bool SequenceModel::regrasp_in_time(const GraspNode& a, const GraspNode& b) {
+  if (a.phase < 1 || a.released < 0 || !b.holds(a.released)) return true;
+  for (int j = 0; j < b.count; ++j)
+    if (b.finger[j] == a.released) return in_time(a.released, a.released_point, a.phase, a.sw_in, a.sw_out, b.point[j]);
+  return true;
+}
+
+void SequenceModel::remember_release(GraspNode& b, int release, const Vec3& point) {
+  b.released = -1;
+  b.released_point = Vec3::Zero();
+  if (b.phase + 1 >= phase_count()) return;  // no regrasp after the last phase
+  if (lattice_) {
+    // On the lattice the regrasp lands on a cell centre: when every centre is in time (or out of
+    // the finger's reach at the switch) the released contact constrains nothing, and grasps that
+    // differ only in it are one state, as without the check.
+    std::string key;
+    for (const int v : {b.phase, b.sw_in, b.sw_out, release}) append_int(key, v);
+    for (int d = 0; d < 3; ++d) append_bits(key, point[d]);
+    auto it = release_binds_cache_.find(key);
+    bool binds = false;
+    if (it != release_binds_cache_.end()) {
+      binds = it->second;
+    } else {
+      const RotationProfile profile(task_.motion);
+      const Pose at_switch = profile.pose_at_angle(switch_angles(b.phase + 1)[static_cast<std::size_t>(b.sw_out)]);
+      const Finger& f = task_.scene.fingers[static_cast<std::size_t>(release)];
+      for (int c = 0; c < cell_count() && !binds; ++c) {
+        const Vec3 next = cell_point(c);
+        FingerVec q = FingerVec::Zero();
+        const Vec3 tip = at_switch.position + contact_offset(task_.scene, at_switch, next);
+        if (inverse_kinematics(f, task_.scene.dimension, tip, q) != IkStatus::Ok) continue;
+        binds = !in_time(release, point, b.phase, b.sw_in, b.sw_out, next);
+      }
+      release_binds_cache_.emplace(key, binds);
+    }
+    if (!binds) return;
+  }
+  b.released = release;
+  b.released_point = point;
+}
+
+}  // namespace regrasp::planner
