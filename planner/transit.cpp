@@ -14,6 +14,19 @@
 
 namespace regrasp::planner {
 
+namespace transit_internal {
+
+void blocked_ends(TransitResult& res, const std::string& finger, bool start_clear, const char* start_why,
+                  bool goal_clear, const char* goal_why) {
+  res.start_blocked = !start_clear;
+  res.goal_blocked = !goal_clear;
+  res.error = "finger \"" + finger + "\": no collision-free transit found" +
+              (start_clear ? std::string() : std::string(start_why)) + (goal_clear ? std::string() : std::string(goal_why));
+}
+
+}  // namespace transit_internal
+
+using transit_internal::blocked_ends;
 using transit_internal::Environment;
 using transit_internal::Trajectory;
 using transit_internal::home_candidates;
@@ -84,11 +97,8 @@ TransitResult plan_transit(const TransitRequest& req) {
         !req.to_contact || choose(req.regrasp_point, req.t_end, traj->n_regrasp, traj->d_regrasp,
                                   traj->approach_start, req.t_end);
     if (!retreat_clear || !approach_clear) {
-      res.start_blocked = !retreat_clear;
-      res.goal_blocked = !approach_clear;
-      res.error = "finger \"" + f.name + "\": no collision-free transit found" +
-                  (retreat_clear ? std::string() : std::string(" (no retreat from the released contact is reachable and clear)")) +
-                  (approach_clear ? std::string() : std::string(" (no approach to the new contact is reachable and clear)"));
+      blocked_ends(res, f.name, retreat_clear, " (no retreat from the released contact is reachable and clear)",
+                   approach_clear, " (no approach to the new contact is reachable and clear)");
       return res;
     }
     const bool follow = req.from_contact != req.to_contact &&

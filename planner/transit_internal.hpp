@@ -7,6 +7,7 @@
 #include "planner/transit.hpp"
 
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace regrasp::planner::transit_internal {
@@ -79,6 +80,13 @@ struct Environment {
 // time (at most `limit` of them).
 std::vector<FingerVec> home_candidates(const Environment& env, double t0, double t1, std::size_t limit);
 bool home_configuration(const Environment& env, double t0, double t1, FingerVec& q);
+
+// A transit that fails at a blocked end (its retreat or approach, or an end of its middle
+// piece), before any search: res.start_blocked and res.goal_blocked, and res.error
+// "finger "<finger>": no collision-free transit found" followed by start_why and goal_why for
+// the ends that are not clear.
+void blocked_ends(TransitResult& res, const std::string& finger, bool start_clear, const char* start_why,
+                  bool goal_clear, const char* goal_why);
 
 // The middle piece of the transit `req` (its finger, iterations and time limit) over
 // [traj.retreat_end, traj.approach_start]: a path in (q, t) from any of `starts` to any of

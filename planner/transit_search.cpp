@@ -316,11 +316,8 @@ bool search_middle(const Environment& env, const TransitRequest& req, std::vecto
   const bool start_valid = usable(starts, traj.retreat_end);
   const bool goal_valid = usable(goals, traj.approach_start);
   if (!start_valid || !goal_valid) {
-    res.start_blocked = !start_valid;
-    res.goal_blocked = !goal_valid;
-    res.error = "finger \"" + f.name + "\": no collision-free transit found" +
-                (start_valid ? std::string() : std::string(" (its start configuration is in collision or out of bounds)")) +
-                (goal_valid ? std::string() : std::string(" (its goal configuration is in collision or out of bounds)"));
+    blocked_ends(res, f.name, start_valid, " (its start configuration is in collision or out of bounds)", goal_valid,
+                 " (its goal configuration is in collision or out of bounds)");
     return false;
   }
   auto pdef = std::make_shared<ob::ProblemDefinition>(si);
