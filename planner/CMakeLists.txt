@@ -32,6 +32,7 @@ set_target_properties(regrasp_physics PROPERTIES EXPORT_NAME physics POSITION_IN
 install(TARGETS regrasp_planner EXPORT regraspTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(TARGETS regrasp_physics EXPORT regraspPhysicsTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 # Every public header; sequence_space_ompl.hpp (OMPL's classes for the search, used by the
-# planner's sources and tests) is internal.
+# planner's sources and tests) and the *_internal.hpp headers (what the sources of one part
+# share) are internal.
 install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION include/regrasp/planner FILES_MATCHING PATTERN "*.hpp"
-  PATTERN "sequence_space_ompl.hpp" EXCLUDE)
+  PATTERN "sequence_space_ompl.hpp" EXCLUDE PATTERN "*_internal.hpp" EXCLUDE)
