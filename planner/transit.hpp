@@ -22,7 +22,7 @@
 //            kTransitCheckStep of time); then shortcut and vertex reduction (PathSimplifier).
 //            When RRTConnect finds no path within its iterations, a two-joint finger searches
 //            a time-expanded grid of its joint box (complete at its resolution, exact segment
-//            checks; grid_path in transit.cpp) before the transit fails.
+//            checks; grid_path in transit_search.cpp) before the transit fails.
 //            Time-parametrised per segment by the quintic rest-to-rest blend, plus quintic
 //            Hermite terms on the first and last segments that match the retreat's and the
 //            approach's velocity and acceleration, so q, qd, qdd are continuous;
