@@ -2,9 +2,9 @@
 // grasp of the phase that holds then, both grasps' fingers inside a handover window,
 // planner/handover.hpp), the contacting fingers' joints by kinematic closure
 // (planner/schedule.hpp), the other free fingers, the joint limits and the free finger's
-// clearance under the collision rule of core/collision.hpp (its tip excluded near the object, as
-// in the verifier); and the folded configurations near the finger's base where a free end of a
-// transit, or a finger that is never used, may wait.
+// clearance (its tip excluded near the object, the verifier's collision rule); and the folded
+// configurations near the finger's base where a free end of a transit, or a finger that is never
+// used, may wait.
 #include "planner/transit_internal.hpp"
 
 #include "core/collision.hpp"

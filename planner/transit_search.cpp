@@ -4,7 +4,7 @@
 // kTransitCheckStep), the complete time-expanded grid fallback of a two-joint finger
 // (grid_path), PathSimplifier's vertex reduction and shortcuts and the re-timing of the
 // waypoints in proportion to their joint travel (retime_path). Iterations decide; the wall
-// clock is a safeguard whose cap is an error (kWallClockScale, core/build_info.hpp).
+// clock (TransitRequest::time_limit) is a safeguard whose cap is an error.
 #include "planner/transit_internal.hpp"
 
 #include "core/build_info.hpp"
