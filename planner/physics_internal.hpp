@@ -2,6 +2,7 @@
 // sources share. planner/physics.hpp describes the model, the run and the criteria they implement:
 //   physics.cpp          the embedded task and the perturbation's none()
 //   physics_mjcf.cpp     the MJCF model (build_mjcf), MuJoCo's compiler and model_terms
+//   physics_report.cpp   the report as JSON and as text
 #pragma once
 
 #include "planner/physics.hpp"
@@ -59,5 +60,13 @@ ModelSpec model_spec(const Plan& plan, const PhysicsOptions& o);
 // The MJCF document (build_mjcf) of the spec's hand and object, with the plan's first sample as
 // its keyframe.
 std::string mjcf_text(const Plan& plan, const ModelSpec& s, const PhysicsOptions& o);
+
+// ---- report text (physics_report.cpp) -----------------------------------------------------------
+
+// printf's format f of v.
+std::string fmt(const char* f, double v);
+// A length in mm below 1 m, else in m; an angle (rad) in degrees; 3 significant digits.
+std::string mm(double v);
+std::string deg(double v);
 
 }  // namespace regrasp::planner::detail
