@@ -246,7 +246,7 @@ struct ObjectControlReport {
 ObjectControlOutput object_control(const Scene& scene, const ObjectControlOptions& options,
                                    const ObjectControlInput& input);
 
-// The replay's per-step hook (physics.cpp): the plan's references at t and the measured state
+// The replay's per-step hook (physics_run.cpp): the plan's references at t and the measured state
 // in, the torques of the fingers in the grasp out.
 class ObjectControlHook {
  public:

@@ -1,11 +1,12 @@
 // Handover windows in the physics replay (planner/physics_handover.hpp).
 #include "planner/physics_handover.hpp"
+#include "planner/physics_internal.hpp"
 
 #include <limits>
 
 namespace regrasp::planner {
 namespace {
-constexpr double kTimeEps = 1e-9;  // s: io::kSampleRateTolerance, as in physics.cpp
+using detail::kTimeEps;  // s: io::kSampleRateTolerance, as in the rest of the replay
 }
 
 HandoverTimeline::HandoverTimeline(const Plan& plan, const Scene& scene) : plan_(plan) {

@@ -2,6 +2,8 @@
 // sources share. planner/physics.hpp describes the model, the run and the criteria they implement:
 //   physics.cpp          the embedded task and the perturbation's none()
 //   physics_mjcf.cpp     the MJCF model (build_mjcf), MuJoCo's compiler and model_terms
+//   physics_run.cpp      the run (simulate_plan): the initial state, the controllers, the steps
+//   physics_measure.cpp  what the run measures against the plan, and the verdict
 //   physics_report.cpp   the report as JSON and as text
 #pragma once
 
@@ -14,6 +16,11 @@
 
 #include <memory>
 #include <string>
+#include <vector>
+
+namespace regrasp::planner {
+class HandoverTimeline;
+}
 
 namespace regrasp::planner::detail {
 
@@ -60,6 +67,98 @@ ModelSpec model_spec(const Plan& plan, const PhysicsOptions& o);
 // The MJCF document (build_mjcf) of the spec's hand and object, with the plan's first sample as
 // its keyframe.
 std::string mjcf_text(const Plan& plan, const ModelSpec& s, const PhysicsOptions& o);
+
+// ---- the plan's holding periods and forces (physics_measure.cpp) --------------------------------
+
+// One holding period (PhysicsContact) and its measurements' state during the run.
+struct HoldingPeriod {
+  int finger = -1;
+  double t_start = 0.0, t_end = 0.0;
+  Vec2 contact = Vec2::Zero();
+  Vec2 tangent = Vec2::Zero();  // CCW tangent of the boundary at `contact`, O frame
+  // Run state.
+  bool started = false;
+  Vec2 onset = Vec2::Zero();  // fingertip in O at the first step
+  double theta0 = 0.0;        // last link's angle relative to the object at the first step
+  // Contact losses are counted in [loss_from, loss_until): the whole period, less the half of a
+  // handover window in which the finger carries the smaller share of the force (planner/
+  // physics_handover.hpp).
+  double loss_from = 0.0, loss_until = 0.0;
+  double absence = 0.0;
+  bool absence_counted = false;
+  bool touched = false;  // MuJoCo's contact has appeared (touch_offset is set)
+  double force_sq = 0.0, plan_force_sq = 0.0;
+};
+
+// t lies in [t_start, t_end), or in [t_start, t_end] for the period that ends the plan.
+inline bool covers(const HoldingPeriod& hp, double t, double t_final) {
+  const bool last = hp.t_end >= t_final - kTimeEps;
+  return !(t + kTimeEps < hp.t_start || (last ? t > hp.t_end + kTimeEps : t + kTimeEps >= hp.t_end));
+}
+
+// The holding periods of the plan's phases (consecutive phases that keep a finger at the same
+// body point are one period, L = length), in the order of their start, then of their finger.
+std::vector<HoldingPeriod> holding_periods(const Plan& plan, const Scene& scene, const HandoverTimeline& timeline,
+                                          double length);
+
+// The plan's contact forces: per sample and finger (hand order), whether the finger holds and the
+// force of its fingertip on the object in U (zero when it does not hold).
+struct PlanSampleForces {
+  std::vector<std::vector<int>> holds;
+  std::vector<std::vector<Vec2>> force;
+};
+PlanSampleForces plan_sample_forces(const Plan& plan, const Scene& scene);
+
+// ---- measuring the run (physics_measure.cpp) ----------------------------------------------------
+
+// What the measurements of one run share: its options, the fingertip radius, the plan's first and
+// last sample times, and MuJoCo's ids of the fingertips, the last links and the object.
+struct RunContext {
+  const PhysicsOptions& options;
+  double rho = 0.0;
+  double t_begin = 0.0, t_final = 0.0;
+  std::vector<int> tip_geom, last_body;  // per finger (hand order)
+  int object_geom = -1;
+
+  // Whether MuJoCo's contact is between finger j's fingertip and the object.
+  bool tip_contact(const mjContact& con, int j) const {
+    return (con.geom1 == tip_geom[j] && con.geom2 == object_geom) ||
+           (con.geom2 == tip_geom[j] && con.geom1 == object_geom);
+  }
+};
+
+// MuJoCo's contact force of each fingertip on the object (hand order), after mj_step2.
+std::vector<Vec2> tip_forces(const RunContext& c, const mjModel* m, const mjData* d);
+
+// The report's settings (options and sizes), one PhysicsContact per holding period
+// (r.contacts[i] reports periods[i]) and the plan's cone margins and forces of each.
+void start_report(PhysicsReport& r, const Plan& plan, const ModelSpec& spec, const std::vector<HoldingPeriod>& periods,
+                  const PhysicsOptions& o);
+
+// At the step of time t: the object pose error against the plan's pose (max and final), and per
+// holding period that covers t the fingertip's slip, offset, rolling bound, penetration, first
+// touch and absences (contact losses).
+void measure_pose(PhysicsReport& r, double t, const Eigen::Vector3d& sim_pose, const Eigen::Vector3d& plan_pose);
+void measure_contacts(PhysicsReport& r, std::vector<HoldingPeriod>& periods, const RunContext& ctx, const mjData* d,
+                      const Eigen::Vector3d& sim_pose, double t);
+
+// At the step nearest to sample k (ts: its time, poses and MuJoCo's forces): the plan's forces
+// into ts, MuJoCo's against them per holding period, and ts appended to the trace.
+void measure_sample(PhysicsReport& r, std::vector<HoldingPeriod>& periods, const PlanSampleForces& plan_forces, int k,
+                    PhysicsTraceSample ts, const PhysicsOptions& o);
+
+// After the run: MuJoCo's warnings, the RMS of the applied minus feedforward torque (torque_sq:
+// its sum of squares per joint over the steps) and of the force errors per period.
+void finish_report(PhysicsReport& r, const mjData* d, const std::vector<HoldingPeriod>& periods,
+                   const Eigen::VectorXd& torque_sq, long steps);
+
+// The verdict (physics.hpp): r.failures, one line per failed criterion, and each contact's
+// slip_ok and contact_ok.
+void judge(PhysicsReport& r);
+
+// MuJoCo's name of warning i (mjtWarning) and whether it makes the run untrustworthy.
+const char* warning_name(int i);
+bool warning_fatal(int i);
 
 // ---- report text (physics_report.cpp) -----------------------------------------------------------
 
