@@ -2,8 +2,9 @@
 // check that the plan's joint torques, applied to a simulated hand whose fingertips touch the
 // object through soft frictional contacts, carry the object along the planned motion.
 //
-// Nothing of the plan's own model is reused beyond the embedded task (io::parse_task): the hand
-// and the object are rebuilt as an MJCF model and MuJoCo integrates them.
+// Nothing of the plan's own model is reused beyond the embedded task (io::parse_task; or a Task
+// in memory given with the plan, "A plan and its task" below): the hand and the object are rebuilt
+// as an MJCF model and MuJoCo integrates them.
 //
 // The model (build_mjcf; planar plans only, the plane is x-y, MuJoCo's gravity is the task's
 // [gx, gy, 0]):
@@ -109,6 +110,7 @@
 // nominal world.
 #pragma once
 
+#include "core/model.hpp"
 #include "core/plan.hpp"
 #include "planner/physics_controller.hpp"
 
@@ -341,12 +343,33 @@ struct PhysicsReport {
   bool ok() const { return failures.empty(); }
 };
 
-// The MJCF document of the plan's hand and object (planar plans; throws PhysicsError otherwise,
-// io::InputError with the path prefixed "task" for an invalid embedded task).
+// A plan and its task. Each call below comes twice: with the plan alone, it parses the plan's
+// embedded task (plan.task, io::parse_task; io::InputError with the path prefixed "task" when it
+// is not a valid task) and calls the second form, which takes the Task in memory and does not
+// read plan.task at all (so a caller that replays one plan many times parses its task once, as
+// planner/physics_trials.hpp does). The caller of the Task form guarantees that the plan was
+// planned for that task: its samples, phases and events are a motion of the task's hand and
+// object, and it is otherwise well-formed as a read plan file is (core/plan.hpp: e.g. a contact
+// per finger in every phase). Checked, PhysicsError otherwise (the first failure):
+//   planar      the plan and the task are ("physics replay supports planar plans only");
+//   the hand    the plan's joint_names are the task's fingers' "<finger>/q1" and "<finger>/q2",
+//               each once, in any order: a finger of the task without its joints in the plan is
+//               "physics: the plan has no joint f3/q1", a plan joint of no finger of the task
+//               "physics: plan joint f4/q1 is not in the task's hand" (a plan of another hand,
+//               with more or fewer fingers or other names, fails one of the two);
+//   samples     every sample has q, qd and tau for every joint;
+//   fingers     the phases, the samples' contact forces and the events name only the task's
+//               fingers ("physics: unknown finger f9 in phases").
+// Not checked: that the motion is the task's; a plan of the same hand replays against the given
+// task's object, friction and gravity (how the tests vary a plan's world).
+
+// The MJCF document of the hand and object (planar plans; throws PhysicsError otherwise).
 std::string build_mjcf(const Plan& plan, const PhysicsOptions& options = {});
+std::string build_mjcf(const Task& task, const Plan& plan, const PhysicsOptions& options = {});
 
 // Simulates the plan (see the file comment). Throws as build_mjcf.
 PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& options = {});
+PhysicsReport simulate_plan(const Task& task, const Plan& plan, const PhysicsOptions& options = {});
 
 // MuJoCo's view of the model at sample k's state (q, qd of the hand; the object at the sample's
 // pose, at rest), for cross-checks against the task's model: the joint-space inertia of the hand
@@ -360,6 +383,7 @@ struct PhysicsModelTerms {
   double object_inertia = 0.0;
 };
 PhysicsModelTerms model_terms(const Plan& plan, int sample, const PhysicsOptions& options = {});
+PhysicsModelTerms model_terms(const Task& task, const Plan& plan, int sample, const PhysicsOptions& options = {});
 
 // {ok, failures, mujoco, timestep, ..., pose_error, contacts, torque, warnings} (finite numbers).
 nlohmann::json physics_report_to_json(const PhysicsReport& report);

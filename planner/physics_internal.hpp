@@ -1,6 +1,7 @@
 // The physics replay's internal declarations (planner/physics*.cpp only; not installed): what its
 // sources share. planner/physics.hpp describes the model, the run and the criteria they implement:
-//   physics.cpp          the embedded task and the perturbation's none()
+//   physics.cpp          the embedded task, the plan's check against a task, the Plan-only entry
+//                        points and the perturbation's none()
 //   physics_mjcf.cpp     the MJCF model (build_mjcf), MuJoCo's compiler and model_terms
 //   physics_run.cpp      the run (simulate_plan): the initial state, the controllers, the steps
 //   physics_measure.cpp  what the run measures against the plan, and the verdict
@@ -53,16 +54,23 @@ ModelPtr load_mjcf(const std::string& xml);
 // io::InputError with the path prefixed "task" for an invalid task.
 Task parse_plan_task(const Plan& plan);
 
+// What the replay checks of a plan against the task it is given (physics.hpp, "A plan and its
+// task"): both planar, the plan's joints the hand's, a value per joint in every sample, and only
+// the hand's fingers in the phases, contact forces and events; PhysicsError otherwise.
+void check_plan_fits_task(const Task& task, const Plan& plan);
+
 // ---- the model (physics_mjcf.cpp) ---------------------------------------------------------------
 
 // The derived sizes of a model: L, rho and the task.
 struct ModelSpec {
-  Task task;
+  const Task& task;
   double length = 1.0;  // L
   double rho = 0.0;     // fingertip radius
 };
 
-ModelSpec model_spec(const Plan& plan, const PhysicsOptions& o);
+// The spec of the task's model for the plan, after check_plan_fits_task and the options' checks
+// (fingertip radius, perturbation scales); PhysicsError when one fails.
+ModelSpec model_spec(const Task& task, const Plan& plan, const PhysicsOptions& o);
 
 // The MJCF document (build_mjcf) of the spec's hand and object, with the plan's first sample as
 // its keyframe.

@@ -50,8 +50,7 @@ PlanSampleForces plan_sample_forces(const Plan& plan, const Scene& scene) {
   p.force.assign(ns, std::vector<Vec2>(nf, Vec2::Zero()));
   for (int k = 0; k < ns; ++k)
     for (const PlanContactForce& c : plan.samples[k].contact_forces) {
-      const int j = scene.finger_index(c.finger);
-      if (j < 0) throw PhysicsError("physics: unknown finger " + c.finger + " in samples");
+      const int j = scene.finger_index(c.finger);  // one of the hand's (check_plan_fits_task)
       p.holds[k][j] = 1;
       p.force[k][j] = c.force.head<2>();
     }
@@ -66,8 +65,7 @@ std::vector<HoldingPeriod> holding_periods(const Plan& plan, const Scene& scene,
   std::vector<std::vector<Vec2>> phase_contact(np, std::vector<Vec2>(nf, Vec2::Zero()));
   for (int p = 0; p < np; ++p)
     for (std::size_t i = 0; i < plan.phases[p].fingers.size(); ++i) {
-      const int j = scene.finger_index(plan.phases[p].fingers[i]);
-      if (j < 0) throw PhysicsError("physics: unknown finger " + plan.phases[p].fingers[i] + " in phases");
+      const int j = scene.finger_index(plan.phases[p].fingers[i]);  // one of the hand's
       phase_holds[p][j] = 1;
       phase_contact[p][j] = plan.phases[p].contacts[i].head<2>();
     }

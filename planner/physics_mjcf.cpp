@@ -102,9 +102,9 @@ std::string xml_escape(const std::string& s) {
 
 }  // namespace
 
-ModelSpec model_spec(const Plan& plan, const PhysicsOptions& o) {
-  ModelSpec s;
-  s.task = parse_plan_task(plan);
+ModelSpec model_spec(const Task& task, const Plan& plan, const PhysicsOptions& o) {
+  check_plan_fits_task(task, plan);
+  ModelSpec s{task};
   s.length = object_length(s.task.scene.object.shape);
   s.rho = o.tip_radius * s.length;
   if (!(s.rho > 0.0)) throw PhysicsError("physics: the fingertip radius must be > 0");
@@ -264,12 +264,12 @@ std::string mjcf_text(const Plan& plan, const ModelSpec& s, const PhysicsOptions
 
 }  // namespace detail
 
-std::string build_mjcf(const Plan& plan, const PhysicsOptions& options) {
-  return detail::mjcf_text(plan, detail::model_spec(plan, options), options);
+std::string build_mjcf(const Task& task, const Plan& plan, const PhysicsOptions& options) {
+  return detail::mjcf_text(plan, detail::model_spec(task, plan, options), options);
 }
 
-PhysicsModelTerms model_terms(const Plan& plan, int sample, const PhysicsOptions& o) {
-  const detail::ModelSpec spec = detail::model_spec(plan, o);
+PhysicsModelTerms model_terms(const Task& task, const Plan& plan, int sample, const PhysicsOptions& o) {
+  const detail::ModelSpec spec = detail::model_spec(task, plan, o);
   const Scene& scene = spec.task.scene;
   if (sample < 0 || sample >= static_cast<int>(plan.samples.size())) throw PhysicsError("physics: no such sample");
   detail::ModelPtr model = detail::load_mjcf(detail::mjcf_text(plan, spec, o));

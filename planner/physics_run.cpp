@@ -65,12 +65,12 @@ double torque_noise_unit(std::uint64_t seed, int k, int a) {
 }  // namespace
 }  // namespace detail
 
-PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
+PhysicsReport simulate_plan(const Task& task, const Plan& plan, const PhysicsOptions& o) {
   using Clock = std::chrono::steady_clock;
   using namespace detail;
   const auto wall0 = Clock::now();
   if (!(o.timestep > 0.0)) throw PhysicsError("physics: the timestep must be > 0");
-  const ModelSpec spec = model_spec(plan, o);
+  const ModelSpec spec = model_spec(task, plan, o);
   const Scene& scene = spec.task.scene;
   const int nf = static_cast<int>(scene.fingers.size());
   const int ns = static_cast<int>(plan.samples.size());
@@ -93,9 +93,9 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     return i;
   };
 
-  // Plan joint a <-> MuJoCo joint, dof, actuator; finger of each joint.
+  // Plan joint a <-> MuJoCo joint, dof, actuator (the plan's joints are the hand's, model_spec).
   const int nj = static_cast<int>(plan.joint_names.size());
-  std::vector<int> qadr(nj), dadr(nj), act(nj), finger_of(nj, -1);
+  std::vector<int> qadr(nj), dadr(nj), act(nj);
   std::vector<std::array<int, 2>> finger_joints(nf);  // plan joints of each finger's q1, q2
   std::vector<double> tlim(nj, std::numeric_limits<double>::infinity());
   for (int j = 0; j < nf; ++j) {
@@ -103,19 +103,15 @@ PhysicsReport simulate_plan(const Plan& plan, const PhysicsOptions& o) {
     for (int i = 0; i < 2; ++i) {
       const std::string jn = f.name + "/q" + std::to_string(i + 1);
       const auto it = std::find(plan.joint_names.begin(), plan.joint_names.end(), jn);
-      if (it == plan.joint_names.end()) throw PhysicsError("physics: the plan has no joint " + jn);
       const int a = static_cast<int>(it - plan.joint_names.begin());
       const int mj = id(mjOBJ_JOINT, jn);
       qadr[a] = m->jnt_qposadr[mj];
       dadr[a] = m->jnt_dofadr[mj];
       act[a] = id(mjOBJ_ACTUATOR, jn);
-      finger_of[a] = j;
       finger_joints[j][i] = a;
       if (static_cast<int>(f.torque_limits.size()) > i) tlim[a] = f.torque_limits[i];
     }
   }
-  for (int a = 0; a < nj; ++a)
-    if (finger_of[a] < 0) throw PhysicsError("physics: plan joint " + plan.joint_names[a] + " is not in the task's hand");
   const int ox = m->jnt_qposadr[id(mjOBJ_JOINT, "object/x")];
   const int oy = m->jnt_qposadr[id(mjOBJ_JOINT, "object/y")];
   const int ophi = m->jnt_qposadr[id(mjOBJ_JOINT, "object/phi")];
