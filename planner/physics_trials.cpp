@@ -1,5 +1,6 @@
 // Monte Carlo physics replay; see physics_trials.hpp.
 #include "planner/physics_trials.hpp"
+#include "planner/physics_internal.hpp"
 #include "planner/physics_random.hpp"
 
 #include "core/constants.hpp"
@@ -54,7 +55,8 @@ double badness(const TrialResult& t, const PhysicsReport& nominal) {
   return std::max(pos, ang);
 }
 
-TrialResult run_trial(const Plan& plan, const PhysicsOptions& base, const TrialsOptions& to, int i, int periods) {
+TrialResult run_trial(const Task& task, const Plan& plan, const PhysicsOptions& base, const TrialsOptions& to, int i,
+                      int periods) {
   TrialResult t;
   t.index = i;
   t.seed = trial_seed(to.seed, i);
@@ -62,7 +64,7 @@ TrialResult run_trial(const Plan& plan, const PhysicsOptions& base, const Trials
   PhysicsOptions o = base;
   o.perturbation = t.drawn;
   try {
-    const PhysicsReport r = simulate_plan(plan, o);
+    const PhysicsReport r = simulate_plan(task, plan, o);
     t.ok = r.ok();
     t.failures = r.failures;
     t.final_position_error = r.final_position_error;
@@ -160,9 +162,10 @@ TrialsReport run_physics_trials(const Plan& plan, const PhysicsOptions& base, co
   if (to.trials < 1) throw PhysicsError("physics trials: the number of trials must be >= 1");
   TrialsReport rep;
   rep.options = to;
+  const Task task = detail::parse_plan_task(plan);  // once: every replay is of this task
   PhysicsOptions nominal = base;
   nominal.perturbation = PhysicsPerturbation{};
-  rep.nominal = simulate_plan(plan, nominal);
+  rep.nominal = simulate_plan(task, plan, nominal);
   const int periods = static_cast<int>(rep.nominal.contacts.size());
 
   int threads = to.threads > 0 ? to.threads : static_cast<int>(std::thread::hardware_concurrency());
@@ -174,7 +177,7 @@ TrialsReport run_physics_trials(const Plan& plan, const PhysicsOptions& base, co
   int done = 0;
   auto worker = [&] {
     for (int i; (i = next.fetch_add(1)) < to.trials;) {
-      rep.trials[static_cast<std::size_t>(i)] = run_trial(plan, base, to, i, periods);
+      rep.trials[static_cast<std::size_t>(i)] = run_trial(task, plan, base, to, i, periods);
       if (to.progress) {
         std::lock_guard<std::mutex> lock(progress_mutex);
         to.progress(++done, to.trials);

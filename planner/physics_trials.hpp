@@ -113,7 +113,8 @@ struct TrialsReport {
 Percentiles percentiles(std::vector<double> values);
 
 // Runs the nominal replay and options.trials perturbed ones. `base` is every trial's options
-// (its perturbation is replaced by the draw). Throws as simulate_plan when the nominal replay
+// (its perturbation is replaced by the draw). The plan's embedded task is parsed once and every
+// replay runs on it (simulate_plan's Task form). Throws as simulate_plan when the nominal replay
 // cannot run; a trial that throws is a failed trial.
 TrialsReport run_physics_trials(const Plan& plan, const PhysicsOptions& base, const TrialsOptions& options);
 
