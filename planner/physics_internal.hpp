@@ -6,6 +6,8 @@
 //   physics_run.cpp      the run (simulate_plan): the initial state, the controllers, the steps
 //   physics_measure.cpp  what the run measures against the plan, and the verdict
 //   physics_report.cpp   the report as JSON and as text
+// Frames and units are core/MODEL.md's: SI, poses [x, y, phi] in U, contact points, slips and
+// the boundary's counter-clockwise tangents in the object frame O.
 #pragma once
 
 #include "planner/physics.hpp"

@@ -6,8 +6,6 @@
 #include "planner/physics_internal.hpp"
 #include "planner/mu_band.hpp"
 
-#include "core/shape.hpp"
-
 #include <mujoco/mujoco.h>
 
 #include <algorithm>

@@ -12,8 +12,6 @@
 #include "planner/physics_handover.hpp"
 #include "planner/physics_random.hpp"
 
-#include "core/constants.hpp"
-
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
