@@ -13,5 +13,7 @@ target_compile_options(regrasp_core PRIVATE -Wall -Wextra)
 set_target_properties(regrasp_core PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME core)
 install(TARGETS regrasp_core EXPORT regraspTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 # Headers under include/regrasp/core; consumers include <regrasp/core/...> (include/ is on their
-# path), the headers themselves "core/..." (include/regrasp is too).
-install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION include/regrasp/core FILES_MATCHING PATTERN "*.hpp")
+# path), the headers themselves "core/..." (include/regrasp is too). *_internal.hpp (declarations
+# shared by the sources of one module, e.g. verify_internal.hpp) are not installed.
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION include/regrasp/core FILES_MATCHING PATTERN "*.hpp"
+  PATTERN "*_internal.hpp" EXCLUDE)

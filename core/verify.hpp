@@ -1,9 +1,9 @@
 // Independent verification of a plan file (FORMATS.md "Plan file"; fields in core/plan.hpp).
 //
-// Everything is recomputed from the embedded task (io::parse_task) and the listed samples, never
-// from planner code, and compared with what the plan claims. Per sample (phase = the one whose
-// [t_start, t_end) holds the sample's t; a sample at an event's t belongs to the phase that
-// starts there):
+// Everything is recomputed from the task (the embedded one, io::parse_task, or one the caller
+// holds in memory) and the listed samples, never from planner code, and compared with what the
+// plan claims. Per sample (phase = the one whose [t_start, t_end) holds the sample's t; a sample
+// at an event's t belongs to the phase that starts there):
 //
 //   time            t strictly increases and starts at 0
 //   contact_set     contact_forces name exactly the phase's fingers, once each; no finger in
@@ -54,6 +54,7 @@
 // and last sample; their x_O'' still enters (3) through the closure.
 #pragma once
 
+#include "core/model.hpp"
 #include "core/plan.hpp"
 
 #include <nlohmann/json.hpp>
@@ -130,8 +131,27 @@ struct VerifyReport {
   bool ok() const { return violations() == 0; }
 };
 
-// Verifies a plan that passed io::validate_plan (strict structure). Throws io::InputError (path
-// prefixed "task") when the embedded task is not a valid task file.
+// Verifies `plan` against `task`, which stands for the plan's embedded task: plan.task is not
+// read (a caller that already holds the parsed task, e.g. the planner that wrote the plan, skips
+// the parse; one that verifies against another task gets the violations that task implies).
+// The caller guarantees:
+//   - the plan passed io::validate_plan (strict structure: sizes per joint_names, finite numbers,
+//     phases and events in time order, windows that do not overlap);
+//   - the task is a valid task (io::parse_task's checks: shapes, hands, limits, phases, motion).
+// Checked here, besides every check listed at the top of this header: plan.dimension must be the
+// task's (else std::invalid_argument, nothing checked), and the plan's joint_names must be the
+// task's hand's ("<finger>/q<i>", `schedule`); when their count differs (another hand), that
+// violation is the only entry and nothing else is checked. Phase fingers, event fingers and
+// contact forces that name no finger of the hand, weights and phase counts that differ from the
+// task's are violations, never errors. Throws std::invalid_argument, as the Plan-only version,
+// when the model rejects the geometry (e.g. coordinates beyond what the collision checker handles,
+// core/collision.hpp). The report is the one the Plan-only version gives when `task` is the
+// parse of plan.task.
+VerifyReport verify_plan(const Task& task, const Plan& plan, const VerifyOptions& options = {});
+
+// Verifies a plan that passed io::validate_plan (strict structure) against its embedded task:
+// parses plan.task and calls the Task version. Throws io::InputError (path prefixed "task") when
+// the embedded task is not a valid task file.
 VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options = {});
 
 // Machine-readable report: {ok, samples, phases, events, violations, checks: [...]} (finite
