@@ -50,25 +50,18 @@ void check_contact_set(Context& ctx) {
 }
 
 void check_fingertip(Context& ctx) {
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
-    const double t = ctx.plan.samples[si].t;
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
     for (std::size_t k = 0; k < st.contacts.size(); ++k) {
       const Contact& c = st.contacts[k];
       const Vec3 target = st.pose.position + st.a[k];
-      ctx.rec.value(kFingertip, static_cast<int>(si), t, (st.fk[c.finger].tip - target).norm(), ctx.tol.position,
+      ctx.rec.value(kFingertip, S, t, (st.fk[c.finger].tip - target).norm(), ctx.tol.position,
                     "finger \"" + ctx.scene.fingers[c.finger].name + "\": |FK(q) - contact point|");
     }
-  }
+  });
 }
 
 void check_ik_branch(Context& ctx) {
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
-    const int S = static_cast<int>(si);
-    const double t = ctx.plan.samples[si].t;
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
     for (std::size_t k = 0; k < st.contacts.size(); ++k) {
       const Contact& c = st.contacts[k];
       const Finger& f = ctx.scene.fingers[c.finger];
@@ -80,7 +73,7 @@ void check_ik_branch(Context& ctx) {
       else
         ctx.rec.condition(kIkBranch, S, t, false, "finger \"" + f.name + "\": contact point unreachable by IK");
     }
-  }
+  });
 }
 
 // The phases' contact points, the events' contact points, and the fingertips in O (their
@@ -101,46 +94,38 @@ void check_boundary(Context& ctx) {
       ctx.rec.value(kBoundary, -1, ev.t, ctx.shape.distance(point3(ev.contact)), tol,
                     "events[" + std::to_string(e) + "].contact distance to the boundary");
   }
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
     for (std::size_t k = 0; k < st.contacts.size(); ++k)
-      ctx.rec.value(kBoundary, static_cast<int>(si), plan.samples[si].t, st.tip_distance[k], tol,
+      ctx.rec.value(kBoundary, S, t, st.tip_distance[k], tol,
                     "finger \"" + ctx.scene.fingers[st.contacts[k].finger].name + "\": fingertip distance to the boundary");
-  }
+  });
 }
 
 void check_normal(Context& ctx) {
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
-    for (const Contact& c : st.contacts) {
-      const PlanContactForce* cf = st.force_of[c.finger];
-      if (!cf || !cf->normal) continue;
-      const Vec3 n_U = st.pose.R * ctx.shape.normal_O(c.p_OC);
-      ctx.rec.value(kNormal, static_cast<int>(si), ctx.plan.samples[si].t, (point3(*cf->normal) - n_U).norm(),
-                    ctx.tol.normal, "finger \"" + ctx.scene.fingers[c.finger].name + "\": |listed normal - surface normal|");
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
+    for (std::size_t k = 0; k < st.contacts.size(); ++k) {
+      const PlanContactForce* cf = st.force_of[st.contacts[k].finger];
+      if (cf && cf->normal)
+        ctx.rec.value(kNormal, S, t, (point3(*cf->normal) - st.normal[k]).norm(), ctx.tol.normal,
+                      "finger \"" + ctx.scene.fingers[st.contacts[k].finger].name +
+                          "\": |listed normal - surface normal|");
     }
-  }
+  });
 }
 
 void check_friction_cone(Context& ctx) {
   const int dim = ctx.dim;
   const ConeParams cone{ctx.scene.object.friction, 0.0, ConeModel::SecondOrder, kDefaultPyramidSides};
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
-    for (const Contact& c : st.contacts) {
-      const PlanContactForce* cf = st.force_of[c.finger];
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
+    for (std::size_t k = 0; k < st.contacts.size(); ++k) {
+      const PlanContactForce* cf = st.force_of[st.contacts[k].finger];
       if (!cf) continue;
-      const Vec3 n_U = st.pose.R * ctx.shape.normal_O(c.p_OC);
-      ctx.rec.value(kCone, static_cast<int>(si), ctx.plan.samples[si].t, cone_margin(cf->force, n_U.head(dim), cone),
-                    ctx.tol.cone,
-                    "finger \"" + ctx.scene.fingers[c.finger].name + "\": friction cone margin of force [" +
+      ctx.rec.value(kCone, S, t, cone_margin(cf->force, st.normal[k].head(dim), cone), ctx.tol.cone,
+                    "finger \"" + ctx.scene.fingers[st.contacts[k].finger].name + "\": friction cone margin of force [" +
                         num(cf->force[0]) + ", " + num(cf->force[1]) +
                         (dim == 3 ? ", " + num(cf->force[2]) : std::string()) + "]");
     }
-  }
+  });
 }
 
 }  // namespace regrasp::verifier

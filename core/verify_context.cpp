@@ -154,10 +154,12 @@ void resolve_sample(const Context& ctx, std::size_t si, SampleState& st) {
     forward_kinematics(scene.fingers[i], st.q[i], st.fk[i]);
   }
 
-  // Contacts: offsets in U, the fingertips' distances to the boundary (in O) and the listed forces.
+  // Contacts: offsets and normals in U, the fingertips' distances to the boundary (in O) and the
+  // listed forces.
   st.in_contact.assign(static_cast<std::size_t>(nf), false);
   st.a.assign(static_cast<std::size_t>(K), Vec3::Zero());
   st.force.assign(static_cast<std::size_t>(K), Vec3::Zero());
+  st.normal.assign(static_cast<std::size_t>(K), Vec3::Zero());
   st.tip_distance.assign(static_cast<std::size_t>(K), 0.0);
   for (int k = 0; k < K; ++k) {
     const Contact& c = contacts[k];
@@ -165,6 +167,7 @@ void resolve_sample(const Context& ctx, std::size_t si, SampleState& st) {
     st.a[k] = pose.R * c.p_OC;
     const Vec3 tip_O = pose.R.transpose() * (st.fk[c.finger].tip - pose.position);
     st.tip_distance[k] = ctx.shape.distance(tip_O);
+    st.normal[k] = pose.R * ctx.shape.normal_O(c.p_OC);
     if (const PlanContactForce* cf = st.force_of[c.finger]) st.force[k] = point3(cf->force);
   }
   solve_closure(ctx, st);

@@ -11,18 +11,15 @@
 namespace regrasp::verifier {
 
 void check_closure(Context& ctx) {
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable || !st.closure.evaluated) continue;
-    const int S = static_cast<int>(si);
-    const double t = ctx.plan.samples[si].t;
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
+    if (!st.closure.evaluated) return;
     if (!st.closure.valid)
       ctx.rec.condition(kClosure, S, t, false, "contacts do not fix the object's motion (W has rank " +
                                                    std::to_string(st.closure.rank) + " < " + std::to_string(ctx.n) + ")");
     else
       ctx.rec.value(kClosure, S, t, st.closure.residual, ctx.tol.closure,
                     "fingertip velocities / accelerations off a rigid motion with the object (relative)");
-  }
+  });
 }
 
 void check_motion(Context& ctx) {
@@ -85,9 +82,8 @@ void check_motion(Context& ctx) {
 void check_object_dynamics(Context& ctx) {
   const Scene& scene = ctx.scene;
   const int dim = ctx.dim, n = ctx.n;
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable || !st.closure.valid || !st.forces_complete) continue;
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
+    if (!st.closure.valid || !st.forces_complete) return;
     const Pose& pose = st.pose;
     const Vec3 w = omega_of(dim, st.closure.xd);
     const double m = scene.object.mass;
@@ -106,17 +102,15 @@ void check_object_dynamics(Context& ctx) {
     const Eigen::VectorXd r = M_O * st.closure.xdd + h_O + g_O - contact_wrench(dim, st.a, st.force);
     double fscale = m * scene.gravity.norm();
     for (const Vec3& f : st.force) fscale = std::max(fscale, f.norm());
-    ctx.rec.value(kObjectDynamics, static_cast<int>(si), ctx.plan.samples[si].t, r.cwiseAbs().maxCoeff(),
-                  ctx.tol.dynamics * (1.0 + fscale), "|M_O x_O'' + h_O + g_O - W f_C|");
-  }
+    ctx.rec.value(kObjectDynamics, S, t, r.cwiseAbs().maxCoeff(), ctx.tol.dynamics * (1.0 + fscale),
+                  "|M_O x_O'' + h_O + g_O - W f_C|");
+  });
 }
 
 // Finger dynamics (2): contacting fingers with their force, free fingers without.
 void check_finger_dynamics(Context& ctx) {
   const Scene& scene = ctx.scene;
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
     for (int i = 0; i < ctx.nf; ++i) {
       const Finger& f = scene.fingers[i];
       const int d = f.dofs();
@@ -129,47 +123,38 @@ void check_finger_dynamics(Context& ctx) {
         fscale = std::max(fscale, 1.0 + max_abs(expect, d));
       }
       if (!st.in_contact[i] || st.force_of[i])
-        ctx.rec.value(kFingerDynamics, static_cast<int>(si), ctx.plan.samples[si].t, max_abs(st.tau[i] - expect, d),
-                      ctx.tol.dynamics * fscale,
+        ctx.rec.value(kFingerDynamics, S, t, max_abs(st.tau[i] - expect, d), ctx.tol.dynamics * fscale,
                       "finger \"" + f.name + "\"" + (st.in_contact[i] ? " (in contact)" : " (free)") +
                           ": |tau - inverse dynamics|");
     }
-  }
+  });
 }
 
-void check_joint_limits(Context& ctx) {
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
+namespace {
+
+// Margins of q (joint limits) or of the listed tau (torque limits) of every finger with limits.
+void limit_margins(Context& ctx, Check check, bool torque) {
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
     for (int i = 0; i < ctx.nf; ++i) {
       const Finger& f = ctx.scene.fingers[i];
-      if (!f.joint_limits.empty())
-        ctx.rec.value(kJointLimits, static_cast<int>(si), ctx.plan.samples[si].t, joint_limit_margin(f, st.q[i]),
-                      ctx.tol.limit, "finger \"" + f.name + "\": joint limit margin");
+      if (torque ? f.torque_limits.empty() : f.joint_limits.empty()) continue;
+      ctx.rec.value(check, S, t, torque ? torque_limit_margin(f, st.tau[i]) : joint_limit_margin(f, st.q[i]),
+                    ctx.tol.limit, "finger \"" + f.name + (torque ? "\": torque limit margin" : "\": joint limit margin"));
     }
-  }
+  });
 }
 
-void check_torque_limits(Context& ctx) {
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
-    for (int i = 0; i < ctx.nf; ++i) {
-      const Finger& f = ctx.scene.fingers[i];
-      if (!f.torque_limits.empty())
-        ctx.rec.value(kTorqueLimits, static_cast<int>(si), ctx.plan.samples[si].t, torque_limit_margin(f, st.tau[i]),
-                      ctx.tol.limit, "finger \"" + f.name + "\": torque limit margin");
-    }
-  }
-}
+}  // namespace
+
+void check_joint_limits(Context& ctx) { limit_margins(ctx, kJointLimits, false); }
+
+void check_torque_limits(Context& ctx) { limit_margins(ctx, kTorqueLimits, true); }
 
 // The clearance resolve() computed: contacting fingers, and a finger released at this very
 // sample, touch the object at their tip and get the tip exclusion.
 void check_collision(Context& ctx) {
   const Scene& scene = ctx.scene;
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
     const ClearanceResult& cr = st.clearance;
     const std::vector<FingerState>& states = st.states;
     if (std::isfinite(cr.clearance)) {
@@ -179,29 +164,26 @@ void check_collision(Context& ctx) {
       who += cr.state_b < 0 ? " vs the object"
                             : " vs finger \"" + scene.fingers[states[cr.state_b].finger].name + "\" link " +
                                   std::to_string(cr.link_b + 1);
-      ctx.rec.value(kCollision, static_cast<int>(si), ctx.plan.samples[si].t, cr.clearance, ctx.tol.clearance,
-                    who + ": clearance");
+      ctx.rec.value(kCollision, S, t, cr.clearance, ctx.tol.clearance, who + ": clearance");
     }
-  }
+  });
 }
 
 // mu_T (19) of the phase's grasp (inside a window too) under its task phase's weights.
 void check_mu_T(Context& ctx) {
-  for (std::size_t si = 0; si < ctx.samples.size(); ++si) {
-    const SampleState& st = ctx.samples[si];
-    if (!st.usable) continue;
-    const PlanSample& s = ctx.plan.samples[si];
+  for_each_resolved(ctx, [&](int S, double t, const SampleState& st) {
+    const double listed = ctx.plan.samples[static_cast<std::size_t>(S)].mu_T;
     const auto p = static_cast<std::size_t>(st.phase);
     const Phase* tp = ctx.task_phase(p);
     const Eigen::VectorXd& weights = tp ? tp->weights : ctx.plan.phases[p].weights;
     double mu = 0.0;
     std::string why;
     if (ctx.recompute_mu(st.pose, ctx.phases[p].contacts, weights, mu, why))  // the phase's k-contact grasp
-      ctx.rec.value(kMuT, static_cast<int>(si), s.t, mu_residual(s.mu_T, mu), ctx.tol.mu_T,
-                    "mu_T " + num(s.mu_T) + " vs recomputed " + num(mu) + ": relative error");
+      ctx.rec.value(kMuT, S, t, mu_residual(listed, mu), ctx.tol.mu_T,
+                    "mu_T " + num(listed) + " vs recomputed " + num(mu) + ": relative error");
     else
-      ctx.rec.condition(kMuT, static_cast<int>(si), s.t, false, "grasp cannot be evaluated: " + why);
-  }
+      ctx.rec.condition(kMuT, S, t, false, "grasp cannot be evaluated: " + why);
+  });
 }
 
 }  // namespace regrasp::verifier

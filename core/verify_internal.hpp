@@ -117,6 +117,7 @@ struct SampleState {
   std::vector<FingerKinematics> fk;
   std::vector<bool> in_contact;                   // per finger of the hand
   std::vector<Vec3> a, force;                     // per holding contact: R p_OC and f_k in U
+  std::vector<Vec3> normal;                       // per holding contact: inward surface normal in U
   std::vector<double> tip_distance;               // per holding contact: fingertip (in O) to the boundary
   Closure closure;
   std::vector<FingerState> states;                // per finger of the hand, for the clearance
@@ -164,6 +165,14 @@ double mu_residual(double listed, double recomputed);
 
 // Fills the context's phases, task_of, sample angles and samples (needs the joints to match).
 void resolve(Context& ctx);
+
+// Calls f(sample index, t, state) for every sample in a phase whose fingers all resolve (the
+// samples the per-contact and dynamics checks apply to), in order.
+template <class F>
+void for_each_resolved(const Context& ctx, F&& f) {
+  for (std::size_t si = 0; si < ctx.samples.size(); ++si)
+    if (ctx.samples[si].usable) f(static_cast<int>(si), ctx.plan.samples[si].t, ctx.samples[si]);
+}
 
 // The checks, each recording into its own entry of the report (verify.cpp: kChecks).
 // check_hand records into `schedule` too, before the table runs; false: the plan's joints are not

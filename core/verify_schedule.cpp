@@ -194,18 +194,19 @@ void check_event_mu_T(Context& ctx) {
     if (!(ctx.phases[e].ok && ctx.phases[e + 1].ok && ctx.task_phase(e) && ctx.task_phase(e + 1))) continue;
     const double phi = ctx.rot_sign * ev.phi_deg * kPi / 180.0;
     const Pose pose = motion_pose(ctx.task, phi);
-    double mu_b = 0.0, mu_a = 0.0;
-    std::string why;
-    if (ctx.recompute_mu(pose, ctx.phases[e].contacts, ctx.task_phase(e)->weights, mu_b, why))
-      ctx.rec.value(kEventMuT, -1, ev.t, mu_residual(ev.mu_T_before, mu_b), ctx.tol.mu_T,
-                    L + ".mu_T_before " + num(ev.mu_T_before) + " vs recomputed " + num(mu_b) + ": relative error");
-    else
-      ctx.rec.condition(kEventMuT, -1, ev.t, false, L + ": grasp before the switch cannot be evaluated: " + why);
-    if (ctx.recompute_mu(pose, ctx.phases[e + 1].contacts, ctx.task_phase(e + 1)->weights, mu_a, why))
-      ctx.rec.value(kEventMuT, -1, ev.t, mu_residual(ev.mu_T_after, mu_a), ctx.tol.mu_T,
-                    L + ".mu_T_after " + num(ev.mu_T_after) + " vs recomputed " + num(mu_a) + ": relative error");
-    else
-      ctx.rec.condition(kEventMuT, -1, ev.t, false, L + ": grasp after the switch cannot be evaluated: " + why);
+    // The grasp of phase i (before: e, after: e + 1) against the listed value.
+    const auto compare = [&](std::size_t i, double listed, const char* field, const char* side) {
+      double mu = 0.0;
+      std::string why;
+      if (ctx.recompute_mu(pose, ctx.phases[i].contacts, ctx.task_phase(i)->weights, mu, why))
+        ctx.rec.value(kEventMuT, -1, ev.t, mu_residual(listed, mu), ctx.tol.mu_T,
+                      L + "." + field + " " + num(listed) + " vs recomputed " + num(mu) + ": relative error");
+      else
+        ctx.rec.condition(kEventMuT, -1, ev.t, false,
+                          L + ": grasp " + side + " the switch cannot be evaluated: " + why);
+    };
+    compare(e, ev.mu_T_before, "mu_T_before", "before");
+    compare(e + 1, ev.mu_T_after, "mu_T_after", "after");
   }
 }
 
