@@ -1,8 +1,9 @@
 // The plan verifier's context (core/verify_internal.hpp): geometry helpers and what the checks
 // read, derived once from the task and the plan: the phases resolved against the hand, the plan
 // to task phase map, the sample angles about the motion axis, and per sample the holding contacts
-// (handover windows included), the joint states with their kinematics and the closure's x_O',
-// x_O'' from eq. (1) and its derivative (5) of core/MODEL.md (core/verify.hpp, `closure`).
+// (handover windows included), the joint states with their kinematics, the closure's x_O', x_O''
+// from eq. (1) and its derivative (5) of core/MODEL.md (core/verify.hpp, `closure`), the
+// fingertips' distances to the boundary and the links' clearance (core/collision.hpp).
 #include "core/verify_internal.hpp"
 
 #include <Eigen/QR>

@@ -1,8 +1,8 @@
 // Internals of the plan verifier (core/verify.hpp), shared by its sources and not installed: the
 // recorder the checks write to, the context they read (the task, the plan, the tolerances and the
 // quantities derived from them once: resolved phases, sample angles, per-sample contacts, joint
-// states, kinematics and the closure's x_O', x_O''), and the checks themselves, one function
-// each over that context. verify.cpp runs them as one table in the order of the report; the
+// states, kinematics, the closure's x_O', x_O'', the fingertips' distances to the boundary and the
+// clearance), and the checks themselves, one function each over that context. verify.cpp runs them as one table in the order of the report; the
 // equations are those of core/MODEL.md as listed in core/verify.hpp.
 //
 //   verify.cpp           the recorder, the table, verify_plan, the report's JSON and text
