@@ -38,7 +38,8 @@
 // pose): holding margin (best cone margin of solve_holding minus the required margin, over the
 // object's weight), Ferrari-Canny epsilon minus min_epsilon (if check_force_closure), clearance
 // minus min_clearance (if check_collisions), joint limits (q - lo, hi - q), torque limits
-// ((limit -+ tau) / limit, tau at the internal force of largest margin), and for planar
+// ((limit -+ tau) / limit, tau at the forces a plan uses: the smallest squeeze of the LP's best
+// internal force that reaches the squeeze margin, core/holding.hpp), and for planar
 // fingers reachability (|tip - base| between |l1 - l2| and l1 + l2, with kReachMargin).
 // Derivatives: the objective's are exact; the constraint Jacobian is by central differences
 // with step kFdStep, singular values differentiated along their branches (optimizer_problem.hpp).

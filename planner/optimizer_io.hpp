@@ -67,7 +67,9 @@ OptimizeFile read_optimize_file(const std::string& filename);
 // `regrasp optimize`'s result (also the Python bindings'): {contacts [{finger, point, free, face
 // (free ones), force, joint_angles}], pose, mu_T, internal_force, holding_margin, epsilon,
 // clearance (when finite), torques, status, ipopt_status, evaluations, sample_evaluations,
-// starts}.
+// starts}. force, internal_force and torques are the ones a plan would use (core/holding.hpp:
+// the smallest squeeze of the best internal force reaching FeasibilityOptions::squeeze_margin);
+// holding_margin is the best internal force's.
 io::Json optimize_result_to_json(const OptimizeFile& file, const OptimizeResult& result);
 
 }  // namespace regrasp::planner
