@@ -26,11 +26,27 @@
 //
 // Margins: a face's usable domain excludes a band of width `margin` (metres, along the surface)
 // next to its edges (and, on the sphere, the poles). Default: kDefaultMarginFraction times the
-// shape's bounding radius; set_margin() changes it and throws when the margin would empty a face.
+// shape's bounding radius (a polygon's at most a quarter of its shortest edge; the circle has no
+// corners and no margin); set_margin() changes it and throws when the margin would empty a face.
+//
+// Planar shapes are classes behind one interface, PlanarCurve (below); the classes themselves are
+// in shape_planar.cpp (BoxCurve, PolygonCurve, CircleCurve) and make_planar_curve picks one from
+// the ShapeSpec. PlanarShape is the value type callers use; it holds a curve and forwards to it.
+// Code outside this module asks the shape (outline, extent, segment_distance, collider) instead of
+// switching on ShapeType.
+//
+// Adding a planar shape: write its class in shape_planar.cpp (derive from PlanarCurve, or from
+// PolygonCurve for a polygon with its own parameters, as BoxCurve does), state its
+// parameterisation in its comment, and add its case to make_planar_curve; add its ShapeType and
+// ShapeSpec fields (core/model.hpp), its reader (core/io/scene_io.cpp) and writer
+// (core/io/scene_writer.cpp), its entry in core/io/FORMATS.md, and its drawing in
+// tools/viewer/viewer.html. Its tests go with the others in tests/core/test_shape.cpp, whose
+// planar_shapes() list runs every interface test on every shape.
 #pragma once
 
 #include "core/model.hpp"
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -56,19 +72,66 @@ struct PlanarFace {
   double s_hi = 0.0;
 };
 
+// The shape as a convex collision primitive (object frame): a disc of `disc_radius` about O when
+// `polygon` is empty, otherwise the convex counter-clockwise polygon `polygon`.
+struct PlanarCollider {
+  std::vector<Vec2> polygon;
+  double disc_radius = 0.0;
+};
+
+// One planar shape: its boundary curve and what the rest of the library asks of it. Arc lengths
+// passed in are already wrapped into [0, perimeter); points are finite (PlanarShape checks both).
+class PlanarCurve {
+ public:
+  virtual ~PlanarCurve() = default;
+
+  virtual ShapeType type() const = 0;
+  virtual double perimeter() const = 0;
+  virtual double bounding_radius() const = 0;  // max |p_O| on the boundary
+  virtual double default_margin() const = 0;
+  // The faces in arc-length order, the first starting at s = 0, with the usable intervals for
+  // corner margin `margin` (throws std::invalid_argument when it leaves a face empty).
+  virtual std::vector<PlanarFace> faces(double margin) const = 0;
+
+  virtual BoundaryPoint eval(double s) const = 0;
+  virtual double signed_distance(const Vec2& p_O) const = 0;
+  virtual double project(const Vec2& p_O) const = 0;  // arc length, wrapped by the caller
+
+  // Signed distance from segment [a, b] to the shape: > 0 apart, < 0 the penetration depth (the
+  // shortest translation of the segment that separates them).
+  virtual double segment_distance(const Vec2& a, const Vec2& b) const = 0;
+  // Closed polyline along the boundary, CCW from s = 0, the last point repeating the first: a
+  // polygon's vertices exactly; a curved boundary as `segments` chords.
+  virtual std::vector<Vec2> outline(int segments) const = 0;
+  // Largest side of the axis-aligned bounding box in O.
+  virtual double extent() const = 0;
+  virtual PlanarCollider collider() const = 0;
+  // True when turning the shape about O leaves it unchanged (the circle): a drawing then needs a
+  // mark to show the rotation.
+  virtual bool rotationally_symmetric() const { return false; }
+
+  // Polygon vertices (box: its corners, CCW from s = 0); empty for a curved shape.
+  virtual const std::vector<Vec2>& vertices() const;
+  virtual double radius() const { return 0.0; }  // circle
+};
+
+// The curve of a planar ShapeSpec. Throws std::invalid_argument for non-positive sizes, fewer
+// than 3 polygon vertices, a polygon that is not strictly convex and counter-clockwise, or a
+// spatial shape type.
+std::shared_ptr<const PlanarCurve> make_planar_curve(const ShapeSpec& spec);
+
 class PlanarShape {
  public:
-  // Throws std::invalid_argument for non-positive sizes, fewer than 3 polygon vertices, a
-  // polygon that is not strictly convex and counter-clockwise, or a spatial shape type.
+  // Throws as make_planar_curve.
   explicit PlanarShape(const ShapeSpec& spec);
 
-  ShapeType type() const { return type_; }
-  double perimeter() const { return perimeter_; }
-  double bounding_radius() const { return bounding_radius_; }  // max |p_O| on the boundary
+  ShapeType type() const { return curve_->type(); }
+  double perimeter() const { return curve_->perimeter(); }
+  double bounding_radius() const { return curve_->bounding_radius(); }  // max |p_O| on the boundary
   double margin() const { return margin_; }
   void set_margin(double margin);
 
-  BoundaryPoint eval(double s) const;
+  BoundaryPoint eval(double s) const { return curve_->eval(wrap(s)); }
   const std::vector<PlanarFace>& faces() const { return faces_; }
   const PlanarFace& face(const std::string& name) const;  // throws std::out_of_range
   int face_index_at(double s) const;                      // face containing s (wrapped)
@@ -84,22 +147,23 @@ class PlanarShape {
   // Inward unit normal at the boundary point nearest to p_O: eval(project(p_O)).n.
   Vec2 normal_at(const Eigen::Ref<const Vec2>& p_O) const { return eval(project(p_O)).n; }
 
+  // See PlanarCurve.
+  double segment_distance(const Vec2& a, const Vec2& b) const { return curve_->segment_distance(a, b); }
+  std::vector<Vec2> outline(int segments) const { return curve_->outline(segments); }
+  double extent() const { return curve_->extent(); }
+  PlanarCollider collider() const { return curve_->collider(); }
+  bool rotationally_symmetric() const { return curve_->rotationally_symmetric(); }
+
   // Polygon vertices (box: its corners, CCW from s = 0); empty for the circle.
-  const std::vector<Vec2>& vertices() const { return vertices_; }
-  double radius() const { return radius_; }
+  const std::vector<Vec2>& vertices() const { return curve_->vertices(); }
+  double radius() const { return curve_->radius(); }
+  const PlanarCurve& curve() const { return *curve_; }
 
  private:
   double wrap(double s) const;
-  void build_faces();
 
-  ShapeType type_;
-  double radius_ = 0.0;
-  std::vector<Vec2> vertices_;
-  std::vector<double> s_vertex_;  // arc length at each vertex, plus perimeter at the end
-  std::vector<std::string> names_;
+  std::shared_ptr<const PlanarCurve> curve_;
   std::vector<PlanarFace> faces_;
-  double perimeter_ = 0.0;
-  double bounding_radius_ = 0.0;
   double margin_ = 0.0;
 };
 

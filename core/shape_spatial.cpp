@@ -1,10 +1,10 @@
+// Spatial shapes (core/shape.hpp); the planar ones are in shape_planar.cpp.
 #include "core/shape.hpp"
 
 #include "core/constants.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 
 namespace regrasp {
@@ -12,18 +12,6 @@ namespace regrasp {
 namespace {
 
 constexpr double kTwoPi = 2.0 * kPi;
-
-double cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
-
-// Distance from p to segment [a, b] and the segment parameter t in [0, 1] of the nearest point.
-double segment_distance(const Vec2& p, const Vec2& a, const Vec2& b, double& t) {
-  const Vec2 d = b - a;
-  const double len2 = d.squaredNorm();
-  t = len2 > 0.0 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
-  return (a + t * d - p).norm();
-}
-
-bool finite2(const Eigen::Ref<const Vec2>& p) { return std::isfinite(p.x()) && std::isfinite(p.y()); }
 
 double wrap_angle(double u) {
   double w = std::fmod(u, kTwoPi);
@@ -37,187 +25,6 @@ constexpr int kBoxTv[6] = {2, 1, 0, 2, 1, 0};
 const char* const kBoxFaceNames[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
 
 }  // namespace
-
-// ---------------------------------------------------------------------------------------------
-// PlanarShape
-
-PlanarShape::PlanarShape(const ShapeSpec& spec) : type_(spec.type) {
-  switch (spec.type) {
-    case ShapeType::Box: {
-      const double w = spec.size.x(), h = spec.size.y();
-      if (!(w > 0.0) || !(h > 0.0) || !std::isfinite(w) || !std::isfinite(h))
-        throw std::invalid_argument("planar box: expected size [w, h] > 0, found [" +
-                                    std::to_string(w) + ", " + std::to_string(h) + "]");
-      vertices_ = {Vec2(w / 2, -h / 2), Vec2(w / 2, h / 2), Vec2(-w / 2, h / 2), Vec2(-w / 2, -h / 2)};
-      names_ = {"right", "top", "left", "bottom"};
-      break;
-    }
-    case ShapeType::Polygon: {
-      vertices_ = spec.vertices;
-      const std::size_t m = vertices_.size();
-      if (m < 3)
-        throw std::invalid_argument("polygon: expected at least 3 vertices, found " +
-                                    std::to_string(m));
-      for (std::size_t i = 0; i < m; ++i) {
-        if (!finite2(vertices_[i]))
-          throw std::invalid_argument("polygon: vertex " + std::to_string(i) + " is not finite");
-        const Vec2 e0 = vertices_[(i + 1) % m] - vertices_[i];
-        const Vec2 e1 = vertices_[(i + 2) % m] - vertices_[(i + 1) % m];
-        // Strict convexity and CCW order: every turn is a left turn (relative to edge lengths).
-        if (!(cross2(e0, e1) > 1e-12 * e0.norm() * e1.norm()))
-          throw std::invalid_argument("polygon: expected strictly convex counter-clockwise vertices, "
-                                      "but the turn at vertex " + std::to_string((i + 1) % m) +
-                                      " is not a left turn");
-      }
-      for (std::size_t i = 0; i < m; ++i) names_.push_back("edge" + std::to_string(i));
-      break;
-    }
-    case ShapeType::Circle:
-      radius_ = spec.radius;
-      if (!(radius_ > 0.0) || !std::isfinite(radius_))
-        throw std::invalid_argument("circle: expected radius > 0, found " + std::to_string(radius_));
-      names_ = {"arc"};
-      break;
-    default:
-      throw std::invalid_argument("planar shape: expected box, circle or polygon");
-  }
-  if (type_ == ShapeType::Circle) {
-    perimeter_ = kTwoPi * radius_;
-    bounding_radius_ = radius_;
-    s_vertex_ = {0.0, perimeter_};
-  } else {
-    s_vertex_.assign(1, 0.0);
-    double min_edge = std::numeric_limits<double>::infinity();
-    for (std::size_t i = 0; i < vertices_.size(); ++i) {
-      const double len = (vertices_[(i + 1) % vertices_.size()] - vertices_[i]).norm();
-      min_edge = std::min(min_edge, len);
-      s_vertex_.push_back(s_vertex_.back() + len);
-      bounding_radius_ = std::max(bounding_radius_, vertices_[i].norm());
-    }
-    perimeter_ = s_vertex_.back();
-    // Default margin, clamped so that it leaves at least half of the shortest face usable.
-    margin_ = std::min(kDefaultMarginFraction * bounding_radius_, 0.25 * min_edge);
-  }
-  build_faces();
-}
-
-void PlanarShape::set_margin(double margin) {
-  if (!(margin >= 0.0) || !std::isfinite(margin))
-    throw std::invalid_argument("shape margin: expected a finite value >= 0, found " +
-                                std::to_string(margin));
-  if (type_ != ShapeType::Circle) {
-    for (std::size_t i = 0; i + 1 < s_vertex_.size(); ++i)
-      if (!(2.0 * margin < s_vertex_[i + 1] - s_vertex_[i]))
-        throw std::invalid_argument("shape margin " + std::to_string(margin) +
-                                    " leaves nothing of face " + names_[i]);
-  }
-  margin_ = margin;
-  build_faces();
-}
-
-void PlanarShape::build_faces() {
-  faces_.clear();
-  for (std::size_t i = 0; i + 1 < s_vertex_.size(); ++i) {
-    PlanarFace f;
-    f.name = names_[i];
-    f.s_begin = s_vertex_[i];
-    f.s_end = s_vertex_[i + 1];
-    const double m = type_ == ShapeType::Circle ? 0.0 : margin_;  // a circle has no corners
-    f.s_lo = f.s_begin + m;
-    f.s_hi = f.s_end - m;
-    faces_.push_back(f);
-  }
-}
-
-double PlanarShape::wrap(double s) const {
-  if (!std::isfinite(s)) throw std::invalid_argument("arc length: expected a finite value");
-  double w = std::fmod(s, perimeter_);
-  if (w < 0.0) w += perimeter_;
-  if (w >= perimeter_) w = 0.0;  // fmod rounding
-  return w;
-}
-
-int PlanarShape::face_index_at(double s) const {
-  const double w = wrap(s);
-  const auto it = std::upper_bound(s_vertex_.begin(), s_vertex_.end(), w);
-  const int i = static_cast<int>(it - s_vertex_.begin()) - 1;
-  return std::clamp(i, 0, static_cast<int>(faces_.size()) - 1);
-}
-
-bool PlanarShape::usable(double s) const {
-  const double w = wrap(s);
-  const PlanarFace& f = faces_[face_index_at(w)];
-  return w >= f.s_lo && w <= f.s_hi;
-}
-
-const PlanarFace& PlanarShape::face(const std::string& name) const {
-  for (const auto& f : faces_)
-    if (f.name == name) return f;
-  throw std::out_of_range("shape has no face named '" + name + "'");
-}
-
-BoundaryPoint PlanarShape::eval(double s) const {
-  const double w = wrap(s);
-  BoundaryPoint b;
-  if (type_ == ShapeType::Circle) {
-    const double a = w / radius_;
-    const Vec2 radial(std::cos(a), std::sin(a));
-    const Vec2 tangent(-std::sin(a), std::cos(a));
-    b.p = radius_ * radial;
-    b.n = -radial;
-    b.dp_ds = tangent;
-    b.dn_ds = -tangent / radius_;  // d(-radial)/ds = -(1/r) tangent: curvature 1/r
-    return b;
-  }
-  const int i = face_index_at(w);
-  const Vec2& a = vertices_[i];
-  const Vec2& c = vertices_[(i + 1) % vertices_.size()];
-  const Vec2 t = (c - a) / (s_vertex_[i + 1] - s_vertex_[i]);
-  b.p = a + (w - s_vertex_[i]) * t;
-  b.n = Vec2(-t.y(), t.x());  // CCW boundary: the inward normal is the tangent turned left
-  b.dp_ds = t;
-  b.dn_ds.setZero();
-  return b;
-}
-
-double PlanarShape::signed_distance(const Eigen::Ref<const Vec2>& p_O) const {
-  if (!finite2(p_O)) throw std::invalid_argument("signed_distance: point is not finite");
-  if (type_ == ShapeType::Circle) return p_O.norm() - radius_;
-  double d = std::numeric_limits<double>::infinity();
-  bool in = true;
-  const std::size_t m = vertices_.size();
-  for (std::size_t i = 0; i < m; ++i) {
-    const Vec2& a = vertices_[i];
-    const Vec2& c = vertices_[(i + 1) % m];
-    double t;
-    d = std::min(d, segment_distance(p_O, a, c, t));
-    if (!(cross2(c - a, p_O - a) > 0.0)) in = false;
-  }
-  return in ? -d : d;
-}
-
-double PlanarShape::boundary_distance(const Eigen::Ref<const Vec2>& p_O) const {
-  return std::abs(signed_distance(p_O));
-}
-
-double PlanarShape::project(const Eigen::Ref<const Vec2>& p_O) const {
-  if (!finite2(p_O)) throw std::invalid_argument("project: point is not finite");
-  if (type_ == ShapeType::Circle) {
-    if (p_O.norm() == 0.0) return 0.0;
-    return wrap(radius_ * wrap_angle(std::atan2(p_O.y(), p_O.x())));
-  }
-  double best = std::numeric_limits<double>::infinity(), s_best = 0.0;
-  const std::size_t m = vertices_.size();
-  for (std::size_t i = 0; i < m; ++i) {
-    double t;
-    const double d = segment_distance(p_O, vertices_[i], vertices_[(i + 1) % m], t);
-    if (d < best) {
-      best = d;
-      s_best = s_vertex_[i] + t * (s_vertex_[i + 1] - s_vertex_[i]);
-    }
-  }
-  return wrap(s_best);
-}
 
 // ---------------------------------------------------------------------------------------------
 // SpatialShape
