@@ -2,7 +2,6 @@
 
 #include <boost/geometry.hpp>
 #include <boost/geometry/geometries/point_xy.hpp>
-#include <boost/geometry/geometries/polygon.hpp>
 #include <boost/geometry/geometries/segment.hpp>
 
 #include <fcl/narrowphase/collision.h>
@@ -10,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -22,44 +22,8 @@ namespace {
 
 using BPoint = bg::model::d2::point_xy<double>;
 using BSegment = bg::model::segment<BPoint>;
-using BPolygon = bg::model::polygon<BPoint, false /* counter-clockwise */>;
 
 BPoint bp(const Vec2& p) { return BPoint(p.x(), p.y()); }
-
-// Separating-axis penetration depth of segment [a, b] into a convex CCW polygon (> 0 when they
-// overlap): the smallest overlap of their projections over the polygon's edge normals and the
-// segment's normal.
-double sat_depth(const Vec2& a, const Vec2& b, const std::vector<Vec2>& poly) {
-  std::vector<Vec2> axes;
-  for (std::size_t i = 0; i < poly.size(); ++i) {
-    const Vec2 e = poly[(i + 1) % poly.size()] - poly[i];
-    axes.emplace_back(Vec2(e.y(), -e.x()).normalized());
-  }
-  if ((b - a).norm() > 0.0) axes.emplace_back(Vec2(-(b - a).y(), (b - a).x()).normalized());
-  double depth = std::numeric_limits<double>::infinity();
-  for (const Vec2& u : axes) {
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (const Vec2& v : poly) {
-      lo = std::min(lo, u.dot(v));
-      hi = std::max(hi, u.dot(v));
-    }
-    const double s0 = std::min(u.dot(a), u.dot(b)), s1 = std::max(u.dot(a), u.dot(b));
-    depth = std::min(depth, std::min(hi - s0, s1 - lo));
-  }
-  return depth;
-}
-
-// Planar signed distance of segment [a, b] (object frame) to the shape, before link radii.
-double planar_segment_object(const Vec2& a, const Vec2& b, const PlanarShape& shape) {
-  const BSegment seg(bp(a), bp(b));
-  if (shape.type() == ShapeType::Circle)
-    return bg::distance(BPoint(0.0, 0.0), seg) - shape.radius();
-  BPolygon poly;
-  for (const Vec2& v : shape.vertices()) bg::append(poly.outer(), bp(v));
-  bg::append(poly.outer(), bp(shape.vertices().front()));
-  if (bg::intersects(seg, poly)) return -std::max(0.0, sat_depth(a, b, shape.vertices()));
-  return bg::distance(seg, poly);
-}
 
 double planar_segment_segment(const Vec2& a0, const Vec2& a1, const Vec2& b0, const Vec2& b1) {
   const BSegment sa(bp(a0), bp(a1)), sb(bp(b0), bp(b1));
@@ -186,7 +150,7 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
       for (std::size_t l = 0; l < links[i].size(); ++l) {
         Vec3 a, b;
         if (!object_part(static_cast<int>(i), static_cast<int>(l), a, b)) continue;
-        consider(planar_segment_object(to_O(a), to_O(b), shape) - links[i][l].radius,
+        consider(shape.segment_distance(to_O(a), to_O(b)) - links[i][l].radius,
                  static_cast<int>(i), static_cast<int>(l), -1, -1);
       }
     if (options.finger_finger)

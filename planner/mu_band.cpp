@@ -215,21 +215,7 @@ GraspBand band_of(GraspChecker& checker, const MovedContacts& m, const Pose& pos
 
 }  // namespace
 
-double object_length(const ShapeSpec& s) {
-  switch (s.type) {
-    case ShapeType::Box: return std::max(s.size.x(), s.size.y());
-    case ShapeType::Circle: return 2.0 * s.radius;
-    case ShapeType::Polygon: {
-      Vec2 lo = s.vertices.front(), hi = lo;
-      for (const Vec2& v : s.vertices) {
-        lo = lo.cwiseMin(v);
-        hi = hi.cwiseMax(v);
-      }
-      return (hi - lo).maxCoeff();
-    }
-    default: throw std::invalid_argument("mu_T band: planar shapes only");
-  }
-}
+double object_length(const ShapeSpec& s) { return PlanarShape(s).extent(); }
 
 void validate_band_options(const BandOptions& o) {
   if (!std::isfinite(o.delta))

@@ -66,9 +66,9 @@ struct BandOptions {
   bool refine = true;
 };
 
-// The object length L (a box's longer side, a circle's diameter, a polygon's larger
-// bounding-box side): the physics replay's slip threshold and tip radius, the trials' errors and
-// the band's default delta all scale by it. std::invalid_argument for a spatial shape.
+// The object length L, PlanarShape::extent (the larger side of the bounding box: a box's longer
+// side, a circle's diameter): the physics replay's slip threshold and tip radius, the trials'
+// errors and the band's default delta all scale by it. std::invalid_argument for a spatial shape.
 double object_length(const ShapeSpec& shape);
 
 // Throws std::invalid_argument with a one-line message naming the option ("delta: ...").

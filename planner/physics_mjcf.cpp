@@ -4,6 +4,7 @@
 // fingers (the plane is x-y; q1 from the base x axis, q2 relative to link 1; a link's mass centre
 // at com * length), the task's fields and units as core/io/FORMATS.md "Task file" gives them.
 #include "planner/physics_internal.hpp"
+#include "core/shape.hpp"
 #include "planner/mu_band.hpp"
 
 #include <mujoco/mujoco.h>
@@ -142,12 +143,13 @@ std::vector<Vec2> inset_polygon(const std::vector<Vec2>& v, double d) {
   return out;
 }
 
-// <asset> content (the object's mesh) and the object's collision <geom>. A polygon (a box is the
-// polygon of its corners) is an extruded convex mesh, collided through libccd: unlike MuJoCo's
-// analytic sphere-box collider, which reports the sphere's radius as the depth once the sphere's
-// centre is inside the box, it gives the right depth however deep a fingertip arrives (a
-// regrasping fingertip can arrive inside when the object's pose error has moved the surface
-// towards it). On the example plan the two agree to 0.01 mm.
+// <asset> content (the object's mesh) and the object's collision <geom>, from the shape's
+// collider (PlanarShape::collider). A polygon (a box is the polygon of its corners) is an extruded
+// convex mesh, collided through libccd: unlike MuJoCo's analytic sphere-box collider, which reports
+// the sphere's radius as the depth once the sphere's centre is inside the box, it gives the right
+// depth however deep a fingertip arrives (a regrasping fingertip can arrive inside when the
+// object's pose error has moved the surface towards it). On the example plan the two agree to
+// 0.01 mm. A disc is a sphere.
 void object_geom(const ModelSpec& s, std::string& asset, std::string& geom) {
   const ShapeSpec& shape = s.task.scene.object.shape;
   const double hz = 0.1 * s.length;  // thickness out of the plane: any value, contacts lie at z = 0
@@ -160,22 +162,14 @@ void object_geom(const ModelSpec& s, std::string& asset, std::string& geom) {
     asset = "  <asset>\n    <mesh name=\"object\" vertex=\"" + vertex + "\"/>\n  </asset>\n";
     geom = "<geom " + common + " type=\"mesh\" mesh=\"object\"/>";
   };
-  switch (shape.type) {
-    case ShapeType::Box: {
-      const double a = 0.5 * shape.size.x(), b = 0.5 * shape.size.y();
-      mesh({Vec2(a, -b), Vec2(a, b), Vec2(-a, b), Vec2(-a, -b)});
-      return;
-    }
-    case ShapeType::Polygon:
-      mesh(shape.vertices);
-      return;
-    case ShapeType::Circle:
-      if (shape.radius <= rho) throw PhysicsError("physics: the object is too small for the fingertip radius");
-      // A sphere: in the plane z = 0 it is the disc, like a cylinder, with an exact collider.
-      geom = "<geom " + common + " type=\"sphere\" size=\"" + num(shape.radius - rho) + "\"/>";
-      return;
-    default: throw PhysicsError("physics replay supports planar plans only");
+  const PlanarCollider c = PlanarShape(shape).collider();
+  if (!c.polygon.empty()) {
+    mesh(c.polygon);
+    return;
   }
+  if (c.disc_radius <= rho) throw PhysicsError("physics: the object is too small for the fingertip radius");
+  // A sphere: in the plane z = 0 it is the disc, like a cylinder, with an exact collider.
+  geom = "<geom " + common + " type=\"sphere\" size=\"" + num(c.disc_radius - rho) + "\"/>";
 }
 
 }  // namespace

@@ -66,21 +66,16 @@ std::string shade(int i, int n) {
   return buf;
 }
 
-// Outline of the planar object in O (closed polyline).
+// Outline of the planar object in O (closed polyline; a curved boundary as 72 chords). A shape
+// that looks the same however it is turned (the circle) also gets the radius from O to its s = 0
+// point, so that the rotation shows.
 std::vector<Vec2> outline_O(const ShapeSpec& spec) {
-  std::vector<Vec2> pts;
-  if (spec.type == ShapeType::Circle) {
-    for (int i = 0; i <= 72; ++i) {
-      const double a = 2.0 * kPi * i / 72.0;
-      pts.emplace_back(spec.radius * std::cos(a), spec.radius * std::sin(a));
-    }
-    pts.emplace_back(0.0, 0.0);  // a radius, so that the rotation shows
-    pts.emplace_back(spec.radius, 0.0);
-    return pts;
-  }
   const PlanarShape shape(spec);
-  pts = shape.vertices();
-  pts.push_back(pts.front());
+  std::vector<Vec2> pts = shape.outline(72);
+  if (shape.rotationally_symmetric()) {
+    pts.emplace_back(0.0, 0.0);
+    pts.push_back(shape.eval(0.0).p);
+  }
   return pts;
 }
 
