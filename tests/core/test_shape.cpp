@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace regrasp {
@@ -50,6 +51,9 @@ ShapeSpec sphere(double r) {
   return s;
 }
 
+// Every planar shape; the ShapePlanar tests that loop over it check the PlanarCurve interface on
+// each. A new planar shape goes here (an instance with its own proportions), and its conventions
+// (where s = 0 lies, its face names) get a test like BoxConventions.
 std::vector<ShapeSpec> planar_shapes() {
   return {box2(1.0, 2.0), circle(0.7),
           polygon({Vec2(0, -1), Vec2(1.2, 0), Vec2(0.3, 1.1), Vec2(-0.9, 0.4)})};
@@ -160,6 +164,95 @@ TEST(ShapePlanar, ProjectAndDistance) {
   EXPECT_NEAR(box.signed_distance(Vec2(0.8, 1.4)), std::hypot(0.3, 0.4), 1e-14);
   EXPECT_NEAR(box.signed_distance(Vec2(0.0, 0.0)), -0.5, 1e-14);
   EXPECT_NEAR(box.project(Vec2(0.8, 1.4)), 2.0, 1e-14);  // the top-right corner
+}
+
+// outline(n) is a closed CCW polyline with its vertices on the boundary and its chords inside:
+// a polygon's own vertices, the circle's n chords.
+TEST(ShapePlanar, OutlineClosesOnTheBoundary) {
+  for (const ShapeSpec& spec : planar_shapes()) {
+    const PlanarShape shape(spec);
+    const std::vector<Vec2> pts = shape.outline(72);
+    ASSERT_GE(pts.size(), 4u);
+    EXPECT_LT((pts.front() - pts.back()).norm(), 1e-12);
+    EXPECT_LT((pts.front() - shape.eval(0.0).p).norm(), 1e-12);  // starts at s = 0
+    for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+      EXPECT_LT(shape.boundary_distance(pts[i]), 1e-12) << i;
+      EXPECT_LE(shape.signed_distance(0.5 * (pts[i] + pts[i + 1])), 1e-12) << i;
+      const Vec2 e0 = pts[i + 1] - pts[i], e1 = pts[(i + 2) % (pts.size() - 1)] - pts[i + 1];
+      EXPECT_GT(e0.x() * e1.y() - e0.y() * e1.x(), 0.0) << i;  // left turns: CCW
+    }
+    if (shape.vertices().empty()) {
+      EXPECT_EQ(pts.size(), 73u);
+    } else {
+      EXPECT_EQ(pts.size(), shape.vertices().size() + 1);
+      for (std::size_t i = 0; i < shape.vertices().size(); ++i) EXPECT_TRUE(pts[i] == shape.vertices()[i]) << i;
+    }
+  }
+}
+
+// extent() is the larger side of the bounding box of the boundary, sampled densely.
+TEST(ShapePlanar, ExtentIsTheBoundingBox) {
+  for (const ShapeSpec& spec : planar_shapes()) {
+    const PlanarShape shape(spec);
+    Vec2 lo = shape.eval(0.0).p, hi = lo;
+    const int n = 20000;
+    for (int i = 0; i < n; ++i) {
+      const Vec2 p = shape.eval(shape.perimeter() * i / n).p;
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    for (const Vec2& v : shape.vertices()) {
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+    EXPECT_NEAR(shape.extent(), (hi - lo).maxCoeff(), 1e-7);
+  }
+  EXPECT_EQ(PlanarShape(box2(1.0, 2.0)).extent(), 2.0);
+  EXPECT_EQ(PlanarShape(circle(0.7)).extent(), 1.4);
+}
+
+// segment_distance(a, b) against the signed distance sampled densely along the segment: equal when
+// they are apart, and for the circle also when they overlap (its depth is that of the deepest
+// point); a polygon's overlap is the separating depth, at least the deepest point's.
+TEST(ShapePlanar, SegmentDistanceMatchesSampling) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> uni(-2.0, 2.0);
+  for (const ShapeSpec& spec : planar_shapes()) {
+    const PlanarShape shape(spec);
+    const bool round = shape.vertices().empty();
+    int apart = 0, overlapping = 0;
+    for (int trial = 0; trial < 200; ++trial) {
+      const Vec2 a(uni(rng), uni(rng)), b(uni(rng), uni(rng));
+      const int n = 20000;
+      double sampled = std::numeric_limits<double>::infinity();
+      for (int i = 0; i <= n; ++i) sampled = std::min(sampled, shape.signed_distance(a + (b - a) * i / n));
+      const double tol = (b - a).norm() / n;  // the signed distance is 1-Lipschitz
+      const double d = shape.segment_distance(a, b);
+      if (sampled > tol) {
+        ++apart;
+        EXPECT_NEAR(d, sampled, tol) << trial;
+      } else if (sampled < -tol) {
+        ++overlapping;
+        EXPECT_LT(d, 0.0) << trial;
+        if (round) EXPECT_NEAR(d, sampled, tol) << trial;
+        else EXPECT_LE(d, sampled + tol) << trial;
+      }
+    }
+    EXPECT_GT(apart, 20);
+    EXPECT_GT(overlapping, 20);
+  }
+}
+
+// collider() is the shape itself: a polygon's vertices, or the circle's disc about O.
+TEST(ShapePlanar, ColliderIsTheShape) {
+  for (const ShapeSpec& spec : planar_shapes()) {
+    const PlanarShape shape(spec);
+    const PlanarCollider c = shape.collider();
+    EXPECT_TRUE(c.polygon == shape.vertices());
+    EXPECT_EQ(c.disc_radius, c.polygon.empty() ? shape.radius() : 0.0);
+    EXPECT_EQ(shape.rotationally_symmetric(), c.polygon.empty());
+  }
+  EXPECT_EQ(PlanarShape(circle(0.7)).collider().disc_radius, 0.7);
 }
 
 // normal_at is the normal of the nearest boundary point, for points on, inside and outside the
