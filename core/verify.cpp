@@ -168,14 +168,7 @@ VerifyReport verify_plan(const Task& task, const Plan& plan, const VerifyOptions
 }
 
 VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
-  Task task;
-  try {
-    task = io::parse_task(plan.task);
-  } catch (const io::InputError& e) {
-    throw io::InputError(e.path.empty() ? "task" : "task." + e.path, std::string(e.what()).substr(
-        (e.path.empty() ? std::string("(root)") : e.path).size() + 2));
-  }
-  return verify_plan(task, plan, options);
+  return verify_plan(io::parse_task_at(plan.task, "task"), plan, options);
 }
 
 nlohmann::json report_to_json(const VerifyReport& report) {

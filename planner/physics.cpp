@@ -22,13 +22,7 @@ namespace detail {
 
 Task parse_plan_task(const Plan& plan) {
   if (plan.dimension != 2) throw PhysicsError("physics replay supports planar plans only");
-  try {
-    return io::parse_task(plan.task);
-  } catch (const io::InputError& e) {
-    const std::string path = e.path.empty() ? std::string("(root)") : e.path;
-    throw io::InputError(e.path.empty() ? "task" : "task." + e.path,
-                         std::string(e.what()).substr(path.size() + 2));
-  }
+  return io::parse_task_at(plan.task, "task");
 }
 
 void check_plan_fits_task(const Task& task, const Plan& plan) {
@@ -36,13 +30,12 @@ void check_plan_fits_task(const Task& task, const Plan& plan) {
   const Scene& scene = task.scene;
   const std::vector<std::string>& names = plan.joint_names;
   // The hand's joints, each finger's q1 and q2, are the plan's, each once.
-  std::vector<std::string> hand;
-  for (const Finger& f : scene.fingers)
-    for (int i = 0; i < 2; ++i) {
-      hand.push_back(f.name + "/q" + std::to_string(i + 1));
-      if (std::find(names.begin(), names.end(), hand.back()) == names.end())
-        throw PhysicsError("physics: the plan has no joint " + hand.back());
-    }
+  std::vector<std::string> fingers;
+  for (const Finger& f : scene.fingers) fingers.push_back(f.name);
+  const std::vector<std::string> hand = plan_joint_names(fingers, std::vector<int>(fingers.size(), 2));
+  for (const std::string& joint : hand)
+    if (std::find(names.begin(), names.end(), joint) == names.end())
+      throw PhysicsError("physics: the plan has no joint " + joint);
   for (auto a = names.begin(); a != names.end(); ++a) {
     if (std::find(hand.begin(), hand.end(), *a) == hand.end())
       throw PhysicsError("physics: plan joint " + *a + " is not in the task's hand");

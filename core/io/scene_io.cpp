@@ -282,8 +282,10 @@ GraspFile parse_grasp(const Json& doc) {
 
 GraspFile read_grasp_file(const std::string& filename) { return parse_grasp(read_file_strict(filename)); }
 
-Task parse_task(const Json& doc) {
-  const Node root(doc, "");
+Task parse_task(const Json& doc) { return parse_task_at(doc, ""); }
+
+Task parse_task_at(const Json& doc, const std::string& root_path) {
+  const Node root(doc, root_path);
   root.allow_only({"dimension", "gravity", "hand", "object", "weights", "output_point", "description",
                    "motion", "phases", "grasp_size", "initial_fingers", "planner"});
   Task t;

@@ -46,6 +46,9 @@ inline constexpr double kMaxPlanSamples = 1e5;
 
 // Task file: shared blocks plus `motion`, `phases`, `grasp_size`, `initial_fingers`, `planner`.
 Task parse_task(const Json& doc);
+// parse_task of a document that sits at `root_path` in an enclosing one (a plan's embedded task:
+// "task"): every error's path starts with it.
+Task parse_task_at(const Json& doc, const std::string& root_path);
 Task read_task_file(const std::string& filename);
 
 }  // namespace regrasp::io
