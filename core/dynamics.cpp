@@ -26,6 +26,8 @@ std::string EvalStatus::message() const {
     case EvalCode::SingularJacobian: return "finger Jacobian J is singular (stretched or folded finger)" + where;
     case EvalCode::DegenerateGrasp: return "grasp matrix W is rank deficient: the contacts cannot balance every wrench";
     case EvalCode::SingularSystem: return "system inertia M_sys (eq. 6) is singular";
+    case EvalCode::NoTimeScale:
+      return "Lambda_O G is zero (no gravity?) or not finite: the time-normalised measure has no characteristic time";
   }
   return "unknown status";
 }

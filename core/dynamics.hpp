@@ -49,6 +49,7 @@ enum class EvalCode {
   SingularJacobian,  // a finger's J is singular (e.g. a stretched planar finger)
   DegenerateGrasp,   // W is rank deficient (e.g. two contacts on a spatial object)
   SingularSystem,    // M_sys is singular
+  NoTimeScale,       // the time-normalised measure's P = -Lambda_O G is zero or not finite
 };
 
 struct [[nodiscard]] EvalStatus {

@@ -48,9 +48,17 @@ struct MeasureSizes {
   using SVD = Eigen::JacobiSVD<MatNN>;
 };
 
+// rho(P), the largest |eigenvalue| (0 where the solver fails), on the workspace's bounded-size
+// solver for every size: one instantiation of Eigen's solver for all the paths below.
+double spectral_radius(const MatNN& P, Eigen::EigenSolver<MatNN>& eig) {
+  eig.compute(P, /*computeEigenvectors=*/false);
+  return eig.info() == Eigen::Success ? eig.eigenvalues().cwiseAbs().maxCoeff() : 0.0;
+}
+
 template <int N, int NJ>
 EvalStatus measure_sized(const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
-                         typename MeasureSizes<N, NJ>::QR& qr, typename MeasureSizes<N, NJ>::SVD& svd) {
+                         typename MeasureSizes<N, NJ>::QR& qr, typename MeasureSizes<N, NJ>::SVD& svd,
+                         MeasureScale scale) {
   using Z = MeasureSizes<N, NJ>;
   const int n = ws.sys.n, nj = ws.sys.nj;
   const typename Z::MatNJ Lambda_O = ws.sys.Lambda_O;
@@ -62,6 +70,17 @@ EvalStatus measure_sized(const Eigen::Ref<const Eigen::VectorXd>& weights, Measu
   typename Z::MatNN P, TS;
   // lazyProduct: these fixed sizes would otherwise go to Eigen's blocked GEMM (see dynamics.cpp).
   P = -Lambda_O.lazyProduct(G);
+  ws.scale = scale;
+  ws.tau = 0.0;
+  if (scale == MeasureScale::TimeNormalised) {
+    // tau^2 P = P / rho(P): block k scaled by tau^(2k) (header comment).
+    if (!P.allFinite()) return {EvalCode::NoTimeScale, -1};
+    ws.P = P;
+    const double rho = spectral_radius(ws.P, ws.eig);
+    if (!(rho > 0.0) || !std::isfinite(rho)) return {EvalCode::NoTimeScale, -1};
+    ws.tau = 1.0 / std::sqrt(rho);
+    P /= rho;
+  }
   TS.noalias() = weights.asDiagonal() * S;
   typename Z::MatNJ block = Lambda_O, next;
   typename Z::MatNTt NT_t;
@@ -97,40 +116,47 @@ EvalStatus measure_sized(const Eigen::Ref<const Eigen::VectorXd>& weights, Measu
 }
 
 template <int N, int NJ>
-EvalStatus measure_fixed(const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws) {
+EvalStatus measure_fixed(const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
+                         MeasureScale scale) {
   typename MeasureSizes<N, NJ>::QR qr;
   typename MeasureSizes<N, NJ>::SVD svd;
-  return measure_sized<N, NJ>(weights, ws, qr, svd);
+  return measure_sized<N, NJ>(weights, ws, qr, svd, scale);
 }
 }  // namespace
 
-EvalStatus evaluate_measure(const Scene& scene, const Grasp& grasp,
-                            const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
-                            bool warm) {
-  if (EvalStatus st = evaluate_dynamics(scene, grasp, ws.sys, /*with_G=*/true, warm); !st.ok()) return st;
-  output_map(scene, grasp.pose, ws.S);
+EvalStatus rescale_measure(const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
+                           MeasureScale scale) {
   // Fixed sizes for the grasps evaluate_dynamics has fast paths for; the rest on bounded sizes.
   const int n = ws.sys.n, nj = ws.sys.nj;
-  if (n == 3 && nj == 4) return measure_fixed<3, 4>(weights, ws);
-  if (n == 3 && nj == 6) return measure_fixed<3, 6>(weights, ws);
-  if (n == 6 && nj == 9) return measure_fixed<6, 9>(weights, ws);
-  if (n == 6 && nj == 12) return measure_fixed<6, 12>(weights, ws);
-  return measure_sized<Eigen::Dynamic, Eigen::Dynamic>(weights, ws, ws.qr, ws.svd);
+  if (n == 3 && nj == 4) return measure_fixed<3, 4>(weights, ws, scale);
+  if (n == 3 && nj == 6) return measure_fixed<3, 6>(weights, ws, scale);
+  if (n == 6 && nj == 9) return measure_fixed<6, 9>(weights, ws, scale);
+  if (n == 6 && nj == 12) return measure_fixed<6, 12>(weights, ws, scale);
+  return measure_sized<Eigen::Dynamic, Eigen::Dynamic>(weights, ws, ws.qr, ws.svd, scale);
+}
+
+EvalStatus evaluate_measure(const Scene& scene, const Grasp& grasp,
+                            const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
+                            bool warm, MeasureScale scale) {
+  if (EvalStatus st = evaluate_dynamics(scene, grasp, ws.sys, /*with_G=*/true, warm); !st.ok()) return st;
+  output_map(scene, grasp.pose, ws.S);
+  return rescale_measure(weights, ws, scale);
 }
 
 EvalStatus evaluate_measure_general(const Scene& scene, const Grasp& grasp,
                                     const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureWorkspace& ws,
-                                    bool warm) {
+                                    bool warm, MeasureScale scale) {
   if (EvalStatus st = evaluate_dynamics_general(scene, grasp, ws.sys, /*with_G=*/true, warm); !st.ok()) return st;
   output_map(scene, grasp.pose, ws.S);
-  return measure_sized<Eigen::Dynamic, Eigen::Dynamic>(weights, ws, ws.qr, ws.svd);
+  return measure_sized<Eigen::Dynamic, Eigen::Dynamic>(weights, ws, ws.qr, ws.svd, scale);
 }
 
-Eigen::MatrixXd output_controllability(const Scene& scene, const Pose& pose, const Workspace& sys) {
+Eigen::MatrixXd output_controllability(const Scene& scene, const Pose& pose, const Workspace& sys,
+                                       double tau) {
   const int n = sys.n, nj = sys.nj;
   MatNN S;
   output_map(scene, pose, S);
-  const Eigen::MatrixXd P = -sys.Lambda_O * sys.G;
+  const Eigen::MatrixXd P = -(tau > 0.0 ? tau * tau : 1.0) * sys.Lambda_O * sys.G;
   Eigen::MatrixXd N(n, n * nj);
   Eigen::MatrixXd block = sys.Lambda_O;
   for (int k = 0; k < n; ++k) {
@@ -144,6 +170,8 @@ MeasureResult result_of(const MeasureWorkspace& ws) {
   MeasureResult r;
   const int n = ws.sys.n;
   r.mu_T = ws.mu_T;
+  r.scale = ws.scale;
+  r.tau = ws.tau;
   r.singular_values = ws.sigma.head(n);
   r.most_accurate = ws.U.col(n - 1);
   r.least_accurate = ws.U.col(0);
@@ -151,6 +179,16 @@ MeasureResult result_of(const MeasureWorkspace& ws) {
   for (int i = 0; i < ws.sys.k; ++i)
     r.joint_angles.row(i) = ws.sys.q[static_cast<std::size_t>(i)].head(ws.sys.c).transpose();
   return r;
+}
+
+EvalStatus measure_report(const Scene& scene, const Grasp& grasp,
+                          const Eigen::Ref<const Eigen::VectorXd>& weights, MeasureReport& out) {
+  MeasureWorkspace ws;
+  if (EvalStatus st = evaluate_measure(scene, grasp, weights, ws); !st.ok()) return st;
+  out.raw = result_of(ws);
+  out.time_normalised.reset();
+  if (rescale_measure(weights, ws, MeasureScale::TimeNormalised).ok()) out.time_normalised = result_of(ws);
+  return {};
 }
 
 }  // namespace regrasp

@@ -64,4 +64,14 @@ std::optional<Objective> objective_from_name(const std::string& name) {
   return std::nullopt;
 }
 
+const char* measure_scale_name(MeasureScale scale) {
+  return scale == MeasureScale::TimeNormalised ? "time_normalised" : "raw";
+}
+
+std::optional<MeasureScale> measure_scale_from_name(const std::string& name) {
+  if (name == "raw") return MeasureScale::Raw;
+  if (name == "time_normalised") return MeasureScale::TimeNormalised;
+  return std::nullopt;
+}
+
 }  // namespace regrasp

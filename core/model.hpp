@@ -196,12 +196,21 @@ enum class Objective { Paper, MinMu };
 const char* objective_name(Objective objective);
 std::optional<Objective> objective_from_name(const std::string& name);
 
+// Which mu_T (core/measure.hpp): the paper's, eq. (19), or the time-normalised one (block k of
+// N scaled by tau^(2k), tau the grasp's characteristic time; MODEL.md). "raw" and
+// "time_normalised" are the names files use; these two are the only conversions.
+enum class MeasureScale { Raw, TimeNormalised };
+const char* measure_scale_name(MeasureScale scale);
+std::optional<MeasureScale> measure_scale_from_name(const std::string& name);
+
 struct PlannerSettings {
   unsigned seed = 1;
   double time_limit = 60.0;  // s, wall-clock safeguard: reaching it is an error, never a different plan
   int iterations = 0;        // 0: planner default (iteration-based termination when > 0)
   double sample_rate = 100.0;  // Hz
   Objective objective = Objective::Paper;
+  // The mu_T that the search, the contact optimiser and the objective use (the plan reports both).
+  MeasureScale measure = MeasureScale::Raw;
   // The search's contact lattice: each face of the object split into this many cells; the
   // search picks cells, the contact optimiser places each contact within its cell.
   int cells_per_face = 12;

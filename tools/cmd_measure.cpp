@@ -1,4 +1,5 @@
-// regrasp measure GRASP.json: mu_T, the singular values of N_T and the accuracy directions.
+// regrasp measure GRASP.json: mu_T, the singular values of N_T and the accuracy directions, raw
+// (the paper's) and time-normalised (core/measure.hpp).
 #include "core/io/scene_io.hpp"
 #include "core/measure.hpp"
 #include "tools/cli.hpp"
@@ -14,10 +15,10 @@ void setup_measure(CLI::App& sub) {
   sub.add_option("GRASP", *file, "grasp file (core/io/FORMATS.md)")->required();
   sub.callback([file]() {
     const io::GraspFile g = load_or_fail([&] { return io::read_grasp_file(*file); });
-    MeasureWorkspace ws;
-    const EvalStatus st = evaluate_measure(g.scene, g.grasp, g.scene.weights, ws);
+    MeasureReport report;
+    const EvalStatus st = measure_report(g.scene, g.grasp, g.scene.weights, report);
     if (!st.ok()) throw Failure(eval_error_message(st, "contacts"));
-    std::cout << io::measure_to_json(g.scene, g.grasp, result_of(ws)).dump(2) << "\n";
+    std::cout << io::measure_to_json(g.scene, g.grasp, report).dump(2) << "\n";
   });
 }
 

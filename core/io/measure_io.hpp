@@ -13,8 +13,10 @@
 namespace regrasp::io {
 
 // {mu_T, singular_values (descending), directions {most_accurate, least_accurate},
-// joint_angles {finger: [q...]} (contacts in the grasp's order), weights}, in that key order.
-nlohmann::ordered_json measure_to_json(const Scene& scene, const Grasp& grasp, const MeasureResult& result);
+// joint_angles {finger: [q...]} (contacts in the grasp's order), weights, time_normalised}, in that
+// key order. time_normalised is {mu_T, tau, singular_values, directions} of the time-normalised
+// measure (core/measure.hpp), or null where the grasp has no time scale (no gravity).
+nlohmann::ordered_json measure_to_json(const Scene& scene, const Grasp& grasp, const MeasureReport& report);
 
 // The one-line message of a failed evaluation: "<contacts_path>[i]: <cause>" for a status that
 // names a contact, "<contacts_path>: <cause>" otherwise.

@@ -153,6 +153,16 @@ TEST(MeasureCli, PrintsTheReferenceValue) {
   EXPECT_NEAR(j["singular_values"][0].get<double>(), 121.164, 1e-3);
   EXPECT_EQ(j.at("directions").at("most_accurate").size(), 3u);
   EXPECT_EQ(j.at("directions").at("least_accurate").size(), 3u);
+  // Next to it, the time-normalised value (core/measure.hpp), another number on this grasp.
+  const auto& tn = j.at("time_normalised");
+  EXPECT_GT(tn.at("tau").get<double>(), 0.0);
+  EXPECT_GT(tn.at("mu_T").get<double>(), 0.0);
+  EXPECT_LE(tn.at("mu_T").get<double>(), 1.0);
+  EXPECT_NE(tn.at("mu_T").get<double>(), j.at("mu_T").get<double>());
+  ASSERT_EQ(tn.at("singular_values").size(), 3u);
+  EXPECT_NEAR(tn["singular_values"][2].get<double>() / tn["singular_values"][0].get<double>(),
+              tn.at("mu_T").get<double>(), 1e-12);
+  EXPECT_EQ(tn.at("directions").at("most_accurate").size(), 3u);
 }
 
 TEST(MeasureCli, SpatialExampleEvaluates) {

@@ -1,6 +1,6 @@
 // The measure (eq. 10-19) and the system matrices (eq. 1-9): the MODEL.md reference value,
 // G against central differences, an independent solve of the constrained dynamics, and the
-// invariance properties of mu_T.
+// invariance properties of mu_T; the time-normalised measure's unit invariances.
 #include "core/measure.hpp"
 #include "fixtures.hpp"
 
@@ -296,6 +296,180 @@ TEST(MeasureErrors, SingularSystemIsReported) {
   MeasureWorkspace ws;
   const EvalStatus st = evaluate_measure(s, test::peg_in_hole_grasp(1.5, 0.5), s.weights, ws);
   EXPECT_EQ(st.code, EvalCode::SingularSystem);
+}
+
+
+// --- The time-normalised measure ---------------------------------------------------------------
+
+// The same scene and grasp in another unit of length: 1 m becomes c units. Lengths scale by c,
+// inertias by c^2, gravity by c; masses stay. T is converted with it: the weights of the
+// translations are divided by c, so that T x_O is the same number in both units.
+Case in_length_unit(const Case& in, double c, Eigen::VectorXd& weights) {
+  Case out = in;
+  Scene& s = out.scene;
+  for (Finger& f : s.fingers) {
+    f.base *= c;
+    for (PlanarLink& l : f.planar_links) {
+      l.length *= c;
+      l.inertia *= c * c;
+    }
+    if (s.dimension == 2) {
+      make_planar_chain(f);
+      continue;
+    }
+    f.base_position *= c;
+    for (SpatialJoint& j : f.joints) j.origin *= c;
+    for (SpatialLink& l : f.links) {
+      l.com *= c;
+      l.inertia *= c * c;
+    }
+    f.tip *= c;
+  }
+  s.object.inertia_planar *= c * c;
+  s.object.inertia *= c * c;
+  s.object.shape.size *= c;
+  s.gravity *= c;
+  s.output_point *= c;
+  out.grasp.pose.position *= c;
+  for (Contact& ct : out.grasp.contacts) ct.p_OC *= c;
+  weights.head(s.dimension == 2 ? 2 : 3) /= c;
+  return out;
+}
+
+// rho(P) by Gelfand's formula, ||P^k||^(1/k), independently of the eigenvalue solver.
+double gelfand_spectral_radius(const Eigen::MatrixXd& P) {
+  Eigen::MatrixXd Pk = P;
+  double log_scale = 0.0;
+  const int k = 4000;
+  for (int i = 1; i < k; ++i) {
+    Pk = P * Pk;
+    const double nrm = Pk.norm();
+    Pk /= nrm;
+    log_scale += std::log(nrm);
+  }
+  return std::exp((log_scale + std::log(P.norm())) / k);
+}
+
+TEST(MeasureNormalised, MatchesTheExplicitlyScaledN) {
+  // Block k of N scaled by tau^(2k), tau = 1 / sqrt(rho(P)), rho checked by Gelfand's formula.
+  for (const Case& c : random_cases(2)) {
+    MeasureWorkspace ws;
+    const Eigen::VectorXd w = Eigen::VectorXd::LinSpaced(c.scene.pose_dim(), 1.0, 5.0);
+    ASSERT_TRUE(evaluate_measure(c.scene, c.grasp, w, ws, false, MeasureScale::TimeNormalised).ok());
+    EXPECT_EQ(ws.scale, MeasureScale::TimeNormalised);
+    const Eigen::MatrixXd P = -Eigen::MatrixXd(ws.sys.Lambda_O) * Eigen::MatrixXd(ws.sys.G);
+    const double rho = gelfand_spectral_radius(P);
+    EXPECT_NEAR(ws.tau, 1.0 / std::sqrt(rho), 1e-3 * ws.tau);  // Gelfand converges like 1/k
+    const int n = ws.sys.n, nj = ws.sys.nj;
+    Eigen::MatrixXd N = output_controllability(c.scene, c.grasp.pose, ws.sys);
+    for (int k = 1; k < n; ++k) N.middleCols(k * nj, nj) *= std::pow(ws.tau, 2 * k);
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(w.asDiagonal() * N);
+    for (int i = 0; i < n; ++i)
+      EXPECT_NEAR(ws.sigma[i], svd.singularValues()[i], 1e-10 * svd.singularValues()[0]);
+    EXPECT_NEAR(ws.mu_T, svd.singularValues()[n - 1] / svd.singularValues()[0], 1e-10);
+    // output_controllability's own tau argument is the same scaling.
+    const Eigen::MatrixXd N2 = output_controllability(c.scene, c.grasp.pose, ws.sys, ws.tau);
+    EXPECT_LT((N2 - N).norm(), 1e-12 * N.norm());
+  }
+}
+
+TEST(MeasureNormalised, InvariantUnderTheTimeUnit) {
+  // Seconds to milliseconds (gravity 9.81 m/s^2 = 9.81e-6 m/ms^2) and to minutes: the only
+  // quantity of the measure with a time in its unit is gravity. The raw mu_T changes (so the
+  // test can fail), the normalised one, its singular values and tau in the new unit do not.
+  for (const Case& c : random_cases(2)) {
+    const Eigen::VectorXd w = Eigen::VectorXd::LinSpaced(c.scene.pose_dim(), 1.0, 5.0);
+    MeasureWorkspace raw, norm;
+    ASSERT_TRUE(evaluate_measure(c.scene, c.grasp, w, raw).ok());
+    ASSERT_TRUE(evaluate_measure(c.scene, c.grasp, w, norm, false, MeasureScale::TimeNormalised).ok());
+    for (const double units_per_second : {1000.0, 1.0 / 60.0}) {
+      Case u = c;
+      u.scene.gravity /= units_per_second * units_per_second;
+      MeasureWorkspace raw_u, norm_u;
+      ASSERT_TRUE(evaluate_measure(u.scene, u.grasp, w, raw_u).ok());
+      ASSERT_TRUE(evaluate_measure(u.scene, u.grasp, w, norm_u, false, MeasureScale::TimeNormalised).ok());
+      EXPECT_GT(std::abs(raw_u.mu_T - raw.mu_T), 1e-3 * raw.mu_T);
+      EXPECT_NEAR(norm_u.mu_T, norm.mu_T, 1e-9 * norm.mu_T);
+      for (int i = 0; i < norm.sys.n; ++i) EXPECT_NEAR(norm_u.sigma[i], norm.sigma[i], 1e-9 * norm.sigma[0]);
+      EXPECT_NEAR(norm_u.tau, norm.tau * units_per_second, 1e-9 * norm_u.tau);
+    }
+  }
+}
+
+TEST(MeasureNormalised, InvariantUnderTheLengthUnitWithTConverted) {
+  // Metres to centimetres and to feet. With T converted both values stay; with T left in the
+  // old unit the value moves (so the conversion is what the test checks).
+  for (const Case& c : random_cases(2)) {
+    const Eigen::VectorXd w = Eigen::VectorXd::LinSpaced(c.scene.pose_dim(), 1.0, 5.0);
+    MeasureWorkspace raw, norm;
+    ASSERT_TRUE(evaluate_measure(c.scene, c.grasp, w, raw).ok());
+    ASSERT_TRUE(evaluate_measure(c.scene, c.grasp, w, norm, false, MeasureScale::TimeNormalised).ok());
+    for (const double units_per_metre : {100.0, 1.0 / 0.3048}) {
+      Eigen::VectorXd w_u = w;
+      const Case u = in_length_unit(c, units_per_metre, w_u);
+      MeasureWorkspace raw_u, norm_u, unconverted;
+      ASSERT_TRUE(evaluate_measure(u.scene, u.grasp, w_u, raw_u).ok());
+      ASSERT_TRUE(evaluate_measure(u.scene, u.grasp, w_u, norm_u, false, MeasureScale::TimeNormalised).ok());
+      EXPECT_NEAR(norm_u.mu_T, norm.mu_T, 1e-8 * norm.mu_T);
+      EXPECT_NEAR(raw_u.mu_T, raw.mu_T, 1e-8 * raw.mu_T);
+      EXPECT_NEAR(norm_u.tau, norm.tau, 1e-9 * norm.tau);  // a time: the length unit leaves it
+      ASSERT_TRUE(evaluate_measure(u.scene, u.grasp, w, unconverted, false, MeasureScale::TimeNormalised).ok());
+      EXPECT_GT(std::abs(unconverted.mu_T - norm.mu_T), 1e-3 * norm.mu_T);
+    }
+  }
+}
+
+TEST(MeasureNormalised, RawIsThePapersValueAndRescaleGivesBoth) {
+  const Scene s = test::peg_in_hole_scene();
+  const Grasp g = test::peg_in_hole_grasp(1.5, 0.5);
+  MeasureWorkspace ws;
+  ASSERT_TRUE(evaluate_measure(s, g, s.weights, ws).ok());
+  EXPECT_EQ(ws.scale, MeasureScale::Raw);
+  EXPECT_EQ(ws.tau, 0.0);
+  EXPECT_NEAR(ws.mu_T, 0.0975538, 5e-8);  // MODEL.md's reference value, unchanged
+  const double raw = ws.mu_T;
+  ASSERT_TRUE(rescale_measure(s.weights, ws, MeasureScale::TimeNormalised).ok());
+  MeasureWorkspace fresh, general;
+  ASSERT_TRUE(evaluate_measure(s, g, s.weights, fresh, false, MeasureScale::TimeNormalised).ok());
+  ASSERT_TRUE(evaluate_measure_general(s, g, s.weights, general, false, MeasureScale::TimeNormalised).ok());
+  EXPECT_EQ(ws.mu_T, fresh.mu_T);
+  EXPECT_NEAR(general.mu_T, fresh.mu_T, 1e-12);
+  EXPECT_NE(ws.mu_T, raw);
+  ASSERT_TRUE(rescale_measure(s.weights, ws, MeasureScale::Raw).ok());
+  EXPECT_EQ(ws.mu_T, raw);
+  MeasureReport report;
+  ASSERT_TRUE(measure_report(s, g, s.weights, report).ok());
+  EXPECT_EQ(report.raw.mu_T, raw);
+  ASSERT_TRUE(report.time_normalised.has_value());
+  EXPECT_EQ(report.time_normalised->mu_T, fresh.mu_T);
+  EXPECT_EQ(report.time_normalised->tau, fresh.tau);
+}
+
+TEST(MeasureNormalised, SpatialValueIsNoLongerDecadesDown) {
+  // The spatial example's raw mu_T is 8.2e-6: six powers of P spread N_T's singular values.
+  const io::GraspFile nda = test::spatial_example();
+  MeasureReport r;
+  ASSERT_TRUE(measure_report(nda.scene, nda.grasp, nda.scene.weights, r).ok());
+  EXPECT_LT(r.raw.mu_T, 1e-5);
+  ASSERT_TRUE(r.time_normalised.has_value());
+  EXPECT_GT(r.time_normalised->mu_T, 100.0 * r.raw.mu_T);
+  EXPECT_LE(r.time_normalised->mu_T, 1.0);
+}
+
+TEST(MeasureNormalised, NoGravityHasNoTimeScale) {
+  Scene s = test::peg_in_hole_scene();
+  s.gravity.setZero();
+  const Grasp g = test::peg_in_hole_grasp(1.5, 0.5);
+  MeasureWorkspace ws;
+  ASSERT_TRUE(evaluate_measure(s, g, s.weights, ws).ok());  // the raw measure is defined
+  EXPECT_EQ(evaluate_measure(s, g, s.weights, ws, false, MeasureScale::TimeNormalised).code, EvalCode::NoTimeScale);
+  MeasureReport r;
+  ASSERT_TRUE(measure_report(s, g, s.weights, r).ok());
+  EXPECT_FALSE(r.time_normalised.has_value());
+  EXPECT_EQ(measure_scale_from_name("time_normalised"), MeasureScale::TimeNormalised);
+  EXPECT_EQ(measure_scale_from_name("raw"), MeasureScale::Raw);
+  EXPECT_STREQ(measure_scale_name(MeasureScale::TimeNormalised), "time_normalised");
+  EXPECT_FALSE(measure_scale_from_name("normalised").has_value());
 }
 
 }  // namespace

@@ -26,17 +26,18 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 namespace regrasp {
 namespace {
 
-long allocations_during_evaluations(const char* file, int repetitions) {
+long allocations_during_evaluations(const char* file, int repetitions,
+                                    MeasureScale scale = MeasureScale::Raw) {
   const io::GraspFile g = io::read_grasp_file(std::string(REGRASP_SOURCE_DIR) + "/" + file);
   MeasureWorkspace ws;
-  EXPECT_TRUE(evaluate_measure(g.scene, g.grasp, g.scene.weights, ws).ok());
+  EXPECT_TRUE(evaluate_measure(g.scene, g.grasp, g.scene.weights, ws, false, scale).ok());
   Grasp grasp = g.grasp;
   double sum = 0.0;
   const long before = g_allocations.load();
   Eigen::internal::set_is_malloc_allowed(false);
   for (int i = 0; i < repetitions; ++i) {
     grasp.pose.position.x() = g.grasp.pose.position.x() + 1e-4 * (i % 7);
-    const EvalStatus st = evaluate_measure(g.scene, grasp, g.scene.weights, ws, /*warm=*/true);
+    const EvalStatus st = evaluate_measure(g.scene, grasp, g.scene.weights, ws, /*warm=*/true, scale);
     sum += st.ok() ? ws.mu_T : 0.0;
   }
   Eigen::internal::set_is_malloc_allowed(true);
@@ -51,6 +52,11 @@ TEST(NoMalloc, PlanarMeasureLoopAllocatesNothing) {
 
 TEST(NoMalloc, SpatialMeasureLoopAllocatesNothing) {
   EXPECT_EQ(allocations_during_evaluations("tasks/nda_box_grasp.json", 200), 0);
+}
+
+TEST(NoMalloc, TimeNormalisedMeasureLoopAllocatesNothing) {
+  EXPECT_EQ(allocations_during_evaluations("tasks/peg_in_hole_grasp.json", 200, MeasureScale::TimeNormalised), 0);
+  EXPECT_EQ(allocations_during_evaluations("tasks/nda_box_grasp.json", 200, MeasureScale::TimeNormalised), 0);
 }
 
 TEST(NoMalloc, CounterSeesAllocations) {

@@ -1,6 +1,7 @@
 // mu_T evaluation speed (issue 2): the peg-in-hole reference grasp (planar, 2 fingers) and the
 // spatial 3-finger example. Each iteration is one full evaluate_measure: IK, J, W#, E, M_sys,
-// Lambda_O, G, N_T and its SVD. Run: build/bin/regrasp_bench --benchmark_filter=Measure
+// Lambda_O, G, N_T and its SVD (the TimeNormalised variants also rho(P), core/measure.hpp).
+// Run: build/bin/regrasp_bench --benchmark_filter=Measure
 #include "core/io/scene_io.hpp"
 #include "core/measure.hpp"
 
@@ -8,7 +9,8 @@
 
 namespace {
 
-void run_measure(benchmark::State& state, const char* file) {
+void run_measure(benchmark::State& state, const char* file,
+                 regrasp::MeasureScale scale = regrasp::MeasureScale::Raw) {
   const regrasp::io::GraspFile g = regrasp::io::read_grasp_file(std::string(REGRASP_SOURCE_DIR) + "/" + file);
   regrasp::MeasureWorkspace ws;
   regrasp::Grasp grasp = g.grasp;
@@ -16,7 +18,7 @@ void run_measure(benchmark::State& state, const char* file) {
   for (auto _ : state) {
     // Vary the pose slightly so nothing can be hoisted out of the loop.
     grasp.pose.position.x() = g.grasp.pose.position.x() + 1e-6 * (i++ & 7);
-    const regrasp::EvalStatus st = regrasp::evaluate_measure(g.scene, grasp, g.scene.weights, ws, /*warm=*/true);
+    const regrasp::EvalStatus st = regrasp::evaluate_measure(g.scene, grasp, g.scene.weights, ws, /*warm=*/true, scale);
     benchmark::DoNotOptimize(st);
     benchmark::DoNotOptimize(ws.mu_T);
   }
@@ -25,7 +27,16 @@ void run_measure(benchmark::State& state, const char* file) {
 void BM_MeasurePlanarPegInHole(benchmark::State& state) { run_measure(state, "tasks/peg_in_hole_grasp.json"); }
 void BM_MeasureSpatialNdaBox(benchmark::State& state) { run_measure(state, "tasks/nda_box_grasp.json"); }
 
+void BM_MeasureTimeNormalisedPlanarPegInHole(benchmark::State& state) {
+  run_measure(state, "tasks/peg_in_hole_grasp.json", regrasp::MeasureScale::TimeNormalised);
+}
+void BM_MeasureTimeNormalisedSpatialNdaBox(benchmark::State& state) {
+  run_measure(state, "tasks/nda_box_grasp.json", regrasp::MeasureScale::TimeNormalised);
+}
+
 BENCHMARK(BM_MeasurePlanarPegInHole)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_MeasureSpatialNdaBox)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_MeasureTimeNormalisedPlanarPegInHole)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_MeasureTimeNormalisedSpatialNdaBox)->Repetitions(5)->ReportAggregatesOnly(true);
 
 }  // namespace

@@ -110,16 +110,15 @@ io::Json document(const py::object& v) {
 
 py::dict measure(const py::object& grasp) {
   const io::GraspFile g = io::parse_grasp(document(grasp));
-  MeasureResult r;
+  MeasureReport report;
   {
     py::gil_scoped_release release;
-    MeasureWorkspace ws;
-    const EvalStatus st = evaluate_measure(g.scene, g.grasp, g.scene.weights, ws);
+    const EvalStatus st = measure_report(g.scene, g.grasp, g.scene.weights, report);
     if (!st.ok())  // io::eval_error_message's "contacts[i]: cause"
       throw io::InputError(st.contact >= 0 ? "contacts[" + std::to_string(st.contact) + "]" : "contacts", st.message());
-    r = result_of(ws);
   }
-  py::dict d = to_py(io::measure_to_json(g.scene, g.grasp, r));
+  const MeasureResult& r = report.raw;
+  py::dict d = to_py(io::measure_to_json(g.scene, g.grasp, report));
   d["singular_values"] = py::cast(r.singular_values);
   py::dict dirs;
   dirs["most_accurate"] = py::cast(r.most_accurate);
@@ -131,6 +130,14 @@ py::dict measure(const py::object& grasp) {
         py::cast(Eigen::VectorXd(r.joint_angles.row(static_cast<Eigen::Index>(i)).transpose()));
   d["joint_angles"] = q;
   d["weights"] = py::cast(g.scene.weights);
+  if (const auto& t = report.time_normalised) {  // numpy arrays here too; None without a time scale
+    py::dict tn = d["time_normalised"].cast<py::dict>();
+    tn["singular_values"] = py::cast(t->singular_values);
+    py::dict tdirs;
+    tdirs["most_accurate"] = py::cast(t->most_accurate);
+    tdirs["least_accurate"] = py::cast(t->least_accurate);
+    tn["directions"] = tdirs;
+  }
   return d;
 }
 

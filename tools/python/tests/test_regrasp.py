@@ -54,6 +54,20 @@ def test_measure_reference_grasp():
     assert r["weights"] == pytest.approx([20.0, 1.0, 20.0])
 
 
+def test_measure_time_normalised_is_independent_of_the_time_unit():
+    doc = load("tasks", "peg_in_hole_grasp.json")
+    a = regrasp.measure(doc)
+    tn = a["time_normalised"]
+    assert isinstance(tn["singular_values"], np.ndarray) and tn["singular_values"].shape == (3,)
+    assert 0.0 < tn["mu_T"] <= 1.0 and tn["tau"] > 0.0
+    # The same grasp in milliseconds: gravity 9.81 m/s^2 is 9.81e-6 m/ms^2.
+    doc["gravity"] = [g * 1e-6 for g in doc.get("gravity", [0.0, -9.81])]
+    b = regrasp.measure(doc)
+    assert b["mu_T"] != pytest.approx(a["mu_T"], rel=1e-3)
+    assert b["time_normalised"]["mu_T"] == pytest.approx(tn["mu_T"], rel=1e-9)
+    assert b["time_normalised"]["tau"] == pytest.approx(1000.0 * tn["tau"], rel=1e-9)
+
+
 def test_measure_dict_path_and_cli_agree():
     doc = load("tasks", "peg_in_hole_grasp.json")
     a = regrasp.measure(doc)
