@@ -39,7 +39,8 @@
 //                Optional `mu_T_band` {lo, hi, worst_ratio, t_worst, samples, combinations,
 //                refined?, min_holding_margin, issues?}: the phase's samples' bands summed up
 //                (PlanPhaseBand).
-//   samples      [{t, pose, q, qd, qdd, tau, contact_forces, mu_T, transit?}] at a fixed rate,
+//   samples      [{t, pose, q, qd, qdd, tau, contact_forces, mu_T, mu_T_normalised?, transit?}] at a
+//                fixed rate,
 //                strictly increasing t >= 0:
 //                  pose            planar [x, y, phi]; spatial {position [x, y, z],
 //                                  quaternion [w, x, y, z]} (as in the grasp file)
@@ -57,6 +58,11 @@
 //                                  in [0, 1]. A sample at an event's t belongs to the grasp
 //                                  that starts there. Inside a window too: the outgoing k-contact
 //                                  grasp's before t, the incoming one's from t on.
+//                  mu_T_normalised optional: the time-normalised measure of the same grasp
+//                                  under the same weights (core/measure.hpp), in [0, 1]; the
+//                                  planner writes it wherever the grasp has a time scale. Which of
+//                                  the two the planner optimised is the embedded task's
+//                                  planner.measure.
 //                  transit         optional: names of the fingers out of contact that are moving
 //                                  (approaching a regrasp or retreating after a release). A finger
 //                                  neither in contact_forces nor in transit is idle; a finger in
@@ -141,13 +147,15 @@ struct PlanSample {
   Eigen::VectorXd q, qd, qdd, tau;  // size joint_names
   std::vector<PlanContactForce> contact_forces;
   double mu_T = 0.0;
+  std::optional<double> mu_T_normalised;  // the time-normalised mu_T of the same grasp
   std::optional<std::vector<std::string>> transit;
   std::optional<Eigen::Vector2d> mu_T_band;  // [lo, hi]
   std::optional<PlanBandIssues> band_issues;  // only with mu_T_band, only when any()
 
   bool operator==(const PlanSample& o) const {
     return t == o.t && pose == o.pose && q == o.q && qd == o.qd && qdd == o.qdd && tau == o.tau &&
-           contact_forces == o.contact_forces && mu_T == o.mu_T && transit == o.transit &&
+           contact_forces == o.contact_forces && mu_T == o.mu_T && mu_T_normalised == o.mu_T_normalised &&
+           transit == o.transit &&
            mu_T_band == o.mu_T_band && band_issues == o.band_issues;
   }
 };

@@ -178,11 +178,21 @@ void check_mu_T(Context& ctx) {
     const Eigen::VectorXd& weights = tp ? tp->weights : ctx.plan.phases[p].weights;
     double mu = 0.0;
     std::string why;
-    if (ctx.recompute_mu(st.pose, ctx.phases[p].contacts, weights, mu, why))  // the phase's k-contact grasp
-      ctx.rec.value(kMuT, S, t, mu_residual(listed, mu), ctx.tol.mu_T,
-                    "mu_T " + num(listed) + " vs recomputed " + num(mu) + ": relative error");
-    else
+    if (!ctx.recompute_mu(st.pose, ctx.phases[p].contacts, weights, mu, why)) {  // the phase's k-contact grasp
       ctx.rec.condition(kMuT, S, t, false, "grasp cannot be evaluated: " + why);
+      return;
+    }
+    ctx.rec.value(kMuT, S, t, mu_residual(listed, mu), ctx.tol.mu_T,
+                  "mu_T " + num(listed) + " vs recomputed " + num(mu) + ": relative error");
+    // The time-normalised value, where the plan lists one, from the same dynamics.
+    const std::optional<double>& listed_n = ctx.plan.samples[static_cast<std::size_t>(S)].mu_T_normalised;
+    if (!listed_n) return;
+    if (!rescale_measure(weights, ctx.mws, MeasureScale::TimeNormalised).ok()) {
+      ctx.rec.condition(kMuT, S, t, false, "mu_T_normalised listed, but the grasp has no time scale (no gravity)");
+      return;
+    }
+    ctx.rec.value(kMuT, S, t, mu_residual(*listed_n, ctx.mws.mu_T), ctx.tol.mu_T,
+                  "mu_T_normalised " + num(*listed_n) + " vs recomputed " + num(ctx.mws.mu_T) + ": relative error");
   });
 }
 

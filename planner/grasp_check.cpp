@@ -89,7 +89,8 @@ GraspFailure failure_of(EvalCode code) {
     case EvalCode::Unreachable: return GraspFailure::Unreachable;
     case EvalCode::SingularJacobian:
     case EvalCode::DegenerateGrasp:
-    case EvalCode::SingularSystem: return GraspFailure::Singular;
+    case EvalCode::SingularSystem:
+    case EvalCode::NoTimeScale: return GraspFailure::Singular;
   }
   return GraspFailure::BadGrasp;
 }
@@ -137,7 +138,7 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
     r.failure = GraspFailure::BadGrasp;
     return r;
   }
-  const EvalStatus st = weights.size() != 0 ? evaluate_measure(scene, grasp, weights, *ws_)
+  const EvalStatus st = weights.size() != 0 ? evaluate_measure(scene, grasp, weights, *ws_, false, options.measure)
                                             : evaluate_dynamics(scene, grasp, ws_->sys, false);
   if (!st.ok()) {
     r.failure = failure_of(st.code);

@@ -48,6 +48,9 @@ struct FeasibilityOptions {
   // closure, a property of the grasp rather than of its load, with the nominal mu.
   double friction_margin = 0.0;
   double mass_margin = 0.0;
+  // Which mu_T the check reports (and the optimiser and the search maximise): the paper's or the
+  // time-normalised one (core/measure.hpp; the task's planner.measure).
+  MeasureScale measure = MeasureScale::Raw;
   ForceMargins force_margins() const { return ForceMargins{squeeze_margin, friction_margin, mass_margin}; }
 };
 

@@ -73,7 +73,7 @@ MapAxis read_axis(const Node& node, MapAxis axis) {
 OptimizeFile parse_optimize_file(const io::Json& doc) {
   const Node root(doc, "");
   root.allow_only({"dimension", "gravity", "hand", "object", "weights", "output_point", "description", "pose",
-                   "contacts", "free_pose", "feasibility", "optimizer", "map"});
+                   "contacts", "free_pose", "feasibility", "measure", "optimizer", "map"});
   OptimizeFile f;
   f.scene = read_scene(root, /*weights_required=*/true);
   const Scene& scene = f.scene;
@@ -129,6 +129,14 @@ OptimizeFile parse_optimize_file(const io::Json& doc) {
     if (auto v = fe->find("check_force_closure")) o.check_force_closure = v->boolean();
     if (auto v = fe->find("object_acceleration"))
       o.object_acceleration = v->vector(static_cast<std::size_t>(scene.pose_dim()));
+  }
+
+  if (auto m = root.find("measure")) {
+    const std::optional<MeasureScale> scale = measure_scale_from_name(m->string());
+    if (!scale) m->fail("expected \"raw\" or \"time_normalised\", found " + io::brief(m->value()));
+    if (*scale == MeasureScale::TimeNormalised && scene.gravity.head(scene.dimension).squaredNorm() == 0.0)
+      m->fail("the time-normalised measure needs gravity (its time scale is 1 / sqrt(rho(Lambda_O G))), found gravity zero");
+    r.feasibility.measure = *scale;
   }
 
   if (auto op = root.find("optimizer")) {
@@ -206,6 +214,7 @@ io::Json optimize_result_to_json(const OptimizeFile& f, const OptimizeResult& re
   out["contacts"] = contacts;
   out["pose"] = pose_json(result.pose, s.dimension);
   out["mu_T"] = result.mu_T;
+  if (f.request.feasibility.measure != MeasureScale::Raw) out["measure"] = measure_scale_name(f.request.feasibility.measure);
   out["internal_force"] = io::numbers_json(result.check.lambda);
   out["holding_margin"] = result.check.holding_margin;
   out["epsilon"] = result.check.epsilon;

@@ -14,6 +14,8 @@
 //   "feasibility": {"f_min", "holding_margin", "min_epsilon", "min_clearance" (numbers >= 0),
 //                   "check_collisions", "check_force_closure" (booleans),
 //                   "object_acceleration" (dim x_O numbers)}    (planner/grasp_check.hpp)
+//   "measure": "raw" (the paper's mu_T, default) or "time_normalised" (core/measure.hpp): the
+//       mu_T that is maximised and reported (the result's "measure" names it)
 //   "optimizer": {"starts", "max_iterations", "samples_per_variable"}      (counts >= 1)
 //   "map": the pinch sweep of `regrasp map` (paper Fig. 5):
 //       {"y_t": {"lo", "hi", "count"}, "y_c": {"lo", "hi", "count"}, "threads"}
@@ -67,7 +69,7 @@ OptimizeFile read_optimize_file(const std::string& filename);
 // `regrasp optimize`'s result (also the Python bindings'): {contacts [{finger, point, free, face
 // (free ones), force, joint_angles}], pose, mu_T, internal_force, holding_margin, epsilon,
 // clearance (when finite), torques, status, ipopt_status, evaluations, sample_evaluations,
-// starts}. force, internal_force and torques are the ones a plan would use (core/holding.hpp:
+// starts}, and measure ("time_normalised") when the file asks for that one. force, internal_force and torques are the ones a plan would use (core/holding.hpp:
 // the smallest squeeze of the best internal force reaching FeasibilityOptions::squeeze_margin);
 // holding_margin is the best internal force's.
 io::Json optimize_result_to_json(const OptimizeFile& file, const OptimizeResult& result);

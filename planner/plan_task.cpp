@@ -282,6 +282,7 @@ SequenceOptions sequence_options(const Task& task) {
   opt.feasibility.squeeze_margin = squeeze_margin(task);
   opt.feasibility.friction_margin = task.planner.friction_margin;
   opt.feasibility.mass_margin = task.planner.mass_margin;
+  opt.feasibility.measure = task.planner.measure;
   return opt;
 }
 

@@ -134,8 +134,9 @@ bool joint_dynamics(const Scene& scene, const RotationProfile& profile, const st
   return true;
 }
 
+// Both values (core/measure.hpp): the raw mu_T, and the time-normalised one where it is defined.
 bool measure_at(const Scene& scene, const RotationProfile& profile, const GraspPhase& phase, double t, double& mu,
-                std::string& error) {
+                std::optional<double>& mu_normalised, std::string& error) {
   Grasp grasp;
   grasp.pose = profile.pose(t);
   grasp.contacts = phase.contacts;
@@ -146,6 +147,8 @@ bool measure_at(const Scene& scene, const RotationProfile& profile, const GraspP
     return false;
   }
   mu = mws.mu_T;
+  mu_normalised.reset();
+  if (rescale_measure(phase.weights, mws, MeasureScale::TimeNormalised).ok()) mu_normalised = mws.mu_T;
   return true;
 }
 
@@ -164,7 +167,7 @@ bool sample_dynamics(const Scene& scene, const RotationProfile& profile, const G
   if (!joint_dynamics(scene, profile, phase.contacts, forces, normals, t, free, rest, out, error)) return false;
   out.lambda = g.lambda;
   out.holding_margin = g.margin;
-  return measure_at(scene, profile, phase, t, out.mu_T, error);
+  return measure_at(scene, profile, phase, t, out.mu_T, out.mu_T_normalised, error);
 }
 
 bool handover_dynamics(const Scene& scene, const RotationProfile& profile, const GraspPhase& before,
@@ -221,7 +224,7 @@ bool handover_dynamics(const Scene& scene, const RotationProfile& profile, const
   cone.mu = scene.object.friction;
   out.lambda = switched ? g_in.lambda : g_out.lambda;
   out.holding_margin = grasp_margin(f_all, n_all, cone).margin;
-  return measure_at(scene, profile, first, t, out.mu_T, error);
+  return measure_at(scene, profile, first, t, out.mu_T, out.mu_T_normalised, error);
 }
 
 namespace {
@@ -411,6 +414,7 @@ ScheduleResult build_schedule(const ScheduleInput& in) {
         moving.push_back(scene.fingers[m->finger].name);
     if (!moving.empty()) s.transit = moving;
     s.mu_T = sd.mu_T;
+    s.mu_T_normalised = sd.mu_T_normalised;
     sum_mu += sd.mu_T;
     min_mu = std::min(min_mu, sd.mu_T);
     plan.samples.push_back(std::move(s));

@@ -129,6 +129,7 @@ struct SampleDynamics {
   Eigen::VectorXd lambda;                 // internal force chosen
   double holding_margin = 0.0;            // cone margin of f_C (N)
   double mu_T = 0.0;
+  std::optional<double> mu_T_normalised;  // none where the grasp has no time scale (no gravity)
 };
 
 // Inverse dynamics of the grasp `phase` at time t; free fingers from `free` (by finger, may be

@@ -195,7 +195,7 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
     Grasp g;
     g.pose = ps.poses[i];
     g.contacts = contacts;
-    const EvalStatus st = evaluate_measure(task_.scene, g, T, mws);
+    const EvalStatus st = evaluate_measure(task_.scene, g, T, mws, false, options_.feasibility.measure);
     if (!st.ok() || !std::isfinite(mws.mu_T)) {
       ni.valid = false;
       ni.why = st.message();

@@ -30,7 +30,7 @@ endfunction()
 # test also compares 500,000 grasps of a dense grid), the extreme-number fuzz regression (146 s under
 # the sanitizers) and the task suite (tasks/suite/, one case per file).
 regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
-regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:Lattice.*:MuBand.BatonPlanBand")
+regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:PlanApi.TimeNormalised*:Lattice.*:MuBand.BatonPlanBand")
 # test_cli: the physics replays, the study recipe (plans and trials), and the two proofs that the baton has no sequence under soft
 # servos (7 s each in Release, 150-170 s under the sanitizers: the exhaustive analysis on both
 # lattices with every way to insert regrasps).

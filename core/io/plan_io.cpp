@@ -215,8 +215,8 @@ PlanPhase read_phase(const Node& n, const Plan& p, const std::vector<std::string
 }
 
 PlanSample read_sample(const Node& n, const Plan& p, const std::vector<std::string>& fingers) {
-  n.allow_only({"t", "pose", "q", "qd", "qdd", "tau", "contact_forces", "mu_T", "transit", "mu_T_band",
-                "band_issues"});
+  n.allow_only({"t", "pose", "q", "qd", "qdd", "tau", "contact_forces", "mu_T", "mu_T_normalised", "transit",
+                "mu_T_band", "band_issues"});
   PlanSample s;
   const std::size_t nj = p.joint_names.size();
   const auto dim = static_cast<std::size_t>(p.dimension);
@@ -242,6 +242,7 @@ PlanSample read_sample(const Node& n, const Plan& p, const std::vector<std::stri
     s.contact_forces.push_back(std::move(f));
   }
   s.mu_T = unit_interval(n.get("mu_T"));
+  if (auto m = n.find("mu_T_normalised")) s.mu_T_normalised = unit_interval(*m);
   if (auto tr = n.find("transit")) {
     s.transit = finger_list(*tr, fingers);
     for (std::size_t i = 0; i < s.transit->size(); ++i)
@@ -472,6 +473,7 @@ Json plan_to_json(const Plan& p) {
                {"tau", vec_json(s.tau)},
                {"contact_forces", std::move(forces)},
                {"mu_T", s.mu_T}};
+    if (s.mu_T_normalised) js["mu_T_normalised"] = *s.mu_T_normalised;
     if (s.transit) js["transit"] = *s.transit;
     if (s.mu_T_band) js["mu_T_band"] = Json::array({(*s.mu_T_band)[0], (*s.mu_T_band)[1]});
     if (s.band_issues && s.band_issues->any()) js["band_issues"] = band_issues_json(*s.band_issues);

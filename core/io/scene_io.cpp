@@ -387,7 +387,7 @@ Task parse_task_at(const Json& doc, const std::string& root_path) {
     }
   }
   if (auto pl = root.find("planner")) {
-    pl->allow_only({"seed", "time_limit", "iterations", "sample_rate", "objective", "cells_per_face",
+    pl->allow_only({"seed", "time_limit", "iterations", "sample_rate", "objective", "measure", "cells_per_face",
                     "require_improvement", "servo_frequency", "min_stiffness_ratio", "squeeze_margin",
                     "friction_margin", "mass_margin", "handover_time", "max_extra_regrasps"});
     for (const char* key : {"friction_margin", "mass_margin"})
@@ -434,6 +434,14 @@ Task parse_task_at(const Json& doc, const std::string& root_path) {
       const std::optional<Objective> o = objective_from_name(s->string());
       if (!o) s->fail("expected \"paper\" or \"min_mu\", found " + brief(s->value()));
       t.planner.objective = *o;
+    }
+    if (auto s = pl->find("measure")) {
+      const std::optional<MeasureScale> m = measure_scale_from_name(s->string());
+      if (!m) s->fail("expected \"raw\" or \"time_normalised\", found " + brief(s->value()));
+      // The characteristic time comes from the gravity stiffness G (core/measure.hpp).
+      if (*m == MeasureScale::TimeNormalised && t.scene.gravity.head(t.scene.dimension).squaredNorm() == 0.0)
+        s->fail("the time-normalised measure needs gravity (its time scale is 1 / sqrt(rho(Lambda_O G))), found gravity zero");
+      t.planner.measure = *m;
     }
   }
   // The plan holds duration x sample_rate + 1 samples, each with the whole hand's state: a bound

@@ -145,6 +145,7 @@ Json task_to_json(const Task& t) {
                   {"max_extra_regrasps", pl.max_extra_regrasps}};
   if (pl.squeeze_margin) planner["squeeze_margin"] = *pl.squeeze_margin;
   if (pl.servo_frequency > 0.0) planner["servo_frequency"] = pl.servo_frequency;
+  if (pl.measure != MeasureScale::Raw) planner["measure"] = measure_scale_name(pl.measure);
   out["planner"] = planner;
   return out;
 }

@@ -64,6 +64,7 @@ void expect_same_task(const Task& a, const Task& b, const std::string& what) {
   EXPECT_EQ(p.iterations, q.iterations) << what;
   EXPECT_EQ(p.sample_rate, q.sample_rate) << what;
   EXPECT_EQ(p.objective, q.objective) << what;
+  EXPECT_EQ(p.measure, q.measure) << what;
   EXPECT_EQ(p.cells_per_face, q.cells_per_face) << what;
   EXPECT_EQ(p.require_improvement, q.require_improvement) << what;
   EXPECT_EQ(p.servo_frequency, q.servo_frequency) << what;
@@ -101,6 +102,7 @@ TEST(SceneWriter, SettingsThatTheFilesLeaveOutRoundTrip) {
   t.planner.mass_margin = 0.05;
   t.planner.handover_time = 0.2;
   t.planner.max_extra_regrasps = 0;
+  t.planner.measure = MeasureScale::TimeNormalised;
   t.initial_fingers = {0, 2};
   const Json written = task_to_json(t);
   EXPECT_LT(written.at("motion").at("rotate_deg").get<double>(), 0.0);

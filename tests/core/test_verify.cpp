@@ -77,6 +77,8 @@ TEST(VerifyTask, EqualsThePlanOnlyVersionOnTamperedCopies) {
       {"event off the boundary", [](Plan& p) { p.events[0].t -= 0.02; p.events[0].phi_deg += 3.0; }},
       {"contact moved", [](Plan& p) { p.phases[1].contacts[1] << -0.45, 0.85; }},
       {"force dropped", [](Plan& p) { p.samples[50].contact_forces.pop_back(); }},
+      // A listed time-normalised value is checked too (the fixture lists none).
+      {"wrong mu_T_normalised", [](Plan& p) { p.samples[30].mu_T_normalised = 0.5; }},
   };
   for (const auto& [what, edit] : cases) {
     Plan p = good;

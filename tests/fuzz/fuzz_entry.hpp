@@ -227,6 +227,7 @@ inline void compare_task(Compare& c, const Task& a, const Task& b) {
   c.integer("planner.iterations", a.planner.iterations, b.planner.iterations);
   c.num("planner.sample_rate", a.planner.sample_rate, b.planner.sample_rate);
   c.str("planner.objective", regrasp::objective_name(a.planner.objective), regrasp::objective_name(b.planner.objective));
+  c.str("planner.measure", regrasp::measure_scale_name(a.planner.measure), regrasp::measure_scale_name(b.planner.measure));
   c.integer("planner.cells_per_face", a.planner.cells_per_face, b.planner.cells_per_face);
   c.integer("planner.require_improvement", a.planner.require_improvement, b.planner.require_improvement);
   c.num("planner.servo_frequency", a.planner.servo_frequency, b.planner.servo_frequency);

@@ -51,8 +51,10 @@ TEST(ContactOptimizer, PegInHoleReachesTheDenseMapOptimum) {
   EXPECT_NEAR(r.pose.position.y() + r.contacts[0].p_OC.y(), map.y_t.at(bi), 0.05);
 }
 
-TEST(ContactOptimizer, OneFreeFingerMatchesAnIndependentDenseGrid) {
-  const OptimizeFile f = regrasp_case();
+// The optimum of one free finger against check_grasp on a dense grid, for either measure.
+void expect_one_free_finger_matches_a_dense_grid(MeasureScale measure) {
+  OptimizeFile f = regrasp_case();
+  f.request.feasibility.measure = measure;
   const OptimizeRequest req = f.bound();
   const OptimizeResult r = optimize_contacts(req);
   ASSERT_TRUE(r.ok()) << r.message;
@@ -78,8 +80,24 @@ TEST(ContactOptimizer, OneFreeFingerMatchesAnIndependentDenseGrid) {
   EXPECT_GE(r.mu_T, grid_best - 1e-9);
   const BoundaryPoint at = shape.eval(grid_s);
   EXPECT_NEAR((r.contacts[1].p_OC.head<2>() - at.p).norm(), 0.0, 0.01) << "grid s " << grid_s;
-  std::printf("one free finger: optimiser mu_T %.7f (%d evaluations), dense grid %.7f at s = %.4f\n", r.mu_T,
-              r.evaluations, grid_best, grid_s);
+  std::printf("one free finger (%s): optimiser mu_T %.7f (%d evaluations), dense grid %.7f at s = %.4f\n",
+              measure_scale_name(measure), r.mu_T, r.evaluations, grid_best, grid_s);
+}
+
+TEST(ContactOptimizer, OneFreeFingerMatchesAnIndependentDenseGrid) {
+  expect_one_free_finger_matches_a_dense_grid(MeasureScale::Raw);
+}
+
+TEST(ContactOptimizer, TimeNormalisedOptimumMatchesAnIndependentDenseGrid) {
+  // planner.measure / the file's "measure": the optimiser maximises the other value, and the
+  // grid of check_grasp under the same option finds no better point.
+  expect_one_free_finger_matches_a_dense_grid(MeasureScale::TimeNormalised);
+  // The two measures rank this grasp family differently enough that the optima are two values.
+  OptimizeFile raw = regrasp_case(), norm = regrasp_case();
+  norm.request.feasibility.measure = MeasureScale::TimeNormalised;
+  const OptimizeResult a = optimize_contacts(raw.bound()), b = optimize_contacts(norm.bound());
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_NE(a.mu_T, b.mu_T);
 }
 
 TEST(ContactOptimizer, IpoptDerivativeCheckerFindsNoErrors) {

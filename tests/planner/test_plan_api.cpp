@@ -48,6 +48,33 @@ TEST(PlanApi, ABadTaskIsRefusedWithThePathAndNothingIsPlanned) {
   EXPECT_EQ(r3.error.rfind("task: hand.fingers: a regrasp needs a free finger", 0), 0u) << r3.error;
 }
 
+// planner.measure = "time_normalised": the plan carries both values at every sample, passes the
+// verifier (which recomputes both), embeds the setting, and the search ranks grasps by the other
+// value: on this task it picks another sequence than the raw measure does.
+TEST(PlanApi, TimeNormalisedMeasureIsPlannedVerifiedAndChangesTheChoice) {
+  Task raw = io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_small.json");
+  Task norm = raw;
+  norm.planner.measure = MeasureScale::TimeNormalised;
+  (void)seed_ompl(raw.planner.seed);
+  const PlanTaskResult a = plan_task(raw);
+  const PlanTaskResult b = plan_task(norm);
+  ASSERT_TRUE(a.ok) << a.error;
+  ASSERT_TRUE(b.ok) << b.error;
+  EXPECT_TRUE(verify_plan(b.plan).ok());
+  EXPECT_EQ(io::parse_task(b.plan.task).planner.measure, MeasureScale::TimeNormalised);
+  for (const PlanSample& s : b.plan.samples) {
+    ASSERT_TRUE(s.mu_T_normalised.has_value());
+    EXPECT_GT(*s.mu_T_normalised, 0.0);
+    EXPECT_LE(*s.mu_T_normalised, 1.0);
+  }
+  ASSERT_FALSE(a.plan.samples.empty());
+  EXPECT_TRUE(a.plan.samples.front().mu_T_normalised.has_value());  // reported by a raw plan too
+  std::vector<std::vector<std::string>> fa, fb;
+  for (const PlanPhase& p : a.plan.phases) fa.push_back(p.fingers);
+  for (const PlanPhase& p : b.plan.phases) fb.push_back(p.fingers);
+  EXPECT_NE(fa, fb);
+}
+
 // A task the lattice admits no sequence for says so in its status as well as its message (the
 // suite's box with no inserted regrasps; tests/planner/test_suite.cpp confirms it by enumeration).
 TEST(PlanApi, AnInfeasibleTaskHasTheInfeasibleStatus) {

@@ -31,8 +31,12 @@ SequenceOptions small_options(SequenceObjectiveKind kind) {
 TEST(SequenceSearch, OptimumEqualsExhaustiveEnumeration) {
   (void)seed_ompl(7);
   const Task task = load("baton_small.json");
-  for (auto kind : {SequenceObjectiveKind::Paper, SequenceObjectiveKind::MinMu}) {
-    auto model = std::make_shared<SequenceModel>(task, small_options(kind), place_at_cell_centres);
+  for (auto kind : {SequenceObjectiveKind::Paper, SequenceObjectiveKind::MinMu})
+  for (auto measure : {MeasureScale::Raw, MeasureScale::TimeNormalised}) {  // planner.measure
+    SCOPED_TRACE(std::string(objective_name(kind)) + ", " + measure_scale_name(measure));
+    SequenceOptions opt = small_options(kind);
+    opt.feasibility.measure = measure;
+    auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
     const SequenceResult exhaustive = enumerate_sequences(model);
     ASSERT_TRUE(exhaustive.ok()) << exhaustive.message;
     SearchSettings s;

@@ -95,6 +95,8 @@ write(T, "grasp_size_fraction", mutate(task, lambda d: d.__setitem__("grasp_size
 write(T, "seed_negative", mutate(task, lambda d: d.__setitem__("planner", {"seed": -1})), "planner.seed: expected a non-negative integer")
 write(T, "unknown_planner_field", mutate(task, lambda d: d.__setitem__("planner", {"sead": 1})), 'planner.sead: unknown field "sead"')
 write(T, "unknown_objective", mutate(task, lambda d: d.__setitem__("planner", {"objective": "fast"})), 'planner.objective: expected "paper" or "min_mu"')
+write(T, "unknown_measure", mutate(task, lambda d: d.__setitem__("planner", {"measure": "normalised"})), 'planner.measure: expected "raw" or "time_normalised"')
+write(T, "normalised_without_gravity", mutate(task, lambda d: (d.__setitem__("gravity", [0, 0]), d.__setitem__("planner", {"measure": "time_normalised"}))), "planner.measure: the time-normalised measure needs gravity")
 write(T, "missing_motion", mutate(task, lambda d: d.pop("motion")), "motion: missing required field")
 write(T, "zero_duration", mutate(task, lambda d: d["motion"].__setitem__("duration", 0)), "motion.duration: expected a number > 0")
 write(T, "zero_rotation", mutate(task, lambda d: d["motion"].__setitem__("rotate_deg", 0)), "motion.rotate_deg: expected a non-zero rotation")
