@@ -47,14 +47,19 @@ if(TARGET test_cli)
   add_dependencies(test_cli regrasp)
 endif()
 
-# Allocation check: the core recompiled with EIGEN_RUNTIME_NO_MALLOC and live assertions.
+# Allocation check: the sources of the measure's evaluation (model, kinematics, dynamics, measure)
+# recompiled with EIGEN_RUNTIME_NO_MALLOC and live assertions. The rest of the core (the file
+# reader the test loads its grasps with) comes from regrasp_core: its members that define the
+# recompiled functions are never pulled in, since these objects come first on the link line and
+# already define every symbol those members would.
 if(REGRASP_NO_MALLOC_TEST)
-  get_target_property(REGRASP_CORE_SOURCES_FOR_NO_MALLOC regrasp_core SOURCES)
+  set(REGRASP_NO_MALLOC_SOURCES model kinematics dynamics measure)
+  list(TRANSFORM REGRASP_NO_MALLOC_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/core/)
+  list(TRANSFORM REGRASP_NO_MALLOC_SOURCES APPEND .cpp)
   add_executable(test_no_malloc ${CMAKE_CURRENT_SOURCE_DIR}/no_malloc/test_no_malloc.cpp
-    ${REGRASP_CORE_SOURCES_FOR_NO_MALLOC})
+    ${REGRASP_NO_MALLOC_SOURCES})
   target_include_directories(test_no_malloc PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(test_no_malloc PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Qhull::qhull_r fcl
-    GTest::gtest_main)
+  target_link_libraries(test_no_malloc PRIVATE regrasp::core Eigen3::Eigen GTest::gtest_main)
   target_compile_definitions(test_no_malloc PRIVATE EIGEN_RUNTIME_NO_MALLOC
     REGRASP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(test_no_malloc PRIVATE -UNDEBUG)
