@@ -105,7 +105,8 @@ double cone_margin(const Eigen::Ref<const Eigen::VectorXd>& f, const Eigen::Ref<
   double best = fn - params.f_min;
   grad = n;
   if (n.size() == 3 && params.model == ConeModel::Pyramid) {
-    std::vector<Row> rows;
+    thread_local std::vector<Row> rows;  // scratch reused on the thread (no allocation per call)
+    rows.clear();
     linear_rows(n, params, {}, rows);
     for (std::size_t i = 1; i < rows.size(); ++i) {
       const double v = rows[i].w.dot(f) - rows[i].o;
@@ -118,7 +119,8 @@ double cone_margin(const Eigen::Ref<const Eigen::VectorXd>& f, const Eigen::Ref<
   }
   // Lateral term (mu f_n - |f_t|) / sqrt(1 + mu^2) (planar: |f_t| = |f.tau|, the smaller of the
   // two linear inequalities).
-  const Eigen::VectorXd ft = f - fn * n;
+  thread_local Eigen::VectorXd ft;  // scratch: reallocated only when the contact dimension changes
+  ft = f - fn * n;
   const double ftn = ft.norm();
   const double s = std::sqrt(1.0 + params.mu * params.mu);
   const double lateral = (params.mu * fn - ftn) / s;
@@ -135,7 +137,8 @@ double cone_margin(const Eigen::Ref<const Eigen::VectorXd>& f, const Eigen::Ref<
 
 double cone_margin(const Eigen::Ref<const Eigen::VectorXd>& f, const Eigen::Ref<const Eigen::VectorXd>& n,
                    const ConeParams& params) {
-  Eigen::VectorXd g(n.size());
+  thread_local Eigen::VectorXd g;
+  g.resize(n.size());
   return cone_margin(f, n, params, g);
 }
 
@@ -182,7 +185,8 @@ bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
   for (int i = 0; i < m; ++i) T(i, n + i) = 1.0;  // the slacks' identity (the rest is zero)
   T.topRightCorner(m, 1) = b;
   T.bottomLeftCorner(1, n) = -c.transpose();
-  std::vector<int> basis(m);
+  thread_local std::vector<int> basis;
+  basis.resize(static_cast<std::size_t>(m));
   for (int i = 0; i < m; ++i) basis[i] = n + i;
   // Pivot tolerance: data here are O(1) after the caller's scaling; 1e-11 is far above round-off
   // of a few hundred pivots and far below any coefficient of interest.
@@ -196,7 +200,7 @@ bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
         break;
       }
     if (enter < 0) {
-      x = Eigen::VectorXd::Zero(n);
+      x.setZero(n);
       for (int i = 0; i < m; ++i)
         if (basis[i] < n) x[basis[i]] = T(i, n + m);
       value = T(m, n + m);
@@ -246,15 +250,41 @@ bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
 
 namespace {
 
-// The smallest grasp margin over the loads (columns of F) with the internal force lambda.
-GraspMargin worst_margin(const Eigen::Ref<const Eigen::MatrixXd>& F, const Eigen::Ref<const Eigen::MatrixXd>& E,
-                         const Eigen::VectorXd& lambda, const Eigen::Ref<const Eigen::MatrixXd>& normals,
-                         const ConeParams& p) {
-  GraspMargin worst;
+// The smallest grasp margin over the loads (columns of F) with the internal force lambda, and
+// its contact (grasp_margin's margin and contact, without the gradient). The holding LPs call it
+// hundreds of thousands of times per task: its vectors are scratch reused on the thread, and
+// E lambda is formed in place (the same products and sums as a fresh vector, so the same bits).
+struct MarginAt {
+  double margin = 0.0;
+  int contact = -1;
+};
+MarginAt worst_margin(const Eigen::Ref<const Eigen::MatrixXd>& F, const Eigen::Ref<const Eigen::MatrixXd>& E,
+                      const Eigen::VectorXd& lambda, const Eigen::Ref<const Eigen::MatrixXd>& normals,
+                      const ConeParams& p) {
+  const int c = static_cast<int>(normals.rows()), K = static_cast<int>(normals.cols());
+  if (F.rows() != c * K)
+    throw std::invalid_argument("grasp_margin: expected " + std::to_string(c * K) +
+                                " force components, found " + std::to_string(F.rows()));
+  thread_local Eigen::VectorXd f, g;
+  g.resize(c);
+  MarginAt worst;
   for (Eigen::Index v = 0; v < F.cols(); ++v) {
-    const Eigen::VectorXd f = lambda.size() > 0 ? Eigen::VectorXd(F.col(v) + E * lambda) : Eigen::VectorXd(F.col(v));
-    GraspMargin g = grasp_margin(f, normals, p);
-    if (v == 0 || g.margin < worst.margin) worst = std::move(g);
+    if (lambda.size() > 0) {
+      f.noalias() = E * lambda;
+      f += F.col(v);
+    } else {
+      f = F.col(v);
+    }
+    MarginAt at{std::numeric_limits<double>::infinity(), -1};
+    for (int k = 0; k < K; ++k) {
+      const double m = cone_margin(f.segment(k * c, c), normals.col(k), p, g);
+      if (m < at.margin) {
+        at.margin = m;
+        at.contact = k;
+      }
+    }
+    if (K == 0) at.margin = 0.0;
+    if (v == 0 || at.margin < worst.margin) worst = at;
   }
   return worst;
 }
@@ -296,7 +326,7 @@ HoldingResult solve_holding_robust(const Eigen::Ref<const Eigen::MatrixXd>& F_m,
   auto finish = [&](const Eigen::VectorXd& lambda, double upper) {
     res.lambda = lambda;
     res.f_C = lambda.size() > 0 ? Eigen::VectorXd(f_m + E * lambda) : f_m;
-    const GraspMargin gm = worst_margin(F_m, E, lambda, normals, p);
+    const MarginAt gm = worst_margin(F_m, E, lambda, normals, p);
     res.margin = gm.margin;
     res.limiting_contact = gm.contact;
     res.upper_bound = std::max(upper, res.margin);
@@ -324,24 +354,33 @@ HoldingResult solve_holding_robust(const Eigen::Ref<const Eigen::MatrixXd>& F_m,
   res.converged = false;
   for (int round = 0; round < std::max(1, options.max_rounds); ++round) {
     // Linear terms g_i(lambda) = a_i.lambda + c_i,  a_i = E_k^T w_i,  c_i = w_i.f_m,k - o_i.
-    std::vector<Eigen::VectorXd> a;
-    std::vector<double> cc;
+    // The vectors are scratch reused on the thread: a grasp check solves many LPs of one size.
+    thread_local std::vector<Eigen::VectorXd> a;
+    thread_local std::vector<double> cc;
+    thread_local std::vector<Row> rows;
+    std::size_t na = 0;
+    cc.clear();
     for (int k = 0; k < K; ++k) {
-      std::vector<Row> rows;
+      rows.clear();
       linear_rows(normals.col(k), p, dirs[k], rows);
       for (const Row& row : rows)
         for (Eigen::Index v = 0; v < F_m.cols(); ++v) {
-          a.push_back(E.middleRows(k * c, c).transpose() * row.w.head(c));
+          if (na == a.size()) a.emplace_back();
+          a[na].resize(r);
+          a[na++].noalias() = E.middleRows(k * c, c).transpose() * row.w.head(c);
           cc.push_back(row.w.head(c).dot(F_m.col(v).segment(k * c, c)) - row.o);
         }
     }
     // Shift lambda = mu - L 1 (mu in [0, 2L]) and t = tau - B with B chosen so that mu = 0,
     // tau = 0 is feasible (b >= 1): rows  tau - a_i.mu <= c_i - L a_i.1 + B,  mu_j <= 2L.
-    const int mr = static_cast<int>(a.size());
+    const int mr = static_cast<int>(na);
     double B = 1.0;
     for (int i = 0; i < mr; ++i) B = std::max(B, L * a[i].lpNorm<1>() - cc[i] + 1.0);
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(mr + r, r + 1);
-    Eigen::VectorXd b(mr + r), obj = Eigen::VectorXd::Zero(r + 1);
+    thread_local Eigen::MatrixXd A;
+    thread_local Eigen::VectorXd b, obj, x;
+    A.setZero(mr + r, r + 1);
+    b.resize(mr + r);
+    obj.setZero(r + 1);
     for (int i = 0; i < mr; ++i) {
       A.row(i).head(r) = -a[i].transpose();
       A(i, r) = 1.0;
@@ -352,7 +391,6 @@ HoldingResult solve_holding_robust(const Eigen::Ref<const Eigen::MatrixXd>& F_m,
       b[mr + j] = 2.0 * L;
     }
     obj[r] = 1.0;
-    Eigen::VectorXd x;
     double value = 0.0;
     if (!solve_lp_nonneg(A, b, obj, x, value))
       throw std::runtime_error("solve_holding: bounded LP reported unbounded (internal error)");
