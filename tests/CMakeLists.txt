@@ -26,11 +26,12 @@ function(regrasp_test_binary name dir)
 endfunction()
 
 # Long: the MuJoCo replays of the planned baton and the Monte Carlo physics trials, the plans of
-# the robust-holding, lattice, mu_T band and two plan-API tests (tens of seconds under the sanitizers; the band
-# test also compares 500,000 grasps of a dense grid), the extreme-number fuzz regression (146 s under
+# the robust-holding, lattice, mu_T band and three plan-API tests (tens of seconds under the sanitizers; the band
+# test also compares 500,000 grasps of a dense grid), the spatial optimiser's dense grids (961
+# spatial grasp checks each, 3-4 s in Release), the extreme-number fuzz regression (146 s under
 # the sanitizers) and the task suite (tasks/suite/, one case per file).
 regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
-regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:PlanApi.TimeNormalised*:Lattice.*:MuBand.BatonPlanBand")
+regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:PlanApi.TimeNormalised*:ContactOptimizer.Spatial*:Lattice.*:MuBand.BatonPlanBand")
 # test_cli: the physics replays, the study recipe (plans and trials), and the two proofs that the baton has no sequence under soft
 # servos (7 s each in Release, 150-170 s under the sanitizers: the exhaustive analysis on both
 # lattices with every way to insert regrasps).

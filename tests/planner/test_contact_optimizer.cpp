@@ -1,7 +1,10 @@
 // The contact optimiser (planner/contact_optimizer.hpp): optimality against dense grids,
 // derivatives (Ipopt's checker and an independent finite-difference scheme), failures.
+#include "core/io/json_reader.hpp"
+#include "core/shape.hpp"
 #include "planner/contact_optimizer.hpp"
 #include "planner/map_sweep.hpp"
+#include "planner/optimizer_io.hpp"
 #include "planner/optimizer_problem.hpp"
 
 #include <gtest/gtest.h>
@@ -98,6 +101,63 @@ TEST(ContactOptimizer, TimeNormalisedOptimumMatchesAnIndependentDenseGrid) {
   const OptimizeResult a = optimize_contacts(raw.bound()), b = optimize_contacts(norm.bound());
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_NE(a.mu_T, b.mu_T);
+}
+
+// The spatial free-contact path: the thumb of the shipped spatial example (tasks/nda_box_grasp.json,
+// three 3-joint fingers on a box) placed anywhere on the box's +x face, the two other contacts
+// fixed, against check_grasp on a dense grid of the face's usable part, for either measure.
+void expect_spatial_free_contact_matches_a_dense_grid(MeasureScale measure) {
+  io::Json doc = io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/nda_box_grasp.json");
+  doc["contacts"][0] = {{"finger", "thumb"}, {"point", "free"}, {"faces", {"+x"}}};
+  doc["measure"] = measure_scale_name(measure);
+  const OptimizeFile f = parse_optimize_file(doc);
+  const OptimizeRequest req = f.bound();
+  const OptimizeResult r = optimize_contacts(req);
+  ASSERT_TRUE(r.ok()) << r.message;
+  ASSERT_EQ(r.contacts.size(), 3u);
+  ASSERT_EQ(r.faces, std::vector<std::string>{"+x"});
+  EXPECT_TRUE(r.check.ok());
+  const Contact placed = r.contacts.back();  // fixed contacts first, then the placed one
+  EXPECT_NEAR(placed.p_OC.x(), 0.3, 1e-9);   // on the +x face of the 0.6 m box
+
+  const SpatialShape shape(f.scene.object.shape);
+  const int face = shape.face_index("+x");
+  const SpatialFace& fc = shape.faces()[static_cast<std::size_t>(face)];
+  const int n = 31;  // 961 points, about 3 ms each (Qhull's 6-D force-closure hull)
+  double grid_best = -1.0;
+  Vec3 grid_at = Vec3::Zero();
+  int feasible = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double u = fc.u_lo + (fc.u_hi - fc.u_lo) * i / (n - 1), v = fc.v_lo + (fc.v_hi - fc.v_lo) * j / (n - 1);
+      if (!shape.usable(SurfaceCoord{face, u, v})) continue;
+      std::vector<Contact> contacts = req.fixed;
+      contacts.push_back(Contact{placed.finger, shape.eval(face, u, v).p});
+      const GraspCheck c = check_grasp(f.scene, req.pose, contacts, req.weights, req.feasibility);
+      if (!c.ok()) continue;
+      ++feasible;
+      if (c.mu_T > grid_best) {
+        grid_best = c.mu_T;
+        grid_at = contacts.back().p_OC;
+      }
+    }
+  ASSERT_GT(feasible, 50);
+  // The optimiser searches the same face continuously: at least the best grid point (the grid
+  // spacing is 0.6 m / 30 = 2 cm; relative tolerance, the raw values are about 1e-5).
+  EXPECT_GE(r.mu_T, grid_best * (1.0 - 1e-6));
+  EXPECT_LT((placed.p_OC - grid_at).norm(), 0.03) << "grid best at " << grid_at.transpose();
+  std::printf("spatial free contact (%s): optimiser mu_T %.6g at (%.4f, %.4f) in %d evaluations; "
+              "dense grid %.6g at (%.4f, %.4f) over %d feasible points\n",
+              measure_scale_name(measure), r.mu_T, placed.p_OC.y(), placed.p_OC.z(), r.evaluations, grid_best,
+              grid_at.y(), grid_at.z(), feasible);
+}
+
+TEST(ContactOptimizer, SpatialFreeContactMatchesAnIndependentDenseGrid) {
+  expect_spatial_free_contact_matches_a_dense_grid(MeasureScale::Raw);
+}
+
+TEST(ContactOptimizer, SpatialTimeNormalisedOptimumMatchesAnIndependentDenseGrid) {
+  expect_spatial_free_contact_matches_a_dense_grid(MeasureScale::TimeNormalised);
 }
 
 TEST(ContactOptimizer, IpoptDerivativeCheckerFindsNoErrors) {
