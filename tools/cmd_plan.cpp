@@ -11,6 +11,7 @@
 #include "tools/eval_error.hpp"
 #include "tools/progress.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <iostream>
 #include <optional>
@@ -129,8 +130,14 @@ void setup_plan(CLI::App& sub) {
     } catch (const std::exception& e) {
       throw Failure(std::string("-o: ") + e.what());
     }
-    std::cout << "plan: " << plan.events.size() << " regrasps, min mu_T " << plan.summary.min_mu_T << ", "
-              << plan.samples.size() << " samples -> " << o->out << "\n";
+    std::cout << "plan: " << plan.events.size() << " regrasps, min mu_T " << plan.summary.min_mu_T;
+    if (task.planner.measure == MeasureScale::TimeNormalised) {  // the value the planner maximised
+      double lo = 1.0;
+      for (const PlanSample& s : plan.samples)
+        if (s.mu_T_normalised) lo = std::min(lo, *s.mu_T_normalised);
+      std::cout << " (time-normalised " << lo << ")";
+    }
+    std::cout << ", " << plan.samples.size() << " samples -> " << o->out << "\n";
     if (plan.summary.mu_T_band) {
       const PlanBandSettings& b = *plan.summary.mu_T_band;
       std::cout << "mu_T band: contacts +-" << b.delta << " m along the surface (" << b.grid << " offsets each), holding at "
