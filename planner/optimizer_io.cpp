@@ -131,13 +131,7 @@ OptimizeFile parse_optimize_file(const io::Json& doc) {
       o.object_acceleration = v->vector(static_cast<std::size_t>(scene.pose_dim()));
   }
 
-  if (auto m = root.find("measure")) {
-    const std::optional<MeasureScale> scale = measure_scale_from_name(m->string());
-    if (!scale) m->fail("expected \"raw\" or \"time_normalised\", found " + io::brief(m->value()));
-    if (*scale == MeasureScale::TimeNormalised && scene.gravity.head(scene.dimension).squaredNorm() == 0.0)
-      m->fail("the time-normalised measure needs gravity (its time scale is 1 / sqrt(rho(Lambda_O G))), found gravity zero");
-    r.feasibility.measure = *scale;
-  }
+  if (auto m = root.find("measure")) r.feasibility.measure = io::read_measure_scale(*m, scene);
 
   if (auto op = root.find("optimizer")) {
     op->allow_only({"starts", "max_iterations", "samples_per_variable"});

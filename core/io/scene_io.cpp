@@ -191,6 +191,15 @@ Object read_object(const Node& node, int dimension) {
 
 Vec3 read_point(const Node& node, int dimension) { return vec3_of(node, dimension); }
 
+MeasureScale read_measure_scale(const Node& node, const Scene& scene) {
+  const std::optional<MeasureScale> m = measure_scale_from_name(node.string());
+  if (!m) node.fail("expected \"raw\" or \"time_normalised\", found " + brief(node.value()));
+  // The characteristic time comes from the gravity stiffness G (core/measure.hpp).
+  if (*m == MeasureScale::TimeNormalised && scene.gravity.head(scene.dimension).squaredNorm() == 0.0)
+    node.fail("the time-normalised measure needs gravity (its time scale is 1 / sqrt(rho(Lambda_O G))), found gravity zero");
+  return *m;
+}
+
 Eigen::VectorXd read_weights(const Node& node, int dimension) {
   const std::size_t n = dimension == 2 ? 3 : 6;
   node.expect_size(n);
@@ -435,14 +444,7 @@ Task parse_task_at(const Json& doc, const std::string& root_path) {
       if (!o) s->fail("expected \"paper\" or \"min_mu\", found " + brief(s->value()));
       t.planner.objective = *o;
     }
-    if (auto s = pl->find("measure")) {
-      const std::optional<MeasureScale> m = measure_scale_from_name(s->string());
-      if (!m) s->fail("expected \"raw\" or \"time_normalised\", found " + brief(s->value()));
-      // The characteristic time comes from the gravity stiffness G (core/measure.hpp).
-      if (*m == MeasureScale::TimeNormalised && t.scene.gravity.head(t.scene.dimension).squaredNorm() == 0.0)
-        s->fail("the time-normalised measure needs gravity (its time scale is 1 / sqrt(rho(Lambda_O G))), found gravity zero");
-      t.planner.measure = *m;
-    }
+    if (auto s = pl->find("measure")) t.planner.measure = read_measure_scale(*s, t.scene);
   }
   // The plan holds duration x sample_rate + 1 samples, each with the whole hand's state: a bound
   // that keeps a typo (1e9 Hz, a duration in ms) from exhausting memory.

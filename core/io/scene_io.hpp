@@ -29,6 +29,9 @@ inline constexpr double kContactOnBoundaryTolerance = 1e-6;
 Contact read_contact(const Node& node, const Scene& scene, std::vector<bool>& used);
 // Body-fixed point of the object (planar [x, y], spatial [x, y, z]).
 Vec3 read_point(const Node& node, int dimension);
+// A measure's name, "raw" or "time_normalised" (task files' planner.measure, the optimiser file's
+// measure); the time-normalised one needs the scene's gravity (core/measure.hpp).
+MeasureScale read_measure_scale(const Node& node, const Scene& scene);
 
 struct GraspFile {
   Scene scene;

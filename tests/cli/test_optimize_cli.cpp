@@ -61,6 +61,13 @@ TEST(OptimizeCli, MalformedFreeSpec) {
   doc = peg_json();
   doc["free_pose"][0]["lo"] = 5.0;
   expect_one_line_error(optimize_doc(doc, dir), "free_pose[0]: expected lo < hi");
+  doc = peg_json();
+  doc["measure"] = "normalised";
+  expect_one_line_error(optimize_doc(doc, dir), "measure: expected \"raw\" or \"time_normalised\"");
+  doc = peg_json();
+  doc["measure"] = "time_normalised";
+  doc["gravity"] = {0.0, 0.0};
+  expect_one_line_error(optimize_doc(doc, dir), "measure: the time-normalised measure needs gravity");
 }
 
 TEST(OptimizeCli, UnknownFieldsAreRejectedWithTheirPath) {
