@@ -142,26 +142,48 @@ double cone_margin(const Eigen::Ref<const Eigen::VectorXd>& f, const Eigen::Ref<
   return cone_margin(f, n, params, g);
 }
 
-GraspMargin grasp_margin(const Eigen::Ref<const Eigen::VectorXd>& f_C,
-                         const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& params) {
+namespace {
+
+// The smallest cone margin of stacked forces f_C and the first contact that attains it (0 and -1
+// without contacts): grasp_margin without the gradient. `g` is scratch of the contact dimension.
+struct MarginAt {
+  double margin = 0.0;
+  int contact = -1;
+};
+MarginAt smallest_cone_margin(const Eigen::Ref<const Eigen::VectorXd>& f_C,
+                              const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& params,
+                              Eigen::Ref<Eigen::VectorXd> g) {
   const int c = static_cast<int>(normals.rows()), K = static_cast<int>(normals.cols());
   if (f_C.size() != c * K)
     throw std::invalid_argument("grasp_margin: expected " + std::to_string(c * K) +
                                 " force components, found " + std::to_string(f_C.size()));
-  GraspMargin out;
-  out.margin = std::numeric_limits<double>::infinity();
-  out.gradient = Eigen::VectorXd::Zero(c * K);
-  Eigen::VectorXd g(c);
+  MarginAt at{std::numeric_limits<double>::infinity(), -1};
   for (int k = 0; k < K; ++k) {
     const double m = cone_margin(f_C.segment(k * c, c), normals.col(k), params, g);
-    if (m < out.margin) {
-      out.margin = m;
-      out.contact = k;
-      out.gradient.setZero();
-      out.gradient.segment(k * c, c) = g;
+    if (m < at.margin) {
+      at.margin = m;
+      at.contact = k;
     }
   }
-  if (K == 0) out.margin = 0.0;
+  if (K == 0) at.margin = 0.0;
+  return at;
+}
+
+}  // namespace
+
+GraspMargin grasp_margin(const Eigen::Ref<const Eigen::VectorXd>& f_C,
+                         const Eigen::Ref<const Eigen::MatrixXd>& normals, const ConeParams& params) {
+  const int c = static_cast<int>(normals.rows());
+  Eigen::VectorXd g(c);
+  const MarginAt at = smallest_cone_margin(f_C, normals, params, g);
+  GraspMargin out;
+  out.margin = at.margin;
+  out.contact = at.contact;
+  out.gradient = Eigen::VectorXd::Zero(f_C.size());
+  if (at.contact >= 0) {  // the active contact's gradient (the margin is the same call's)
+    (void)cone_margin(f_C.segment(at.contact * c, c), normals.col(at.contact), params, g);
+    out.gradient.segment(at.contact * c, c) = g;
+  }
   return out;
 }
 
@@ -251,22 +273,14 @@ bool solve_lp_nonneg(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Re
 namespace {
 
 // The smallest grasp margin over the loads (columns of F) with the internal force lambda, and
-// its contact (grasp_margin's margin and contact, without the gradient). The holding LPs call it
-// hundreds of thousands of times per task: its vectors are scratch reused on the thread, and
-// E lambda is formed in place (the same products and sums as a fresh vector, so the same bits).
-struct MarginAt {
-  double margin = 0.0;
-  int contact = -1;
-};
+// its contact (smallest_cone_margin of each load). The holding LPs call it hundreds of thousands
+// of times per task: its vectors are scratch reused on the thread, and E lambda is formed in
+// place (the same products and sums as a fresh vector, so the same bits).
 MarginAt worst_margin(const Eigen::Ref<const Eigen::MatrixXd>& F, const Eigen::Ref<const Eigen::MatrixXd>& E,
                       const Eigen::VectorXd& lambda, const Eigen::Ref<const Eigen::MatrixXd>& normals,
                       const ConeParams& p) {
-  const int c = static_cast<int>(normals.rows()), K = static_cast<int>(normals.cols());
-  if (F.rows() != c * K)
-    throw std::invalid_argument("grasp_margin: expected " + std::to_string(c * K) +
-                                " force components, found " + std::to_string(F.rows()));
   thread_local Eigen::VectorXd f, g;
-  g.resize(c);
+  g.resize(normals.rows());
   MarginAt worst;
   for (Eigen::Index v = 0; v < F.cols(); ++v) {
     if (lambda.size() > 0) {
@@ -275,15 +289,7 @@ MarginAt worst_margin(const Eigen::Ref<const Eigen::MatrixXd>& F, const Eigen::R
     } else {
       f = F.col(v);
     }
-    MarginAt at{std::numeric_limits<double>::infinity(), -1};
-    for (int k = 0; k < K; ++k) {
-      const double m = cone_margin(f.segment(k * c, c), normals.col(k), p, g);
-      if (m < at.margin) {
-        at.margin = m;
-        at.contact = k;
-      }
-    }
-    if (K == 0) at.margin = 0.0;
+    const MarginAt at = smallest_cone_margin(f, normals, p, g);
     if (v == 0 || at.margin < worst.margin) worst = at;
   }
   return worst;
