@@ -4,6 +4,7 @@
 #include <boost/geometry/geometries/point_xy.hpp>
 #include <boost/geometry/geometries/segment.hpp>
 
+#include <fcl/geometry/shape/convex.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/distance.h>
 
@@ -77,15 +78,50 @@ double fcl_signed_distance(const fcl::CollisionObjectd& o1, const fcl::Collision
   return std::min(d, -depth);
 }
 
-std::shared_ptr<fcl::CollisionGeometryd> fcl_object_geometry(const SpatialShape& s) {
-  switch (s.type()) {
-    case ShapeType::Box:
-      return std::make_shared<fcl::Boxd>(2.0 * s.half_size());
-    case ShapeType::Cylinder:
-      return std::make_shared<fcl::Cylinderd>(s.radius(), s.height());
-    default:
-      return std::make_shared<fcl::Sphered>(s.radius());
+// The object's collision geometry from its shape's collider (core/shape.hpp SpatialCollider).
+std::shared_ptr<fcl::CollisionGeometryd> fcl_object_geometry(const SpatialCollider& k) {
+  using P = SpatialCollider::Primitive;
+  switch (k.primitive) {
+    case P::Box: return std::make_shared<fcl::Boxd>(k.size);
+    case P::Cylinder: return std::make_shared<fcl::Cylinderd>(k.radius, k.height);
+    case P::Sphere: return std::make_shared<fcl::Sphered>(k.radius);
+    case P::Convex: break;
   }
+  if (k.vertices.size() < 4 || k.triangles.size() < 4)
+    throw std::invalid_argument("clearance: a convex collider needs at least 4 vertices and 4 triangles");
+  auto vertices = std::make_shared<std::vector<fcl::Vector3d>>(k.vertices.begin(), k.vertices.end());
+  auto faces = std::make_shared<std::vector<int>>();
+  for (const std::array<int, 3>& t : k.triangles) {
+    faces->push_back(3);
+    for (const int i : t) {
+      if (i < 0 || i >= static_cast<int>(k.vertices.size()))
+        throw std::invalid_argument("clearance: a convex collider's triangle names vertex " + std::to_string(i) +
+                                    " of " + std::to_string(k.vertices.size()));
+      faces->push_back(i);
+    }
+  }
+  return std::make_shared<fcl::Convexd>(vertices, static_cast<int>(k.triangles.size()), faces);
+}
+
+// A link as an FCL capsule (a zero radius as kMinFclRadius; the caller adds the difference back).
+fcl::CollisionObjectd fcl_capsule(const LinkCapsule& L) {
+  const double r = std::max(L.radius, kMinFclRadius);
+  check_fcl_capsule(L.a, L.b, r);
+  return fcl::CollisionObjectd(std::make_shared<fcl::Capsuled>(r, (L.b - L.a).norm()), capsule_pose(L.a, L.b));
+}
+
+double capsule_object_distance(const LinkCapsule& L, const fcl::CollisionObjectd& object) {
+  return fcl_signed_distance(fcl_capsule(L), object) + (std::max(L.radius, kMinFclRadius) - L.radius);
+}
+
+fcl::CollisionObjectd fcl_object(const SpatialCollider& collider, const Pose& pose) {
+  if (!within_fcl_range(pose.position) || !pose.R.allFinite())
+    throw std::invalid_argument("clearance: the object's pose or size is beyond what the collision checker "
+                                "handles (coordinates up to 1e6 m)");
+  fcl::Transform3d X_UO = fcl::Transform3d::Identity();
+  X_UO.linear() = pose.R;
+  X_UO.translation() = pose.position;
+  return fcl::CollisionObjectd(fcl_object_geometry(collider), X_UO);
 }
 
 }  // namespace
@@ -167,30 +203,20 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
   }
   if (scene.dimension != 3) throw std::invalid_argument("clearance: expected dimension 2 or 3");
   const SpatialShape shape(scene.object.shape);
-  if (!within_fcl_range(pose.position) || !(shape.bounding_radius() <= kMaxFclCoordinate) || !pose.R.allFinite())
+  if (!(shape.bounding_radius() <= kMaxFclCoordinate))
     throw std::invalid_argument("clearance: the object's pose or size is beyond what the collision checker "
                                 "handles (coordinates up to 1e6 m)");
-  fcl::Transform3d X_UO = fcl::Transform3d::Identity();
-  X_UO.linear() = pose.R;
-  X_UO.translation() = pose.position;
-  const fcl::CollisionObjectd object(fcl_object_geometry(shape), X_UO);
+  const fcl::CollisionObjectd object = fcl_object(shape.collider(), pose);
   for (std::size_t i = 0; i < links.size(); ++i)
     touching[i] = fingers[i].in_contact ||
                   (!links[i].empty() &&
                    std::abs(shape.signed_distance(Vec3(pose.R.transpose() * (links[i].back().b - pose.position)))) <=
                        exclusion(i));
-  auto capsule = [](const Vec3& a, const Vec3& b, double radius) {
-    const double r = std::max(radius, kMinFclRadius);
-    check_fcl_capsule(a, b, r);
-    return fcl::CollisionObjectd(std::make_shared<fcl::Capsuled>(r, (b - a).norm()), capsule_pose(a, b));
-  };
   for (std::size_t i = 0; i < links.size() && options.with_object; ++i)
     for (std::size_t l = 0; l < links[i].size(); ++l) {
       Vec3 a, b;
       if (!object_part(static_cast<int>(i), static_cast<int>(l), a, b)) continue;
-      const double r = links[i][l].radius;
-      const double added = std::max(r, kMinFclRadius) - r;
-      consider(fcl_signed_distance(capsule(a, b, r), object) + added, static_cast<int>(i),
+      consider(capsule_object_distance({a, b, links[i][l].radius}, object), static_cast<int>(i),
                static_cast<int>(l), -1, -1);
     }
   if (options.finger_finger)
@@ -201,10 +227,14 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
             const LinkCapsule &A = links[i][l], &B = links[j][m];
             const double added = std::max(A.radius, kMinFclRadius) - A.radius +
                                  std::max(B.radius, kMinFclRadius) - B.radius;
-            consider(fcl_signed_distance(capsule(A.a, A.b, A.radius), capsule(B.a, B.b, B.radius)) + added,
+            consider(fcl_signed_distance(fcl_capsule(A), fcl_capsule(B)) + added,
                      static_cast<int>(i), static_cast<int>(l), static_cast<int>(j), static_cast<int>(m));
           }
   return out;
+}
+
+double link_object_clearance(const SpatialCollider& collider, const Pose& pose, const LinkCapsule& link) {
+  return capsule_object_distance(link, fcl_object(collider, pose));
 }
 
 double joint_limit_margin(const Finger& finger, const Eigen::Ref<const FingerVec>& q) {

@@ -12,7 +12,8 @@
 //     segment crosses the convex polygon, minus the capsule radius.
 //   planar, link vs link: segment distance - r_a - r_b; crossing segments count minus the
 //     smallest endpoint-to-other-segment distance (a penetration proxy that is 0 at touching).
-//   spatial (FCL 0.7, capsules vs box/cylinder/sphere and vs capsules): FCL's signed distance;
+//   spatial (FCL 0.7, capsules vs the shape's collider: a box, cylinder or sphere primitive or a
+//     convex polyhedron, core/shape.hpp SpatialCollider; and vs capsules): FCL's signed distance;
 //     when FCL reports a collision without a negative distance, minus the deepest contact's
 //     penetration depth. FCL needs a positive capsule radius: a zero radius is modelled with
 //     kMinFclRadius and that radius is added back to the result.
@@ -75,6 +76,12 @@ struct [[nodiscard]] ClearanceResult {
 // an object size above 1e6 m, a capsule longer than 1e8 times its radius (kMinFclRadius for 0).
 ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vector<FingerState>& fingers,
                           const CollisionOptions& options = {});
+
+// The spatial distance between one link capsule (in U) and an object collider at `pose`, as
+// clearance() computes it for every link it checks against the object (no tip exclusion here).
+// Throws std::invalid_argument as clearance does, and for a convex collider with fewer than 4
+// vertices or triangles or a triangle naming a vertex it lacks.
+double link_object_clearance(const SpatialCollider& collider, const Pose& pose, const LinkCapsule& link);
 
 // Reach. Margins are the smallest distance to a limit (rad, N m): > 0 inside, +inf when the
 // finger has no limits. Throws std::invalid_argument when a limits list has the wrong size.

@@ -29,11 +29,12 @@
 // shape's bounding radius (a polygon's at most a quarter of its shortest edge; the circle has no
 // corners and no margin); set_margin() changes it and throws when the margin would empty a face.
 //
-// Planar shapes are classes behind one interface, PlanarCurve (below); the classes themselves are
-// in shape_planar.cpp (BoxCurve, PolygonCurve, CircleCurve) and make_planar_curve picks one from
-// the ShapeSpec. PlanarShape is the value type callers use; it holds a curve and forwards to it.
-// Code outside this module asks the shape (outline, extent, segment_distance, collider) instead of
-// switching on ShapeType.
+// Each shape is one class behind one interface: planar ones behind PlanarCurve (shape_planar.cpp:
+// BoxCurve, PolygonCurve, CircleCurve; make_planar_curve picks one from the ShapeSpec), spatial
+// ones behind SpatialSurface (shape_spatial.cpp: BoxSurface, CylinderSurface, SphereSurface;
+// make_spatial_surface). PlanarShape and SpatialShape are the value types callers use; each holds
+// its shape's class and forwards to it. Code outside this module asks the shape (outline, extent,
+// segment_distance, collider) instead of switching on ShapeType.
 //
 // Adding a planar shape: write its class in shape_planar.cpp (derive from PlanarCurve, or from
 // PolygonCurve for a polygon with its own parameters, as BoxCurve does), state its
@@ -42,10 +43,16 @@
 // (core/io/scene_writer.cpp), its entry in core/io/FORMATS.md, and its drawing in
 // tools/viewer/viewer.html. Its tests go with the others in tests/core/test_shape.cpp, whose
 // planar_shapes() list runs every interface test on every shape.
+//
+// Adding a spatial shape is the same with SpatialSurface in shape_spatial.cpp, its case in
+// make_spatial_surface and its entry in spatial_shapes(). Its collider() is an exact primitive
+// when FCL has one, else a convex polyhedron (SpatialCollider::Primitive::Convex), which the
+// collision checker handles as it is; collision.cpp needs no change.
 #pragma once
 
 #include "core/model.hpp"
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -194,13 +201,53 @@ struct SurfaceCoord {
   double v = 0.0;
 };
 
+// The shape as a collision primitive (object frame, O at its centre), for the spatial collision
+// checker (core/collision.hpp): a box of full side lengths `size`, a cylinder of `radius` and
+// `height` about z, a sphere of `radius`, or the convex hull of `vertices` (the triangles list
+// its faces, counter-clockwise seen from outside) for a shape with no exact primitive.
+struct SpatialCollider {
+  enum class Primitive { Box, Cylinder, Sphere, Convex };
+  Primitive primitive = Primitive::Convex;
+  Vec3 size = Vec3::Zero();
+  double radius = 0.0;
+  double height = 0.0;
+  std::vector<Vec3> vertices;
+  std::vector<std::array<int, 3>> triangles;
+};
+
+// One spatial shape: its faces and what the rest of the library asks of it. Face indices passed
+// in are in range and (u, v) and points are finite (SpatialShape checks them).
+class SpatialSurface {
+ public:
+  virtual ~SpatialSurface() = default;
+
+  virtual ShapeType type() const = 0;
+  virtual double bounding_radius() const = 0;  // max |p_O| on the surface
+  virtual double default_margin() const = 0;
+  // The faces in order, with the usable domains for edge margin `margin` (throws
+  // std::invalid_argument when it leaves a face empty).
+  virtual std::vector<SpatialFace> faces(double margin) const = 0;
+
+  // The point of `face` at (u, v), which need not lie in the usable domain.
+  virtual SurfacePoint eval(int face, double u, double v) const = 0;
+  // Negative inside, zero on, positive outside (exact Euclidean distance to the surface).
+  virtual double signed_distance(const Vec3& p_O) const = 0;
+  // Face and parameters of the surface point nearest to p_O (ties broken by face order).
+  virtual SurfaceCoord project(const Vec3& p_O) const = 0;
+  virtual SpatialCollider collider() const = 0;
+};
+
+// The surface of a spatial ShapeSpec. Throws std::invalid_argument for non-positive sizes or a
+// planar shape type.
+std::shared_ptr<const SpatialSurface> make_spatial_surface(const ShapeSpec& spec);
+
 class SpatialShape {
  public:
-  // Throws std::invalid_argument for non-positive sizes or a planar shape type.
+  // Throws as make_spatial_surface.
   explicit SpatialShape(const ShapeSpec& spec);
 
-  ShapeType type() const { return type_; }
-  double bounding_radius() const { return bounding_radius_; }
+  ShapeType type() const { return surface_->type(); }
+  double bounding_radius() const { return surface_->bounding_radius(); }
   double margin() const { return margin_; }
   void set_margin(double margin);
 
@@ -222,20 +269,13 @@ class SpatialShape {
     return eval(c.face, c.u, c.v).n;
   }
 
-  const Vec3& half_size() const { return half_; }  // box
-  double radius() const { return radius_; }
-  double height() const { return height_; }
+  SpatialCollider collider() const { return surface_->collider(); }
+  const SpatialSurface& surface() const { return *surface_; }
 
  private:
-  void build_faces();
-
-  ShapeType type_;
-  Vec3 half_ = Vec3::Zero();
-  double radius_ = 0.0;
-  double height_ = 0.0;
-  double bounding_radius_ = 0.0;
-  double margin_ = 0.0;
+  std::shared_ptr<const SpatialSurface> surface_;
   std::vector<SpatialFace> faces_;
+  double margin_ = 0.0;
 };
 
 // Inward unit normal of the object's shape (planar by `dimension` == 2: z = 0) at the boundary

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace regrasp {
 namespace {
@@ -171,6 +172,42 @@ TEST(CollisionSpatial, CapsulesAgainstPrimitives) {
   // Sphere centred 0.3 above the distal link's midpoint, radius 0.5: overlap 0.2.
   const Scene s = spatial_scene(ShapeType::Sphere);
   EXPECT_NEAR(clearance(s, Pose::spatial(Vec3(1.5, 0, 0.3), Quat::Identity()), {st}).clearance, -0.2, 1e-3);
+}
+
+// A box given as a convex polyhedron (SpatialCollider::Primitive::Convex, the path a shape with
+// no FCL primitive takes) gives the box primitive's clearance: the same distance when apart, an
+// overlap when a link passes through it.
+TEST(CollisionSpatial, ConvexColliderMatchesThePrimitive) {
+  SpatialCollider box;
+  box.primitive = SpatialCollider::Primitive::Box;
+  box.size = Vec3(0.6, 0.4, 0.3);
+  SpatialCollider hull;
+  hull.primitive = SpatialCollider::Primitive::Convex;
+  for (int i = 0; i < 8; ++i)
+    hull.vertices.emplace_back((i & 1 ? 0.3 : -0.3), (i & 2 ? 0.2 : -0.2), (i & 4 ? 0.15 : -0.15));
+  // Two triangles per face, counter-clockwise seen from outside.
+  hull.triangles = {{0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}, {0, 1, 5}, {0, 5, 4},
+                    {2, 6, 7}, {2, 7, 3}, {0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}};
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  const Pose pose = Pose::spatial(Vec3(0.1, -0.2, 0.05), Quat(Eigen::AngleAxisd(0.4, Vec3(1, 2, 3).normalized())));
+  int apart = 0, through = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const LinkCapsule link{Vec3(uni(rng), uni(rng), uni(rng)), Vec3(uni(rng), uni(rng), uni(rng)), 0.02};
+    const double exact = link_object_clearance(box, pose, link);
+    const double convex = link_object_clearance(hull, pose, link);
+    if (exact > 1e-3) {
+      EXPECT_NEAR(convex, exact, 1e-6) << trial;
+      ++apart;
+    } else if (exact < -1e-3) {
+      EXPECT_LT(convex, 0.0) << trial;
+      ++through;
+    }
+  }
+  EXPECT_GT(apart, 10);
+  EXPECT_GT(through, 5);
+  hull.triangles.resize(3);
+  EXPECT_THROW((void)link_object_clearance(hull, pose, {Vec3(1, 1, 1), Vec3(2, 2, 2), 0.01}), std::invalid_argument);
 }
 
 TEST(CollisionSpatial, TipExclusionOnSphere) {

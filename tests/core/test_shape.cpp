@@ -331,6 +331,48 @@ TEST(ShapeSpatial, DerivativesMatchFiniteDifferences) {
   }
 }
 
+// The collider is the shape: every face point is on the primitive's surface, and the primitive's
+// size is the shape's (its farthest point from O is the bounding radius).
+TEST(ShapeSpatial, ColliderIsTheShape) {
+  for (const ShapeSpec& spec : spatial_shapes()) {
+    const SpatialShape shape(spec);
+    const SpatialCollider k = shape.collider();
+    auto primitive_distance = [&](const Vec3& p) {
+      switch (k.primitive) {
+        case SpatialCollider::Primitive::Box: {
+          const Vec3 q = p.cwiseAbs() - k.size / 2.0;
+          return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+        }
+        case SpatialCollider::Primitive::Cylinder: {
+          const Vec2 q(std::hypot(p.x(), p.y()) - k.radius, std::abs(p.z()) - k.height / 2.0);
+          return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+        }
+        case SpatialCollider::Primitive::Sphere: return p.norm() - k.radius;
+        default: ADD_FAILURE() << "no exact primitive"; return 0.0;
+      }
+    };
+    double farthest = 0.0;
+    for (int f = 0; f < static_cast<int>(shape.faces().size()); ++f) {
+      const SpatialFace& face = shape.faces()[static_cast<std::size_t>(f)];
+      for (int i = 0; i <= 4; ++i)
+        for (int j = 0; j <= 4; ++j) {
+          double u = face.u_lo + (face.u_hi - face.u_lo) * i / 4.0;
+          double v = face.v_lo + (face.v_hi - face.v_lo) * j / 4.0;
+          if (face.disk) {
+            u *= 0.7;
+            v *= 0.7;
+          }
+          const Vec3 p = shape.eval(f, u, v).p;
+          EXPECT_NEAR(primitive_distance(p), 0.0, 1e-12) << face.name;
+          farthest = std::max(farthest, p.norm());
+        }
+    }
+    EXPECT_LE(farthest, shape.bounding_radius() + 1e-12);
+    for (const Vec3& p : {Vec3(0.3, -0.2, 0.1), Vec3(2.0, 1.0, -0.5), Vec3(-0.1, 0.05, 0.9)})
+      EXPECT_NEAR(primitive_distance(p), shape.signed_distance(p), 1e-12);
+  }
+}
+
 TEST(ShapeSpatial, NamesMarginsAndErrors) {
   SpatialShape box(box3(1.0, 2.0, 0.6));
   ASSERT_EQ(box.faces().size(), 6u);
