@@ -24,6 +24,29 @@
 
 namespace regrasp {
 
+// Defaults of the margins a plan's holding forces keep (ForceMargins; a task's planner block can
+// set each, planner/task.hpp):
+//   squeeze   cone margin (N) every holding contact keeps, inside the friction cone narrowed by
+//             the friction margin, at the worst load of the mass margin: a floor that keeps each
+//             contact loaded. The planner scales it with the load unless the task sets it
+//             (planner/task.hpp default_squeeze_margin); kDefaultSqueezeMargin is its floor.
+//   friction  planned contact forces stay inside the cone of mu (1 - friction);
+//   mass      holding stays feasible, with the plan's internal force, for the object's mass and
+//             inertia each scaled by any factor in [1 - mass, 1 + mass].
+inline constexpr double kDefaultSqueezeMargin = 1.0;
+inline constexpr double kDefaultFrictionMargin = 0.25;
+inline constexpr double kDefaultMassMargin = 0.15;
+
+// The margins the holding forces of a plan keep (core/MODEL.md "Robust holding"): contact forces
+// f_C = W# (S (M_O x_O'' + g_O)) + E lambda with one internal force lambda for every load scale
+// S = diag(s_m (translation), s_I (rotation)), s_m, s_I in {1 - mass, 1 + mass} and 1, inside the
+// cones of mu (1 - friction) with at least `squeeze` newtons of cone margin.
+struct ForceMargins {
+  double squeeze = kDefaultSqueezeMargin;  // N
+  double friction = kDefaultFrictionMargin;  // fraction of mu, in [0, 1)
+  double mass = kDefaultMassMargin;          // fraction of the mass and of the inertia, in [0, 1)
+};
+
 struct HoldingForces {
   Eigen::MatrixXd loads;   // cK x V: the loads, nominal first
   HoldingResult best;      // the LP's largest worst margin (narrowed cones) and its lambda*

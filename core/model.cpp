@@ -54,16 +54,6 @@ Pose Pose::perturbed(const Eigen::Ref<const Eigen::VectorXd>& dx, int dimension)
   return p;
 }
 
-const char* objective_name(Objective objective) {
-  return objective == Objective::MinMu ? "min_mu" : "paper";
-}
-
-std::optional<Objective> objective_from_name(const std::string& name) {
-  if (name == "paper") return Objective::Paper;
-  if (name == "min_mu") return Objective::MinMu;
-  return std::nullopt;
-}
-
 const char* measure_scale_name(MeasureScale scale) {
   return scale == MeasureScale::TimeNormalised ? "time_normalised" : "raw";
 }

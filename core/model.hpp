@@ -159,43 +159,6 @@ struct Phase {
   Eigen::VectorXd weights;   // T for the phase
 };
 
-// Cone margin (N) a plan's contact forces keep (PlannerSettings::squeeze_margin), inside the
-// friction cone narrowed by the friction margin, at the worst load of the mass margin: a floor
-// that keeps every holding contact loaded. Unless the task sets it, it scales with the load:
-// kDefaultSqueezeWeightFraction of the object's weight m |g|, and at least kDefaultSqueezeMargin
-// newtons (default_squeeze_margin). A fixed 1 N left a contact of a 3 kg polygon at 3 N, which
-// joint torque noise of 2 % unloads; the margins that scale with the uncertainty of the model are
-// the two fractions below.
-inline constexpr double kDefaultSqueezeMargin = 1.0;
-inline constexpr double kDefaultSqueezeWeightFraction = 0.1;
-// Planned contact forces stay inside the cone of mu (1 - friction_margin) (PlannerSettings).
-inline constexpr double kDefaultFrictionMargin = 0.25;
-// Holding stays feasible, with the plan's internal force, for the object's mass and inertia each
-// scaled by any factor in [1 - mass_margin, 1 + mass_margin] (PlannerSettings).
-inline constexpr double kDefaultMassMargin = 0.15;
-
-// The margins the holding forces of a plan keep (core/MODEL.md "Robust holding"): contact forces
-// f_C = W# (S (M_O x_O'' + g_O)) + E lambda with one internal force lambda for every load scale
-// S = diag(s_m (translation), s_I (rotation)), s_m, s_I in {1 - mass, 1 + mass} and 1, inside the
-// cones of mu (1 - friction) with at least `squeeze` newtons of cone margin.
-struct ForceMargins {
-  double squeeze = kDefaultSqueezeMargin;  // N
-  double friction = kDefaultFrictionMargin;  // fraction of mu, in [0, 1)
-  double mass = kDefaultMassMargin;          // fraction of the mass and of the inertia, in [0, 1)
-};
-// Handover window length (s) by default (PlannerSettings::handover_time).
-inline constexpr double kDefaultHandoverTime = 0.1;
-
-// What the sequence search optimises (the task file's planner.objective, core/io/FORMATS.md):
-//   Paper  "paper":  the sum of mu_T at the initial grasp and at every regrasp, each under its
-//                    phase's T (the paper's choice);
-//   MinMu  "min_mu": the smallest mu_T over the whole motion.
-enum class Objective { Paper, MinMu };
-
-// The file's name of an objective, and the objective of a name (std::nullopt for any other).
-const char* objective_name(Objective objective);
-std::optional<Objective> objective_from_name(const std::string& name);
-
 // Which mu_T (core/measure.hpp): the paper's, eq. (19), or the time-normalised one (block k of
 // N scaled by tau^(2k), tau the grasp's characteristic time; MODEL.md). "raw" and
 // "time_normalised" are the names files use; these two are the only conversions.
@@ -203,61 +166,18 @@ enum class MeasureScale { Raw, TimeNormalised };
 const char* measure_scale_name(MeasureScale scale);
 std::optional<MeasureScale> measure_scale_from_name(const std::string& name);
 
-struct PlannerSettings {
-  unsigned seed = 1;
-  double time_limit = 60.0;  // s, wall-clock safeguard: reaching it is an error, never a different plan
-  int iterations = 0;        // 0: planner default (iteration-based termination when > 0)
-  double sample_rate = 100.0;  // Hz
-  Objective objective = Objective::Paper;
-  // The mu_T that the search, the contact optimiser and the objective use (the plan reports both).
-  MeasureScale measure = MeasureScale::Raw;
-  // The search's contact lattice: each face of the object split into this many cells; the
-  // search picks cells, the contact optimiser places each contact within its cell.
-  int cells_per_face = 12;
-  // Every regrasp must raise mu_T (after, under the new phase's T, above before, under the old).
-  // Off by default: the paper observes it on the baton, it is not a physical requirement.
-  bool require_improvement = false;
-  // Handover window (s): a regrasp is an interval of about this length centred on the switch, in
-  // which the regrasping finger arrives and loads, the internal force moves from the outgoing
-  // grasp's to the incoming grasp's and the releasing finger unloads and leaves
-  // (planner/handover.hpp). 0: instantaneous regrasps.
-  double handover_time = kDefaultHandoverTime;
-  // Regrasps the planner may insert inside a phase (same T) when the given switches admit no
-  // sequence.
-  int max_extra_regrasps = 2;
-  // Joint servos the plan will be executed with (rad/s, 0: not modelled): every grasp must stay
-  // statically stable under joint PD of this natural frequency (core/stiffness.hpp), keeping at
-  // least min_stiffness_ratio of the servos' own stiffness. The physics replay uses it as its
-  // default tracking frequency.
-  double servo_frequency = 0.0;
-  double min_stiffness_ratio = 0.25;
-  // Cone margin (N) of the plan's contact forces: the internal force is the smallest squeeze that
-  // reaches it (planner/schedule.hpp), in the narrowed cones at the worst load (ForceMargins).
-  // Unset: default_squeeze_margin of the task's object (squeeze_margin(const Task&)).
-  std::optional<double> squeeze_margin;
-  // Uncertainty the plan's holding forces are robust to (ForceMargins): the friction coefficient
-  // may be lower by this fraction, the object's mass and inertia off by this fraction.
-  double friction_margin = kDefaultFrictionMargin;
-  double mass_margin = kDefaultMassMargin;
-};
-
-struct Task {
+// A manipulation task: the hand and object (scene), the object's motion, the phases (each a
+// weighting matrix T and the switch angle where it starts), how many fingers hold at once and,
+// optionally, which ones hold first. This is what a task file says about the task itself
+// (core/io/FORMATS.md "Task file"), what the verifier checks a plan against. How to plan it (the
+// file's `planner` block) is the planner's: planner/task.hpp derives the task the planner takes,
+// Task, from this one.
+struct ManipulationTask {
   Scene scene;
   Motion motion;
   std::vector<Phase> phases;
   int grasp_size = 2;
   std::vector<int> initial_fingers;  // empty: the planner chooses
-  PlannerSettings planner;
 };
-
-// The squeeze margin when a task does not set one: kDefaultSqueezeWeightFraction of the object's
-// weight, at least kDefaultSqueezeMargin (N).
-inline double default_squeeze_margin(const Scene& scene) {
-  return std::max(kDefaultSqueezeMargin, kDefaultSqueezeWeightFraction * scene.object.mass * scene.gravity.norm());
-}
-// The squeeze margin a task plans with: its own, else the default for its object.
-inline double squeeze_margin(const Task& task) {
-  return task.planner.squeeze_margin ? *task.planner.squeeze_margin : default_squeeze_margin(task.scene);
-}
 
 }  // namespace regrasp

@@ -1,6 +1,6 @@
 // The plan verifier's driver (core/verify.hpp): the recorder, the table of checks (one row per
 // entry of the report, in its order; each check a function of core/verify_internal.hpp over the
-// shared context), verify_plan for a Task and a Plan and for a Plan alone (its embedded task
+// shared context), verify_plan for a ManipulationTask and a Plan and for a Plan alone (its embedded task
 // parsed), and the report as JSON and as text. The checks and the equations of core/MODEL.md they
 // recompute are listed in core/verify.hpp.
 #include "core/verify.hpp"
@@ -146,7 +146,7 @@ long VerifyReport::violations() const {
   return n;
 }
 
-VerifyReport verify_plan(const Task& task, const Plan& plan, const VerifyOptions& options) {
+VerifyReport verify_plan(const ManipulationTask& task, const Plan& plan, const VerifyOptions& options) {
   using namespace verifier;
   if (plan.dimension != task.scene.dimension)
     throw std::invalid_argument("verify_plan: the task has dimension " + std::to_string(task.scene.dimension) +
@@ -169,7 +169,7 @@ VerifyReport verify_plan(const Task& task, const Plan& plan, const VerifyOptions
 }
 
 VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
-  return verify_plan(io::parse_task_at(plan.task, "task"), plan, options);
+  return verify_plan(io::parse_manipulation_task_at(plan.task, "task"), plan, options);
 }
 
 nlohmann::json report_to_json(const VerifyReport& report) {

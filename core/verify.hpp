@@ -137,7 +137,8 @@ struct VerifyReport {
 // The caller guarantees:
 //   - the plan passed io::validate_plan (strict structure: sizes per joint_names, finite numbers,
 //     phases and events in time order, windows that do not overlap);
-//   - the task is a valid task (io::parse_task's checks: shapes, hands, limits, phases, motion).
+//   - the task is a valid task (io::read_manipulation_task's checks: shapes, hands, limits,
+//     phases, motion).
 // Checked here, besides every check listed at the top of this header: plan.dimension must be the
 // task's (else std::invalid_argument, nothing checked), and the plan's joint_names must be the
 // task's hand's ("<finger>/q<i>", `schedule`); when their count differs (another hand), that
@@ -147,11 +148,13 @@ struct VerifyReport {
 // when the model rejects the geometry (e.g. coordinates beyond what the collision checker handles,
 // core/collision.hpp). The report is the one the Plan-only version gives when `task` is the
 // parse of plan.task.
-VerifyReport verify_plan(const Task& task, const Plan& plan, const VerifyOptions& options = {});
+VerifyReport verify_plan(const ManipulationTask& task, const Plan& plan, const VerifyOptions& options = {});
 
 // Verifies a plan that passed io::validate_plan (strict structure) against its embedded task:
-// parses plan.task and calls the Task version. Throws io::InputError (path prefixed "task") when
-// the embedded task is not a valid task file.
+// parses plan.task's manipulation task (io::parse_manipulation_task_at; of its planner block only
+// that it is an object, since the planner's settings do not change what a valid plan is) and
+// calls the version above. Throws io::InputError (path prefixed "task") when the embedded task is
+// not a valid task.
 VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options = {});
 
 // Machine-readable report: {ok, samples, phases, events, violations, checks: [...]} (finite

@@ -23,7 +23,7 @@ Mat3 skew(const Vec3& v) {
 
 // Signed rotation of `pose` from the task's start, about the motion's axis (and the part of the
 // rotation off that axis, which must be zero).
-double motion_angle(const Task& task, const Pose& pose, double& off_axis) {
+double motion_angle(const ManipulationTask& task, const Pose& pose, double& off_axis) {
   if (task.scene.dimension == 2) {
     off_axis = 0.0;
     return pose.phi - task.motion.start.phi;
@@ -232,7 +232,7 @@ Vec3 ShapeView::normal_O(const Vec3& p_O) const {
   return spatial->normal_at(p_O);
 }
 
-Pose motion_pose(const Task& task, double angle) {
+Pose motion_pose(const ManipulationTask& task, double angle) {
   const Pose& s = task.motion.start;
   if (task.scene.dimension == 2) return Pose::planar(s.position.x(), s.position.y(), s.phi + angle);
   Pose p = s;
@@ -260,7 +260,7 @@ Vec3 omega_of(int dimension, const Eigen::VectorXd& xd) {
   return dimension == 2 ? Vec3(0.0, 0.0, xd[2]) : Vec3(xd.tail<3>());
 }
 
-Context::Context(const Task& task_, const Plan& plan_, const VerifyTolerances& tol_, Recorder& rec_)
+Context::Context(const ManipulationTask& task_, const Plan& plan_, const VerifyTolerances& tol_, Recorder& rec_)
     : task(task_), plan(plan_), tol(tol_), rec(rec_), scene(task_.scene), dim(scene.dimension),
       n(scene.pose_dim()), nf(static_cast<int>(scene.fingers.size())),
       rot_sign(task_.motion.rotate >= 0.0 ? 1.0 : -1.0), shape(scene.object.shape, dim) {

@@ -24,7 +24,7 @@ void check_closure(Context& ctx) {
 
 void check_motion(Context& ctx) {
   const Plan& plan = ctx.plan;
-  const Task& task = ctx.task;
+  const ManipulationTask& task = ctx.task;
   const VerifyTolerances& tol = ctx.tol;
   const int dim = ctx.dim, n = ctx.n;
   // Motion path: rotation about the mass centre from the start.

@@ -77,7 +77,7 @@ struct ShapeView {
 };
 
 // The pose at signed rotation `angle` from the task's start (rotation about the mass centre).
-Pose motion_pose(const Task& task, double angle);
+Pose motion_pose(const ManipulationTask& task, double angle);
 
 // Wrench of contact forces on the object: sum_k [f_k; a_k x f_k] (planar torque a_x f_y - a_y f_x).
 Eigen::VectorXd contact_wrench(int dimension, const std::vector<Vec3>& a, const std::vector<Vec3>& f);
@@ -126,9 +126,9 @@ struct SampleState {
 
 // Everything the checks read. Holds references: task, plan, tol and rec outlive it.
 struct Context {
-  Context(const Task& task, const Plan& plan, const VerifyTolerances& tol, Recorder& rec);
+  Context(const ManipulationTask& task, const Plan& plan, const VerifyTolerances& tol, Recorder& rec);
 
-  const Task& task;
+  const ManipulationTask& task;
   const Plan& plan;
   const VerifyTolerances& tol;
   Recorder& rec;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "core/collision.hpp"
+#include "core/holding.hpp"
 #include "core/measure.hpp"
 #include "core/model.hpp"
 
@@ -42,7 +43,7 @@ struct FeasibilityOptions {
   double servo_frequency = 0.0;
   double min_stiffness_ratio = 0.25;
   double squeeze_margin = kDefaultSqueezeMargin;  // N: the plan's forces (core/holding.hpp)
-  // Robust holding (core/model.hpp ForceMargins; 0: the paper's nominal conditions, as in the
+  // Robust holding (core/holding.hpp ForceMargins; 0: the paper's nominal conditions, as in the
   // optimiser's studies): holding and force closure are checked with the friction coefficient
   // mu (1 - friction_margin) and for the loads of the mass margin with one internal force; force
   // closure, a property of the grasp rather than of its load, with the nominal mu.

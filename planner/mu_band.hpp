@@ -36,6 +36,7 @@
 // gets the summary PlanPhaseBand, the plan's summary the settings.
 #pragma once
 
+#include "planner/task.hpp"
 #include "core/model.hpp"
 #include "core/plan.hpp"
 

@@ -9,7 +9,7 @@
 #include "planner/physics_internal.hpp"
 
 #include "core/io/json_reader.hpp"
-#include "core/io/scene_io.hpp"
+#include "planner/task_io.hpp"
 
 #include <algorithm>
 #include <string>

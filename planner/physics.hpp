@@ -110,6 +110,7 @@
 // nominal world.
 #pragma once
 
+#include "planner/task.hpp"
 #include "core/model.hpp"
 #include "core/plan.hpp"
 #include "planner/physics_controller.hpp"

@@ -10,6 +10,7 @@
 // the boundary's counter-clockwise tangents in the object frame O.
 #pragma once
 
+#include "planner/task.hpp"
 #include "planner/physics.hpp"
 
 #include "core/model.hpp"

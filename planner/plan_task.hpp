@@ -20,6 +20,7 @@
 // is returned only when the project's plan reader and verifier accept it.
 #pragma once
 
+#include "planner/task_io.hpp"
 #include "core/model.hpp"
 #include "core/plan.hpp"
 #include "planner/sequence_planner.hpp"

@@ -22,7 +22,7 @@ namespace {
 
 // The holding forces (3)-(4) of one grasp at t: f_C = W# (M_O x_O'' + g_O) + E lambda, with the
 // smallest squeeze along the LP's best internal force that reaches margins.squeeze in the cones
-// of mu (1 - margins.friction) at every load of margins.mass (core/model.hpp ForceMargins).
+// of mu (1 - margins.friction) at every load of margins.mass (core/holding.hpp ForceMargins).
 // `margin` is the nominal force's margin in the task's own cones.
 struct GraspForces {
   Eigen::VectorXd f_C;      // 2 per contact

@@ -13,7 +13,7 @@
 //   accel.   A_k = p_O'' + phi'' z x a_k - phi'^2 a_k          -> qdd_k = J_k^-1 (A_k - Jdot_k qd_k)
 // Forces (3)-(4): f_C = W# (M_O x_O'' + g_O) + E lambda, with lambda the smallest squeeze along
 // the internal force of largest friction-cone margin that keeps the task's force margins (core/
-// model.hpp ForceMargins: the cones of mu (1 - friction_margin), every load of the mass margin,
+// holding.hpp ForceMargins: the cones of mu (1 - friction_margin), every load of the mass margin,
 // squeeze_margin newtons; core/contact.hpp solve_holding_robust). Torques from the full inverse dynamics of
 // eq. (2) with Coriolis terms: tau_k = M_H qdd_k + h_H(q_k, qd_k) + g_H(q_k) + J_k^T f_k.
 // A free finger follows its transit trajectory (planner/transit.hpp) with tau = M_H qdd + h_H + g_H.
@@ -37,6 +37,7 @@
 // (mu_T, phase membership); a finger in contact at a sample is never listed in transit.
 #pragma once
 
+#include "planner/task.hpp"
 #include "core/model.hpp"
 #include "core/plan.hpp"
 #include "planner/grasp_check.hpp"

@@ -29,6 +29,7 @@
 // is silenced.
 #pragma once
 
+#include "planner/task.hpp"
 #include "planner/sequence_space.hpp"
 
 #include <string>

@@ -33,6 +33,7 @@
 // (the model they share) does not, so that front ends and tests need only regrasp::planner.
 #pragma once
 
+#include "planner/task.hpp"
 #include "core/constants.hpp"
 #include "core/model.hpp"
 #include "planner/contact_optimizer.hpp"
@@ -55,7 +56,7 @@ namespace regrasp::planner {
 // and enumeration can be compared with the same placer.
 using PlaceContacts = std::function<OptimizeResult(const OptimizeRequest&)>;
 
-// The task's objective (core/model.hpp Objective).
+// The task's objective (planner/task.hpp Objective).
 using SequenceObjectiveKind = Objective;
 
 struct SequenceOptions {

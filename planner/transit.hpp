@@ -43,6 +43,7 @@
 // The whole trajectory is re-checked at kTransitCheckStep; any failure is reported.
 #pragma once
 
+#include "planner/task.hpp"
 #include "core/collision.hpp"
 #include "core/model.hpp"
 #include "planner/schedule.hpp"

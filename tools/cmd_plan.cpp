@@ -10,6 +10,7 @@
 #include "tools/cli.hpp"
 #include "tools/eval_error.hpp"
 #include "tools/progress.hpp"
+#include "planner/task_io.hpp"
 
 #include <algorithm>
 #include <chrono>

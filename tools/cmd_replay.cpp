@@ -79,6 +79,7 @@
 #include "tools/figures.hpp"
 #include "tools/progress.hpp"
 #include "tools/viewer_html.hpp"
+#include "planner/task_io.hpp"
 
 #include <cstdint>
 #include <cstdio>
@@ -134,7 +135,8 @@ LoadedPlan load_plan(const std::string& filename) {
 // embedded task is not a valid task file, or its geometry is rejected by the model).
 VerifyReport verify(const LoadedPlan& p, std::string& error) {
   try {
-    return verify_plan(p.plan);
+    // The whole embedded task file is read (its planner block too), then the plan verified.
+    return verify_plan(io::parse_task_at(p.plan.task, "task"), p.plan);
   } catch (const io::InputError& e) {
     error = std::string("cannot verify: ") + e.what();
   } catch (const std::invalid_argument& e) {

@@ -5,6 +5,7 @@
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
 #include "core/shape.hpp"
+#include "planner/task_io.hpp"
 
 #include <sys/wait.h>
 #include <unistd.h>

@@ -42,16 +42,13 @@ struct GraspFile {
 GraspFile parse_grasp(const Json& doc);
 GraspFile read_grasp_file(const std::string& filename);
 
-// The most samples a task's plan may hold (motion.duration x planner.sample_rate): 100,000, e.g.
-// 100 s at 1 kHz; beyond it the task is refused (at planner.sample_rate when given, else at
-// motion.duration) before anything is allocated.
-inline constexpr double kMaxPlanSamples = 1e5;
-
-// Task file: shared blocks plus `motion`, `phases`, `grasp_size`, `initial_fingers`, `planner`.
-Task parse_task(const Json& doc);
-// parse_task of a document that sits at `root_path` in an enclosing one (a plan's embedded task:
-// "task"): every error's path starts with it.
-Task parse_task_at(const Json& doc, const std::string& root_path);
-Task read_task_file(const std::string& filename);
+// The manipulation task of a task file: shared blocks plus `motion`, `phases`, `grasp_size` and
+// `initial_fingers`. The file's `planner` block is accepted when it is an object and left to the
+// planner's reader (planner/task_io.hpp io::parse_task, which reads the whole file).
+ManipulationTask read_manipulation_task(const Node& root);
+ManipulationTask parse_manipulation_task(const Json& doc);
+// parse_manipulation_task of a document that sits at `root_path` in an enclosing one (a plan's
+// embedded task: "task"): every error's path starts with it.
+ManipulationTask parse_manipulation_task_at(const Json& doc, const std::string& root_path);
 
 }  // namespace regrasp::io

@@ -106,7 +106,7 @@ Json grasp_to_json(const GraspFile& g) {
   return out;
 }
 
-Json task_to_json(const Task& t) {
+Json manipulation_task_to_json(const ManipulationTask& t) {
   const int d = t.scene.dimension;
   Json out = scene_to_json(t.scene);
   Json motion;
@@ -130,26 +130,7 @@ Json task_to_json(const Task& t) {
     }
     out["initial_fingers"] = names;
   }
-  const PlannerSettings& pl = t.planner;
-  Json planner = {{"seed", pl.seed},
-                  {"time_limit", pl.time_limit},
-                  {"iterations", pl.iterations},
-                  {"sample_rate", pl.sample_rate},
-                  {"objective", objective_name(pl.objective)},
-                  {"cells_per_face", pl.cells_per_face},
-                  {"require_improvement", pl.require_improvement},
-                  {"min_stiffness_ratio", pl.min_stiffness_ratio},
-                  {"friction_margin", pl.friction_margin},
-                  {"mass_margin", pl.mass_margin},
-                  {"handover_time", pl.handover_time},
-                  {"max_extra_regrasps", pl.max_extra_regrasps}};
-  if (pl.squeeze_margin) planner["squeeze_margin"] = *pl.squeeze_margin;
-  if (pl.servo_frequency > 0.0) planner["servo_frequency"] = pl.servo_frequency;
-  if (pl.measure != MeasureScale::Raw) planner["measure"] = measure_scale_name(pl.measure);
-  out["planner"] = planner;
   return out;
 }
-
-void validate(const Task& task) { (void)parse_task(task_to_json(task)); }
 
 }  // namespace regrasp::io

@@ -3,7 +3,7 @@
 // or checked like a file.
 //
 // Every optional field is written out, so that the document says exactly what the planner uses;
-// an unset squeeze margin stays unset (it then follows the object's weight, core/model.hpp).
+// an unset squeeze margin stays unset (it then follows the object's weight, planner/task.hpp).
 // Angles are stored in radians and written in degrees (rotate_deg, from_deg; a switch range as
 // [lo, hi]; switch angles as magnitudes): reading the document back gives the same task up to the
 // rounding of that conversion (about 1e-16 rad).
@@ -21,13 +21,8 @@ Json scene_to_json(const Scene& scene);
 Json pose_to_json(const Pose& pose, int dimension);
 // A grasp file.
 Json grasp_to_json(const GraspFile& grasp);
-// A task file (motion, phases, grasp_size, initial_fingers when set, planner).
-Json task_to_json(const Task& task);
-
-// Checks a task built in memory as the task-file reader checks a file: throws io::InputError
-// with the reader's one-line message and JSON path (e.g. "planner.cells_per_face: expected a
-// count from 1 to 64, found 0") when a field is out of its range, a finger name is unknown, a
-// switch lies outside the motion, and so on. A task that passes is one a file could hold.
-void validate(const Task& task);
+// The manipulation task's part of a task file (the shared blocks, motion, phases, grasp_size,
+// initial_fingers when set); planner/task_io.hpp io::task_to_json adds the planner block.
+Json manipulation_task_to_json(const ManipulationTask& task);
 
 }  // namespace regrasp::io

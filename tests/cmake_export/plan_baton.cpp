@@ -3,10 +3,10 @@
 // verifies.
 #include <regrasp/core/io/json_reader.hpp>
 #include <regrasp/core/io/plan_io.hpp>
-#include <regrasp/core/io/scene_io.hpp>
 #include <regrasp/core/verify.hpp>
 #include <regrasp/planner/plan_task.hpp>
 #include <regrasp/planner/sequence_planner.hpp>
+#include <regrasp/planner/task_io.hpp>
 
 #include <cstdio>
 #include <exception>

@@ -1,12 +1,15 @@
-// The task and grasp writers (core/io/scene_writer.hpp) against the readers: every shipped task
-// and grasp file, read, written and read again, gives the same task (angles to the rounding of
-// the degree conversion); validate() refuses what the reader refuses, with the same path.
+// The task and grasp writers (core/io/scene_writer.hpp, planner/task_io.hpp) against the
+// readers: every shipped task and grasp file, read, written and read again, gives the same task
+// (angles to the rounding of the degree conversion); validate() refuses what the reader refuses,
+// with the same path.
 #include "core/io/scene_io.hpp"
 #include "core/io/scene_writer.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -139,6 +142,43 @@ TEST(SceneWriter, ValidateNamesTheBadField) {
   t = good;
   t.planner.cells_per_face = 65;
   EXPECT_EQ(refused(t), "planner.cells_per_face: expected a count from 1 to 64, found 65");
+}
+
+// The core reads the manipulation task of a task file and leaves the planner block to the
+// planner's reader: a setting the planner does not know is refused there, not by the core, whose
+// task (what the verifier checks a plan against) is the same with or without the block.
+TEST(SceneWriter, TheCoreReadsTheManipulationTaskAndThePlannerItsSettings) {
+  const Json baton = read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
+  const Task whole = parse_task(baton);
+  Json bad = baton;
+  bad["planner"]["sead"] = 3;
+  ManipulationTask core;
+  ASSERT_NO_THROW(core = parse_manipulation_task(bad));
+  try {
+    (void)parse_task(bad);
+    ADD_FAILURE() << "the planner reader accepted planner.sead";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("planner.sead: unknown field", 0), 0u) << e.what();
+  }
+  Json without = baton;
+  without.erase("planner");
+  const ManipulationTask bare = parse_manipulation_task(without);
+  EXPECT_EQ(manipulation_task_to_json(core), manipulation_task_to_json(bare));
+  EXPECT_EQ(manipulation_task_to_json(core), manipulation_task_to_json(whole));
+  EXPECT_FALSE(manipulation_task_to_json(whole).contains("planner"));
+  EXPECT_TRUE(task_to_json(whole).contains("planner"));
+  // The block must still be an object for the core, at its path.
+  Json not_object = baton;
+  not_object["planner"] = 3;
+  for (const auto& read : {std::function<void()>([&] { (void)parse_manipulation_task_at(not_object, "task"); }),
+                           std::function<void()>([&] { (void)parse_task_at(not_object, "task"); })}) {
+    try {
+      read();
+      ADD_FAILURE() << "a planner block that is a number was accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("task.planner: expected an object", 0), 0u) << e.what();
+    }
+  }
 }
 
 TEST(SceneWriter, EveryShippedGraspReadsBackToItself) {

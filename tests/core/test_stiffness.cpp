@@ -8,6 +8,7 @@
 #include "core/io/scene_io.hpp"
 #include "core/stiffness.hpp"
 #include "fixtures.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

@@ -4,6 +4,7 @@
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/verify.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

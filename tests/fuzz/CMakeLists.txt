@@ -3,7 +3,7 @@
 # on the kept crash inputs in the normal test suite. tools/fuzz builds and runs them.
 foreach(target grasp task plan measure)
   add_executable(fuzz_${target} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${target}.cpp)
-  target_link_libraries(fuzz_${target} PRIVATE regrasp::core)
+  target_link_libraries(fuzz_${target} PRIVATE regrasp::planner)
   target_include_directories(fuzz_${target} PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)
 endforeach()

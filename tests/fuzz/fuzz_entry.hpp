@@ -35,6 +35,7 @@
 #include "core/io/scene_writer.hpp"
 #include "core/measure.hpp"
 #include "core/verify.hpp"
+#include "planner/task_io.hpp"
 
 #include <cmath>
 #include <cstdint>

@@ -10,6 +10,7 @@
 #include "planner/plan_task.hpp"
 #include "planner/sequence_planner.hpp"
 #include "planner/transit.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

@@ -6,6 +6,7 @@
 #include "fixtures.hpp"
 #include "planner/map_sweep.hpp"
 #include "planner/optimizer_io.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

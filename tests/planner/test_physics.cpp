@@ -10,6 +10,7 @@
 #include "planner/physics.hpp"
 #include "planner/plan_task.hpp"
 #include "planner/sequence_planner.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

@@ -9,6 +9,7 @@
 #include "core/io/scene_io.hpp"
 #include "fixtures.hpp"
 #include "planner/physics.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

@@ -15,6 +15,7 @@
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
 #include "planner/physics_controller.hpp"
+#include "planner/task_io.hpp"
 
 #include <Eigen/LU>
 #include <gtest/gtest.h>

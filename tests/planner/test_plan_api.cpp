@@ -6,6 +6,7 @@
 #include "core/verify.hpp"
 #include "planner/plan_task.hpp"
 #include "planner/sequence_planner.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

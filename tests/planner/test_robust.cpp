@@ -6,6 +6,7 @@
 #include "core/io/scene_io.hpp"
 #include "core/verify.hpp"
 #include "planner/plan_task.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

@@ -9,6 +9,7 @@
 #include "planner/plan_task.hpp"
 #include "planner/schedule.hpp"
 #include "planner/transit.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

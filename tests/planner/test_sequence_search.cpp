@@ -6,6 +6,7 @@
 #include "core/shape.hpp"
 #include "planner/schedule.hpp"
 #include "planner/sequence_planner.hpp"
+#include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
 

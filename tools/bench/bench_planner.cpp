@@ -7,6 +7,7 @@
 // same lattice and checks) where the enumeration stays under 2e5 sequences.
 #include "core/io/scene_io.hpp"
 #include "planner/plan_task.hpp"
+#include "planner/task_io.hpp"
 
 #include <benchmark/benchmark.h>
 

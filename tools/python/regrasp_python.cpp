@@ -25,6 +25,7 @@
 #include "planner/physics_trials.hpp"
 #include "planner/plan_task.hpp"
 #include "planner/sequence_planner.hpp"
+#include "planner/task_io.hpp"
 
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
@@ -190,7 +191,7 @@ py::dict verify(const py::object& plan_in) {
   io::Json out;
   {
     py::gil_scoped_release release;
-    out = report_to_json(verify_plan(p));
+    out = report_to_json(verify_plan(io::parse_task_at(p.task, "task"), p));
   }
   return to_py(out);
 }

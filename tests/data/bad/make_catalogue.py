@@ -205,6 +205,7 @@ write(P, "task_not_an_object", mutate(plan, lambda d: d.__setitem__("task", []))
 write(P, "task_bad_dimension", mutate(plan, lambda d: d["task"].__setitem__("dimension", 4)), "task.dimension: expected 2 or 3, found 4")
 write(P, "task_finger_renamed", mutate(plan, lambda d: d["task"]["hand"]["fingers"][2].__setitem__("name", "thumb")), "joint_names: expected the hand's joints in hand order [f1/q1, f1/q2, f2/q1, f2/q2, thumb/q1, thumb/q2]")
 write(P, "task_mass_negative", mutate(plan, lambda d: d["task"]["object"].__setitem__("mass", -1)), "cannot verify: task.object.mass: expected a number > 0, found -1", commands="replay")
+write(P, "task_planner_unknown_field", mutate(plan, lambda d: d["task"].setdefault("planner", {}).__setitem__("sead", 3)), 'cannot verify: task.planner.sead: unknown field "sead"', commands="replay")
 def shift_times(d, by):
     for s in d["samples"]:
         s["t"] += by
