@@ -153,12 +153,18 @@ inline constexpr double kDefaultTrackingFrequency = 20.0;  // rad/s
 //                    (up to ~3 rad over a long holding period) turned the offset into a
 //                    displacement of up to 2 value L sin(rotation / 2), counted as slip.
 //   start            the object's start pose: x and y offsets in fractions of L, and an angle in
-//                    radians; the start velocity and the hand are the plan's. An offset that moves
-//                    the object away from a holding fingertip opens a gap that the squeeze of the
-//                    others must close: the hand closes on the object where it finds it, so a
-//                    fingertip that holds from the start and has not touched yet has
-//                    PhysicsOptions::start_grace to reach it; after that, or once it has touched,
-//                    an absence longer than contact_loss_time is a contact loss.
+//                    radians; the start velocity is the plan's. The hand has grasped the object
+//                    where it found it: each finger that holds from the start has its fingertip
+//                    moved with its planned body point (closed-form IK on its own elbow branch;
+//                    joint velocities the plan's), so the error is one of the object's pose that
+//                    the controller must remove, not a gap. A target out of reach keeps the
+//                    plan's joint angles; a fingertip that holds from the start and has not
+//                    touched yet (that case, or a contact offset) has PhysicsOptions::start_grace
+//                    to reach the object; after that, or once it has touched, an absence longer
+//                    than contact_loss_time is a contact loss. (With the hand at the plan's
+//                    angles instead, an object that starts lower than a grasp that pinches it
+//                    from above, a wedge held by friction, starts out of both contacts and falls:
+//                    17 of 100 trials of a triangle pinched on its two upper faces.)
 //   torque_noise     zero-mean noise on every joint's applied torque, uniform within +-value times
 //                    the joint's torque scale (the RMS over the samples of the plan's torque of
 //                    that joint: its peak is a fast transit's and many times what it applies

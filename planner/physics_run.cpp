@@ -55,6 +55,36 @@ std::vector<Eigen::Vector3d> offset_tips(const Plan& plan, const ModelSpec& spec
   return tips;
 }
 
+// The fingers that hold at the start close on the object where the perturbed start pose put it
+// (PhysicsPerturbation::start): each such fingertip moves with its planned body point, from
+// x_0 + R(phi_0) r to x_0' + R(phi_0') r, by the finger's closed-form IK (its own elbow branch).
+// Writes the joint angles into q (the plan's first sample's, hand order); a finger whose target
+// is out of reach keeps the plan's angles, and its gap is then the start grace's to close.
+void close_on_start_pose(const Plan& plan, const ModelSpec& spec, const std::vector<HoldingPeriod>& periods,
+                         const std::vector<std::array<int, 2>>& finger_joints, const Eigen::Vector3d& start,
+                         Eigen::VectorXd& q) {
+  const PlanSample& s0 = plan.samples[0];
+  const Vec2 x0(s0.pose.position.x(), s0.pose.position.y());
+  const Vec2 x1 = x0 + spec.length * start.head<2>();
+  const Eigen::Rotation2Dd R0(s0.pose.phi), R1(s0.pose.phi + start.z());
+  for (const HoldingPeriod& hp : periods) {
+    if (hp.t_start > s0.t + kTimeEps) continue;
+    const Finger& f = spec.task.scene.fingers[static_cast<std::size_t>(hp.finger)];
+    const std::array<int, 2>& jj = finger_joints[static_cast<std::size_t>(hp.finger)];
+    FingerVec qf = FingerVec::Zero();
+    qf[0] = q[jj[0]];
+    qf[1] = q[jj[1]];
+    FingerKinematics fk;
+    forward_kinematics(f, qf, fk);
+    const Vec2 move = (x1 + R1 * hp.contact) - (x0 + R0 * hp.contact);
+    const Vec3 target = fk.tip + Vec3(move.x(), move.y(), 0.0);
+    FingerVec qs = qf;
+    if (inverse_kinematics(f, 2, target, qs) != IkStatus::Ok) continue;
+    q[jj[0]] = qs[0];
+    q[jj[1]] = qs[1];
+  }
+}
+
 // The noise of joint a over sample interval k, in [-1, 1): a hash of (seed, k, a).
 double torque_noise_unit(std::uint64_t seed, int k, int a) {
   return symmetric_unit(splitmix64(splitmix64(seed ^ splitmix64(static_cast<std::uint64_t>(k))) + static_cast<std::uint64_t>(a)));
@@ -158,8 +188,10 @@ PhysicsReport simulate_plan(const Task& task, const Plan& plan, const PhysicsOpt
   for (const PlanSample& s : plan.samples)
     for (int a = 0; a < nj; ++a) noise_scale[a] += s.tau[a] * s.tau[a];
   for (int a = 0; a < nj; ++a) noise_scale[a] = std::sqrt(noise_scale[a] / static_cast<double>(plan.samples.size()));
+  Eigen::VectorXd q_start = s0.q;
+  if (!pert.start.isZero(0.0)) close_on_start_pose(plan, spec, periods, finger_joints, pert.start, q_start);
   for (int a = 0; a < nj; ++a) {
-    d->qpos[qadr[a]] = s0.q[a];
+    d->qpos[qadr[a]] = q_start[a];
     d->qvel[dadr[a]] = s0.qd[a];
   }
   d->time = s0.t;

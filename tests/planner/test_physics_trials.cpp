@@ -272,6 +272,32 @@ TEST(PhysicsTrials, StartOffsetIsTheFirstSamplesError) {
   EXPECT_NE(r.final_position_error, fixture_report().final_position_error);
 }
 
+// The hand closes on the object where a start error puts it (PhysicsPerturbation::start). The
+// suite's triangle starts in a wedge grasp: both contacts on its upper faces, normals pointing
+// down. With the object 2 mm lower than planned and the fingers at the plan's angles, it starts
+// out of both contacts and falls (so it did before the fingers closed on it); closed on it, the
+// controller lifts it back onto its path.
+TEST(PhysicsTrials, HoldingFingersCloseOnAStartError) {
+  (void)seed_ompl(1);
+  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/suite/triangle_wedge_ccw_60.json");
+  const io::Json doc = io::Json::parse(in);
+  const PlanTaskResult plan = plan_task(io::parse_task(doc), doc);
+  ASSERT_TRUE(plan.ok) << plan.error;
+  ASSERT_FALSE(plan.plan.samples.empty());
+  const Plan& p = plan.plan;
+  const auto& f0 = p.samples[0].contact_forces;
+  ASSERT_EQ(f0.size(), 2u);
+  for (const auto& f : f0) {
+    ASSERT_TRUE(f.normal.has_value());
+    EXPECT_LT((*f.normal)[1], -0.4) << "the first grasp is no longer a wedge";
+  }
+  PhysicsOptions o;
+  o.perturbation.start = Eigen::Vector3d(0.0, -0.002 / 0.9, 0.0);  // 2 mm lower (L = 0.9 m)
+  const PhysicsReport r = simulate_plan(p, o);
+  EXPECT_TRUE(r.ok()) << format_physics_report(r);
+  for (const PhysicsContact& c : r.contacts) EXPECT_EQ(c.losses, 0) << c.finger;
+}
+
 // A contact offset moves where MuJoCo's contact touches the object, along the surface, by the
 // offset (to a twentieth of it: the regrasping fingertip arrives at a pose error that differs
 // from the nominal run's); the joints are the plan's either way.
