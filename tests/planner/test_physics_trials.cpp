@@ -59,6 +59,14 @@ void expect_same_run(const PhysicsReport& a, const PhysicsReport& b) {
   for (std::size_t i = 0; i < a.contacts.size(); ++i) EXPECT_EQ(a.contacts[i].max_slip, b.contacts[i].max_slip) << i;
 }
 
+// Plans a shipped task file (seed 1) through the library.
+PlanTaskResult plan_file(const std::string& relative) {
+  (void)seed_ompl(1);
+  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/" + relative);
+  const io::Json doc = io::Json::parse(in);
+  return plan_task(io::parse_task(doc), doc);
+}
+
 }  // namespace
 
 TEST(PerturbationRanges, ParsesAndFormats) {
@@ -240,10 +248,7 @@ TEST(PhysicsTrials, ZeroPerturbationIsThePlainReplay) {
 // The baton twirl's forces sit on their cones' edges (plan margins below a newton): with half the
 // friction coefficient its contacts slip and the run fails, where the nominal world passes.
 TEST(PhysicsTrials, LowFrictionFailsTheBaton) {
-  (void)seed_ompl(1);
-  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
-  const io::Json doc = io::Json::parse(in);
-  const PlanTaskResult plan = plan_task(io::parse_task(doc), doc);
+  const PlanTaskResult plan = plan_file("tasks/baton_twirl.json");
   ASSERT_TRUE(plan.ok) << plan.error;
   const PhysicsReport nominal = simulate_plan(plan.plan);
   EXPECT_TRUE(nominal.ok()) << format_physics_report(nominal);
@@ -278,10 +283,7 @@ TEST(PhysicsTrials, StartOffsetIsTheFirstSamplesError) {
 // out of both contacts and falls (so it did before the fingers closed on it); closed on it, the
 // controller lifts it back onto its path.
 TEST(PhysicsTrials, HoldingFingersCloseOnAStartError) {
-  (void)seed_ompl(1);
-  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/suite/triangle_wedge_ccw_60.json");
-  const io::Json doc = io::Json::parse(in);
-  const PlanTaskResult plan = plan_task(io::parse_task(doc), doc);
+  const PlanTaskResult plan = plan_file("tasks/suite/triangle_wedge_ccw_60.json");
   ASSERT_TRUE(plan.ok) << plan.error;
   ASSERT_FALSE(plan.plan.samples.empty());
   const Plan& p = plan.plan;
