@@ -1,9 +1,9 @@
 // Independent verification of a plan file (FORMATS.md "Plan file"; fields in core/plan.hpp).
 //
-// Everything is recomputed from the task (the embedded one, io::parse_task, or one the caller
-// holds in memory) and the listed samples, never from planner code, and compared with what the
-// plan claims. Per sample (phase = the one whose [t_start, t_end) holds the sample's t; a sample
-// at an event's t belongs to the phase that starts there):
+// Everything is recomputed from the task (the embedded one, io::parse_manipulation_task_at, or
+// one the caller holds in memory) and the listed samples, never from planner code, and compared
+// with what the plan claims. Per sample (phase = the one whose [t_start, t_end) holds the
+// sample's t; a sample at an event's t belongs to the phase that starts there):
 //
 //   time            t strictly increases and starts at 0
 //   contact_set     contact_forces name exactly the phase's fingers, once each; no finger in

@@ -1,5 +1,6 @@
-// Readers for the grasp and task files (FORMATS.md). Every reader validates the whole input
-// before anything is computed and throws io::InputError naming the JSON path and the cause.
+// Readers for the grasp file and for the manipulation task of a task file (FORMATS.md; the whole
+// task file, planner block included, is planner/task_io.hpp's). Every reader validates the whole
+// input before anything is computed and throws io::InputError naming the JSON path and the cause.
 #pragma once
 
 #include "core/io/json_reader.hpp"
