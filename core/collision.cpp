@@ -103,7 +103,11 @@ std::shared_ptr<fcl::CollisionGeometryd> fcl_object_geometry(const SpatialCollid
   return std::make_shared<fcl::Convexd>(vertices, static_cast<int>(k.triangles.size()), faces);
 }
 
-// A link as an FCL capsule (a zero radius as kMinFclRadius; the caller adds the difference back).
+// How much thicker FCL's capsule of a link is than the link (a zero radius is modelled as
+// kMinFclRadius): added back to every distance FCL gives for it.
+double fcl_radius_excess(const LinkCapsule& L) { return std::max(L.radius, kMinFclRadius) - L.radius; }
+
+// A link as an FCL capsule, fcl_radius_excess thicker than the link.
 fcl::CollisionObjectd fcl_capsule(const LinkCapsule& L) {
   const double r = std::max(L.radius, kMinFclRadius);
   check_fcl_capsule(L.a, L.b, r);
@@ -111,7 +115,7 @@ fcl::CollisionObjectd fcl_capsule(const LinkCapsule& L) {
 }
 
 double capsule_object_distance(const LinkCapsule& L, const fcl::CollisionObjectd& object) {
-  return fcl_signed_distance(fcl_capsule(L), object) + (std::max(L.radius, kMinFclRadius) - L.radius);
+  return fcl_signed_distance(fcl_capsule(L), object) + fcl_radius_excess(L);
 }
 
 fcl::CollisionObjectd fcl_object(const SpatialCollider& collider, const Pose& pose) {
@@ -225,9 +229,7 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
         for (std::size_t l = 0; l < links[i].size(); ++l)
           for (std::size_t m = 0; m < links[j].size(); ++m) {
             const LinkCapsule &A = links[i][l], &B = links[j][m];
-            const double added = std::max(A.radius, kMinFclRadius) - A.radius +
-                                 std::max(B.radius, kMinFclRadius) - B.radius;
-            consider(fcl_signed_distance(fcl_capsule(A), fcl_capsule(B)) + added,
+            consider(fcl_signed_distance(fcl_capsule(A), fcl_capsule(B)) + fcl_radius_excess(A) + fcl_radius_excess(B),
                      static_cast<int>(i), static_cast<int>(l), static_cast<int>(j), static_cast<int>(m));
           }
   return out;

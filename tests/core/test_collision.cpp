@@ -177,6 +177,10 @@ TEST(CollisionSpatial, CapsulesAgainstPrimitives) {
 // A box given as a convex polyhedron (SpatialCollider::Primitive::Convex, the path a shape with
 // no FCL primitive takes) gives the box primitive's clearance: the same distance when apart, an
 // overlap when a link passes through it.
+// The distances come from FCL's libccd solver (fcl_signed_distance sets GST_LIBCCD), whose GJK
+// stops at its default distance tolerance of 1e-6 m; the box and the hull reach it through
+// different support maps, hence the 1e-6 when apart. Penetration depths come from EPA and from
+// the contact search, which differ between the two, so inside only the sign is compared.
 TEST(CollisionSpatial, ConvexColliderMatchesThePrimitive) {
   SpatialCollider box;
   box.primitive = SpatialCollider::Primitive::Box;
