@@ -40,8 +40,22 @@ std::vector<SwitchStep> switch_steps(const Plan& plan, double relative_floor) {
       st.bound = kSwitchStepFactor * std::max(before, after) + relative_floor * (1.0 + scale);
       out.push_back(st);
     };
+    // The joints of the fingers that touch the object at one of the four samples: a free
+    // finger's torque follows its transit (C2 by construction), whose jerk may make any four
+    // samples fail the rule, wherever the switch is.
+    const auto in_contact = [&](const std::string& finger) {
+      for (const PlanSample* s : {&s0, &s1, &s2, &s3})
+        for (const PlanContactForce& c : s->contact_forces)
+          if (c.finger == finger) return true;
+      return false;
+    };
     const Eigen::Index nj = std::min({s0.tau.size(), s1.tau.size(), s2.tau.size(), s3.tau.size()});
     for (Eigen::Index j = 0; j < nj; ++j) {
+      if (static_cast<std::size_t>(j) < plan.joint_names.size()) {
+        const std::string& joint = plan.joint_names[static_cast<std::size_t>(j)];
+        const auto slash = joint.rfind('/');
+        if (!in_contact(slash == std::string::npos ? joint : joint.substr(0, slash))) continue;
+      }
       const double scale = std::max({std::abs(s1.tau[j]), std::abs(s2.tau[j]), std::abs(s0.tau[j]), std::abs(s3.tau[j])});
       const std::string name = static_cast<std::size_t>(j) < plan.joint_names.size()
                                    ? plan.joint_names[static_cast<std::size_t>(j)]

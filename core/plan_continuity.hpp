@@ -5,7 +5,10 @@
 // unloads its fingers smoothly, so its torques and contact forces have no step at the switch.
 // The rule: let samples i-1, i be the pair around the switch (sample i is the first at or after
 // the event's t; a sample at the switch belongs to the new grasp), and D_j = x_j - x_{j-1} the
-// change from sample j-1 to j. For every joint torque, and for every finger's contact force
+// change from sample j-1 to j. For every joint torque of a finger in contact at one of the four
+// samples i-2 .. i+1 (a free finger's torque follows its transit, C2 by construction but with
+// the jerk of a short segment, which the rule would flag wherever it meets a switch), and for
+// every finger's contact force
 // (the zero vector where the finger has none; |.| its Euclidean norm),
 //   |D_i| <= kSwitchStepFactor * max(|D_{i-1}|, |D_{i+1}|) + floor,
 // the step at the switch against the rates on either side of it. For a signal with a bounded

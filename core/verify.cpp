@@ -124,7 +124,8 @@ constexpr CheckRow kChecks[] = {
      check_event_mu_T},
     {kSummary, "summary", "summary min_mu_T / mean_mu_T = the samples'", "", false, &T::mu_T, 0.0, check_summary},
     {kContinuity, "continuity",
-     "torque and contact-force steps at a windowed regrasp within 4x the neighbouring steps "
+     "contact-force steps, and the torque steps of the fingers in contact, at a windowed regrasp within 4x the "
+     "neighbouring steps "
      "(core/plan_continuity.hpp; ratio)",
      "", false, nullptr, 1.0, check_continuity},
 };

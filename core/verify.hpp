@@ -46,7 +46,8 @@
 // task phase; each plan phase has its task phase's weights, and together they cover every task
 // phase. `event_mu_T` (mu_T_before / after recomputed at the event pose, the task's start rotated
 // by phi_deg, under the mapped task phases' weights), `summary` (min_mu_T, mean_mu_T of the
-// samples) and `continuity` (at every windowed event, the torque and contact-force steps between
+// samples) and `continuity` (at every windowed event, the contact-force steps and the torque
+// steps of the fingers in contact around it, between
 // the two samples around the switch within kSwitchStepFactor times the larger neighbouring step,
 // core/plan_continuity.hpp; an instantaneous event is not checked).
 //
