@@ -4,11 +4,15 @@
 
 namespace regrasp {
 
+std::string Plan::finger_of_joint(const std::string& joint) {
+  const auto slash = joint.rfind('/');
+  return slash == std::string::npos ? joint : joint.substr(0, slash);
+}
+
 std::vector<std::string> Plan::finger_names() const {
   std::vector<std::string> names;
   for (const auto& j : joint_names) {
-    const auto slash = j.rfind('/');
-    const std::string finger = slash == std::string::npos ? j : j.substr(0, slash);
+    const std::string finger = finger_of_joint(j);
     if (std::find(names.begin(), names.end(), finger) == names.end()) names.push_back(finger);
   }
   return names;

@@ -264,6 +264,8 @@ struct Plan {
   int pose_dim() const { return dimension == 2 ? 3 : 6; }
   // Finger names in hand order, from joint_names ("<finger>/q<i>" prefixes, first appearance).
   std::vector<std::string> finger_names() const;
+  // The finger of a joint name: "f1/q2" -> "f1" (a name without '/' is its own finger).
+  static std::string finger_of_joint(const std::string& joint);
 
   bool operator==(const Plan& o) const {
     return format == o.format && task == o.task && dimension == o.dimension &&

@@ -51,11 +51,9 @@ std::vector<SwitchStep> switch_steps(const Plan& plan, double relative_floor) {
     };
     const Eigen::Index nj = std::min({s0.tau.size(), s1.tau.size(), s2.tau.size(), s3.tau.size()});
     for (Eigen::Index j = 0; j < nj; ++j) {
-      if (static_cast<std::size_t>(j) < plan.joint_names.size()) {
-        const std::string& joint = plan.joint_names[static_cast<std::size_t>(j)];
-        const auto slash = joint.rfind('/');
-        if (!in_contact(slash == std::string::npos ? joint : joint.substr(0, slash))) continue;
-      }
+      if (static_cast<std::size_t>(j) < plan.joint_names.size() &&
+          !in_contact(Plan::finger_of_joint(plan.joint_names[static_cast<std::size_t>(j)])))
+        continue;
       const double scale = std::max({std::abs(s1.tau[j]), std::abs(s2.tau[j]), std::abs(s0.tau[j]), std::abs(s3.tau[j])});
       const std::string name = static_cast<std::size_t>(j) < plan.joint_names.size()
                                    ? plan.joint_names[static_cast<std::size_t>(j)]

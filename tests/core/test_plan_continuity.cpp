@@ -1,6 +1,7 @@
 // The continuity rule at windowed regrasps (core/plan_continuity.hpp) on a plan built by hand:
 // it judges the fingers that touch the object around the switch, not a free finger in transit.
 #include "core/plan_continuity.hpp"
+#include "core/verify.hpp"
 
 #include <gtest/gtest.h>
 
@@ -45,14 +46,15 @@ Plan plan_with(const std::vector<double>& tau_f2, bool f2_touches) {
   return p;
 }
 
+// With the verifier's own round-off floor (the steps here are 0.1 and more).
 bool steps_beyond(const Plan& p, const std::string& what) {
-  for (const SwitchStep& st : switch_steps(p, 1e-9))
+  for (const SwitchStep& st : switch_steps(p, VerifyTolerances().dynamics))
     if (st.what == what && st.step > st.bound) return true;
   return false;
 }
 
 bool listed(const Plan& p, const std::string& what) {
-  for (const SwitchStep& st : switch_steps(p, 1e-9))
+  for (const SwitchStep& st : switch_steps(p, VerifyTolerances().dynamics))
     if (st.what == what) return true;
   return false;
 }
