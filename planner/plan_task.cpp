@@ -425,6 +425,8 @@ nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r) {
                         {"optimiser_calls", r.polish.attempted},
                         {"transit_repairs", r.transit_repairs},
                         {"transit_classes", r.transit_classes},
+                        {"transits", r.transits.motions.size()},
+                        {"transits_smoothed", r.transits.smoothed},
                         {"inserted_regrasps", inserted}};
 }
 

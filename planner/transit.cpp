@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 
@@ -32,6 +33,7 @@ using transit_internal::Trajectory;
 using transit_internal::home_candidates;
 using transit_internal::home_configuration;
 using transit_internal::outward_normal;
+using transit_internal::recheck_times;
 using transit_internal::search_middle;
 
 TransitResult plan_transit(const TransitRequest& req) {
@@ -150,15 +152,23 @@ TransitResult plan_transit(const TransitRequest& req) {
       traj->v1 = s1.qd;
       traj->a1 = s1.qdd;
       traj->has_middle = true;
+      res.smooth = [traj, req, span](const std::vector<FreeMotion>* others) {
+        TransitRequest with = req;
+        with.others = others;
+        FingerVec lo, hi;
+        const Finger& finger = with.scene->fingers[static_cast<std::size_t>(with.finger)];
+        transit_internal::joint_box(finger, lo, hi);
+        return transit_internal::smooth_middle(Environment(with), lo, hi, finger.dofs(),
+                                               recheck_times(with.t_start, span), *traj);
+      };
+      if (req.smooth) res.smoothed = res.smooth(req.others);
       res.waypoints = static_cast<int>(traj->wq.size());
     }
   }
 
   // Re-check the whole time-parametrised trajectory.
   res.min_clearance = std::numeric_limits<double>::infinity();
-  const int n = std::max(2, static_cast<int>(std::ceil(span / kTransitCheckStep)));
-  for (int i = 0; i <= n; ++i) {
-    const double t = req.t_start + span * static_cast<double>(i) / n;
+  for (const double t : recheck_times(req.t_start, span)) {
     JointState js;
     if (!traj->eval(t, js) || !js.q.allFinite() || !js.qd.allFinite() || !js.qdd.allFinite()) {
       res.error = "finger \"" + f.name + "\": transit unreachable at t = " + std::to_string(t) + " s";
@@ -248,11 +258,17 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
     parked.push_back(st);
   }
   std::vector<FreeMotion> moving;  // the unused fingers that cannot wait still
+  // Each motion's smoothing (TransitResult::smooth), in the order of out.motions: the transits
+  // are planned rest-to-rest at their waypoints (as the search checks them) and smoothed once
+  // all are planned, each against all the others as they are by then, so that every pair is
+  // checked in its final form when the later of the two is smoothed.
+  std::vector<std::function<bool(const std::vector<FreeMotion>*)>> moving_smooth, smooth;
   for (const int fi : unused_moving) {
     TransitRequest req = request(fi);
     req.t_start = 0.0;
     req.t_end = D;
     req.others = &moving;
+    req.smooth = false;
     const TransitResult r = plan_transit(req);
     if (!r.ok) {
       out.error = "transit: finger \"" + scene.fingers[static_cast<std::size_t>(fi)].name +
@@ -278,6 +294,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
       return out;
     }
     moving.push_back(r.motion);
+    moving_smooth.push_back(r.smooth);
   }
   // The transits in a finger order: each clears those planned before it. When one fails where
   // an earlier-planned transit overlaps it in time, its finger goes first and all are planned
@@ -288,6 +305,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
   std::vector<bool> promoted(static_cast<std::size_t>(nf), false);
   for (;;) {
     out.motions = moving;
+    smooth = moving_smooth;
     int failed = -1;
     bool overlapped = false;
     for (const int fi : order) {
@@ -308,6 +326,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
         if (req.to_contact) holds(q, fi, &req.regrasp_point);
         req.t_end = req.to_contact ? windows[q - 1].t_contact : D;
         req.others = &out.motions;
+        req.smooth = false;
         const TransitResult r = plan_transit(req);
         if (!r.ok && r.time_capped) {
           out.error = "transit: " + r.error;
@@ -332,6 +351,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
           break;
         }
         out.motions.push_back(r.motion);
+        smooth.push_back(r.smooth);
         p = q;
       }
       if (failed >= 0) break;
@@ -342,6 +362,8 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
     order.erase(std::find(order.begin(), order.end(), failed));
     order.insert(order.begin(), failed);
   }
+  for (std::size_t i = 0; i < out.motions.size(); ++i)
+    if (smooth[i] && smooth[i](&out.motions)) ++out.smoothed;
   out.error.clear();
   out.blame_phase = -1;
   out.ok = true;

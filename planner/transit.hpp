@@ -23,9 +23,15 @@
 //            When RRTConnect finds no path within its iterations, a two-joint finger searches
 //            a time-expanded grid of its joint box (complete at its resolution, exact segment
 //            checks; grid_path in transit_search.cpp) before the transit fails.
-//            Time-parametrised per segment by the quintic rest-to-rest blend, plus quintic
+//            The search checks each segment as the quintic rest-to-rest blend, plus quintic
 //            Hermite terms on the first and last segments that match the retreat's and the
-//            approach's velocity and acceleration, so q, qd, qdd are continuous;
+//            approach's velocity and acceleration, so q, qd, qdd are continuous. The path is then
+//            smoothed (TransitRequest::smooth, smooth_middle in transit_internal.hpp): the
+//            joints pass the interior waypoints without stopping, with the velocities and
+//            accelerations of the C2 cubic spline through them, at waypoint times moved to
+//            lower its peak acceleration (as far towards them as stays clear). It is kept only
+//            when it stays clear, within the joint box and the rest-to-rest blend's peak speed,
+//            and accelerates less than the blend; otherwise the blend stays;
 //   approach [t_b - delta, t_b]  the mirror of the retreat: d = d_off (1 - s(u)), so the tip
 //            arrives with zero velocity relative to the contact point (v and d_off chosen in
 //            the same way). When no candidate works for either piece, the transit fails at
@@ -40,7 +46,8 @@
 // a transit from a free start to a free end that the other transits then clear; when that fails
 // too, the switch into the phase holding at the first instant without a clear folded pose is
 // blamed (TransitPlan::blame_phase), so that the search tries a sequence that frees the finger.
-// The whole trajectory is re-checked at kTransitCheckStep; any failure is reported.
+// The whole trajectory is re-checked at kTransitCheckStep (recheck_times, transit_internal.hpp);
+// any failure is reported.
 #pragma once
 
 #include "planner/task.hpp"
@@ -48,6 +55,7 @@
 #include "core/model.hpp"
 #include "planner/schedule.hpp"
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -101,6 +109,10 @@ struct TransitRequest {
   // s per RRTConnect query: a safeguard only; a query it stops fails with time_capped.
   double time_limit = 60.0;
   unsigned max_iterations = 5000;    // RRTConnect iterations (repeatable termination)
+  // Pass the middle piece's waypoints without stopping (TransitResult::smooth, before the
+  // re-check); false: a rest-to-rest quintic per segment, as the search's validator checks them
+  // (plan_transits smooths every transit afterwards, against all the others).
+  bool smooth = true;
 };
 
 struct TransitResult {
@@ -112,6 +124,12 @@ struct TransitResult {
   FreeMotion motion;
   int waypoints = 0;
   bool grid = false;           // the middle piece came from the grid fallback (two-joint fingers)
+  bool smoothed = false;       // the middle piece passes its waypoints without stopping (smooth_middle)
+  // When ok and the transit has a middle piece: smooths it in place (motion follows), clear of
+  // the object, the holding fingers, the parked fingers and the free fingers in `others` (its own
+  // finger's motions skipped) at every time of the middle piece; returns whether it smoothed.
+  // The request's scene, profile, phases and parked fingers must outlive the call.
+  std::function<bool(const std::vector<FreeMotion>* others)> smooth;
   double min_clearance = 0.0;  // over the re-check
 };
 
@@ -137,6 +155,7 @@ struct TransitPlan {
   bool goal_blocked = false;
   std::vector<FreeMotion> motions;
   std::vector<FingerVec> rest;
+  int smoothed = 0;  // motions whose middle piece smooth_middle smoothed
 };
 [[nodiscard]] TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phases,
                                         double min_clearance);

@@ -43,6 +43,9 @@ struct Trajectory {
   // Middle: waypoints and times, boundary velocity / acceleration.
   std::vector<FingerVec> wq;
   std::vector<double> wt;
+  // Velocity and acceleration at each waypoint (smooth_middle); empty: every segment is the
+  // rest-to-rest quintic, with v0 / a0 and v1 / a1 on the first and the last.
+  std::vector<FingerVec> wv, wa;
   FingerVec v0 = FingerVec::Zero(), a0 = FingerVec::Zero(), v1 = FingerVec::Zero(), a1 = FingerVec::Zero();
   bool has_middle = false;
 
@@ -99,5 +102,37 @@ void blocked_ends(TransitResult& res, const std::string& finger, bool start_clea
 bool search_middle(const Environment& env, const TransitRequest& req, std::vector<FingerVec>& starts,
                    std::vector<FingerVec>& goals, const JointState& s0, const JointState& s1, Trajectory& traj,
                    TransitResult& res);
+
+// The waypoint velocities traj.wv and accelerations traj.wa of the clamped cubic spline through
+// traj's waypoints at their times traj.wt: slopes v0 and v1 at the ends, end accelerations a0
+// and a1 (the first and the last segment's quintics match them), interior values scaled by
+// `scale` (1: the spline, whose accelerations agree from both sides of every waypoint). False
+// when there are fewer than three waypoints (nothing to pass) or a segment has no duration.
+bool spline_nodes(Trajectory& traj, double scale);
+
+// The times of a transit's final re-check (plan_transit): span / n apart from t_start, n the
+// fewest steps of at most kTransitCheckStep (at least 2). smooth_middle checks them too.
+std::vector<double> recheck_times(double t_start, double span);
+// The times of `grid` (sorted) within [a, b], appended to out.
+void grid_times_within(const std::vector<double>& grid, double a, double b, std::vector<double>& out);
+
+// The joint box of the middle piece's search: the finger's joint limits, or +-1.5 pi.
+void joint_box(const Finger& f, FingerVec& lo, FingerVec& hi);
+
+// Smooths the middle piece of `traj` (its waypoints and times from search_middle): the joints
+// pass through the interior waypoints without stopping, with the velocities and accelerations of
+// the C2 cubic spline through the waypoints, clamped to v0 and v1 (the first and the last
+// segment are quintics that also match a0 and a1), so q, qd and qdd stay continuous. The
+// waypoints keep their positions; their times are first moved to lower the spline's peak joint
+// acceleration (coordinate descent by golden-section search, without collision checks). The
+// candidates, in the order tried: the spline at those times, at times 3/4, 1/2 and 1/4 of the way
+// there from the search's, at the search's times, and the last at half its interior velocities
+// and accelerations. The first kept is the first that, on every kTransitCheckStep of its
+// segments and on the `checks` times given (the re-check's), clears the object and the other
+// fingers, stays within `lo`-`hi`, keeps every joint speed within the rest-to-rest quintic's peak
+// at kTransitJointSpeed (1.875 times it) and peaks in joint acceleration below the rest-to-rest
+// path. Returns whether it smoothed (else traj keeps the rest-to-rest blend).
+bool smooth_middle(const Environment& env, const FingerVec& lo, const FingerVec& hi, int dofs,
+                   const std::vector<double>& checks, Trajectory& traj);
 
 }  // namespace regrasp::planner::transit_internal

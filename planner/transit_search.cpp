@@ -267,10 +267,11 @@ bool search_middle(const Environment& env, const TransitRequest& req, std::vecto
   const int dofs = f.dofs();
   auto space = std::make_shared<ob::RealVectorStateSpace>(dofs + 1);
   ob::RealVectorBounds bounds(dofs + 1);
+  FingerVec lo, hi;
+  joint_box(f, lo, hi);
   for (int j = 0; j < dofs; ++j) {
-    const bool lim = !f.joint_limits.empty();
-    bounds.setLow(j, lim ? f.joint_limits[j].lo : -1.5 * kPi);
-    bounds.setHigh(j, lim ? f.joint_limits[j].hi : 1.5 * kPi);
+    bounds.setLow(j, lo[j]);
+    bounds.setHigh(j, hi[j]);
   }
   bounds.setLow(dofs, traj.retreat_end);
   bounds.setHigh(dofs, traj.approach_start);

@@ -7,10 +7,12 @@
 // are body-fixed in O (core/MODEL.md, "Units, frames and the object's pose").
 #include "planner/transit_internal.hpp"
 
+#include "core/constants.hpp"
 #include "core/shape.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace regrasp::planner {
 
@@ -81,9 +83,201 @@ bool Trajectory::eval(double t, JointState& js) const {
   }
   std::size_t i = 0;
   while (i + 2 < wt.size() && t >= wt[i + 1]) ++i;
+  if (!wv.empty()) {
+    segment_state(wq[i], wt[i], wq[i + 1], wt[i + 1], &wv[i], &wa[i], &wv[i + 1], &wa[i + 1], t, js);
+    return true;
+  }
   segment_state(wq[i], wt[i], wq[i + 1], wt[i + 1], i == 0 ? &v0 : nullptr, i == 0 ? &a0 : nullptr,
                 i + 2 == wt.size() ? &v1 : nullptr, i + 2 == wt.size() ? &a1 : nullptr, t, js);
   return true;
+}
+
+std::vector<double> recheck_times(double t_start, double span) {
+  const int n = std::max(2, static_cast<int>(std::ceil(span / kTransitCheckStep)));
+  std::vector<double> out;
+  out.reserve(static_cast<std::size_t>(n) + 1);
+  for (int i = 0; i <= n; ++i) out.push_back(t_start + span * static_cast<double>(i) / n);
+  return out;
+}
+
+void grid_times_within(const std::vector<double>& grid, double a, double b, std::vector<double>& out) {
+  for (auto it = std::lower_bound(grid.begin(), grid.end(), a); it != grid.end() && *it <= b; ++it) out.push_back(*it);
+}
+
+void joint_box(const Finger& f, FingerVec& lo, FingerVec& hi) {
+  lo.setZero();
+  hi.setZero();
+  for (int j = 0; j < f.dofs(); ++j) {
+    const bool lim = !f.joint_limits.empty();
+    lo[j] = lim ? f.joint_limits[static_cast<std::size_t>(j)].lo : -1.5 * kPi;
+    hi[j] = lim ? f.joint_limits[static_cast<std::size_t>(j)].hi : 1.5 * kPi;
+  }
+}
+
+// The slopes solve h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1} = 3 (h_i d_{i-1} +
+// h_{i-1} d_i), h_i the segments' durations and d_i their mean slopes (Thomas' algorithm); the
+// acceleration at node i is (6 d_i - 4 m_i - 2 m_{i+1}) / h_i.
+bool spline_nodes(Trajectory& traj, double scale) {
+  if (traj.wq.size() < 3 || traj.wt.size() != traj.wq.size()) return false;
+  const std::size_t n = traj.wq.size() - 1;
+  std::vector<double> h(n);
+  std::vector<FingerVec> d(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    h[i] = traj.wt[i + 1] - traj.wt[i];
+    if (!(h[i] > 0.0)) return false;
+    d[i] = (traj.wq[i + 1] - traj.wq[i]) / h[i];
+  }
+  std::vector<FingerVec> m(n + 1, FingerVec::Zero()), rhs(n + 1, FingerVec::Zero());
+  std::vector<double> diag(n + 1, 1.0), upper(n + 1, 0.0);
+  m[0] = traj.v0;
+  m[n] = traj.v1;
+  for (std::size_t i = 1; i < n; ++i) {
+    diag[i] = 2.0 * (h[i - 1] + h[i]);
+    upper[i] = h[i - 1];
+    rhs[i] = 3.0 * (h[i] * d[i - 1] + h[i - 1] * d[i]);
+    if (i == 1) {
+      rhs[i] -= h[i] * m[0];
+    } else {
+      const double w = h[i] / diag[i - 1];
+      diag[i] -= w * upper[i - 1];
+      rhs[i] -= w * rhs[i - 1];
+    }
+    if (i + 1 == n) rhs[i] -= upper[i] * m[n];
+  }
+  for (std::size_t i = n - 1; i >= 1; --i) {
+    FingerVec r = rhs[i];
+    if (i + 1 < n) r -= upper[i] * m[i + 1];
+    m[i] = r / diag[i];
+  }
+  traj.wv.assign(n + 1, FingerVec::Zero());
+  traj.wa.assign(n + 1, FingerVec::Zero());
+  traj.wv[0] = traj.v0;
+  traj.wa[0] = traj.a0;
+  traj.wv[n] = traj.v1;
+  traj.wa[n] = traj.a1;
+  for (std::size_t i = 1; i < n; ++i) {
+    traj.wv[i] = scale * m[i];
+    traj.wa[i] = scale * (6.0 * d[i] - 4.0 * m[i] - 2.0 * m[i + 1]) / h[i];
+  }
+  return true;
+}
+
+namespace {
+
+constexpr double kPeakSpeed = 1.875 * kTransitJointSpeed;  // the rest-to-rest quintic's peak
+
+// The largest joint acceleration of the middle piece on its check times, or infinity when a
+// sample collides, leaves the joint box or exceeds the speed bound.
+double checked_peak(const Environment& env, const FingerVec& lo, const FingerVec& hi, int dofs,
+                    const std::vector<double>& times, const Trajectory& traj) {
+  double peak = 0.0;
+  JointState js;
+  for (const double t : times) {
+    if (!traj.eval(t, js)) return std::numeric_limits<double>::infinity();
+    for (int j = 0; j < dofs; ++j) {
+      if (js.q[j] < lo[j] || js.q[j] > hi[j] || std::abs(js.qd[j]) > kPeakSpeed)
+        return std::numeric_limits<double>::infinity();
+      peak = std::max(peak, std::abs(js.qdd[j]));
+    }
+    if (env.clearance_at(js.q, t) <= env.min_clearance) return std::numeric_limits<double>::infinity();
+  }
+  return peak;
+}
+
+// The spline's largest joint acceleration at its waypoint times (16 samples per segment, no
+// collision checks), infinity when a joint speed exceeds kPeakSpeed.
+double spline_peak(Trajectory& traj, int dofs) {
+  if (!spline_nodes(traj, 1.0)) return std::numeric_limits<double>::infinity();
+  double peak = 0.0;
+  JointState js;
+  for (std::size_t i = 0; i + 1 < traj.wt.size(); ++i)
+    for (int k = 0; k <= 16; ++k) {
+      const double t = traj.wt[i] + (traj.wt[i + 1] - traj.wt[i]) * k / 16.0;
+      (void)traj.eval(t, js);
+      for (int j = 0; j < dofs; ++j) {
+        if (std::abs(js.qd[j]) > kPeakSpeed) return std::numeric_limits<double>::infinity();
+        peak = std::max(peak, std::abs(js.qdd[j]));
+      }
+    }
+  return peak;
+}
+
+// Interior waypoint times that lower spline_peak: coordinate descent, a golden-section search
+// of each time between its neighbours (kept 5 % of their gap away from each), three sweeps.
+std::vector<double> spline_times(Trajectory traj, int dofs) {
+  constexpr double kGolden = 0.6180339887498949;
+  for (int sweep = 0; sweep < 3; ++sweep)
+    for (std::size_t i = 1; i + 1 < traj.wt.size(); ++i) {
+      const double gap = traj.wt[i + 1] - traj.wt[i - 1];
+      double a = traj.wt[i - 1] + 0.05 * gap, b = traj.wt[i + 1] - 0.05 * gap;
+      const auto f = [&](double t) {
+        traj.wt[i] = t;
+        return spline_peak(traj, dofs);
+      };
+      const double t_now = traj.wt[i];
+      const double f_now = f(t_now);
+      double x1 = b - kGolden * (b - a), x2 = a + kGolden * (b - a);
+      double f1 = f(x1), f2 = f(x2);
+      for (int it = 0; it < 24; ++it) {
+        if (f1 <= f2) {
+          b = x2;
+          x2 = x1;
+          f2 = f1;
+          x1 = b - kGolden * (b - a);
+          f1 = f(x1);
+        } else {
+          a = x1;
+          x1 = x2;
+          f1 = f2;
+          x2 = a + kGolden * (b - a);
+          f2 = f(x2);
+        }
+      }
+      const double t_best = f1 <= f2 ? x1 : x2;
+      traj.wt[i] = std::min(f1, f2) < f_now ? t_best : t_now;
+    }
+  return traj.wt;
+}
+
+}  // namespace
+
+bool smooth_middle(const Environment& env, const FingerVec& lo, const FingerVec& hi, int dofs,
+                   const std::vector<double>& checks, Trajectory& traj) {
+  if (traj.wq.size() < 3 || traj.wt.size() != traj.wq.size()) return false;
+  // The times to check: every kTransitCheckStep of each segment and the given ones inside.
+  const auto check_times = [&](const std::vector<double>& wt) {
+    std::vector<double> times;
+    for (std::size_t i = 0; i + 1 < wt.size(); ++i) {
+      const double ta = wt[i], tb = wt[i + 1];
+      const int m = std::max(1, static_cast<int>(std::ceil((tb - ta) / kTransitCheckStep)));
+      for (int k = i == 0 ? 0 : 1; k <= m; ++k) times.push_back(ta + (tb - ta) * k / m);
+    }
+    grid_times_within(checks, wt.front(), wt.back(), times);
+    std::sort(times.begin(), times.end());
+    return times;
+  };
+  traj.wv.clear();
+  traj.wa.clear();
+  const double rest_peak = checked_peak(env, lo, hi, dofs, check_times(traj.wt), traj);
+  // Candidates in the order tried: the spline at re-optimised waypoint times, then at times
+  // three quarters, half and a quarter of the way there from the search's, then at the
+  // search's times, then at half its velocities and accelerations.
+  const std::vector<double> searched = traj.wt;
+  const std::vector<double> optimised = spline_times(traj, dofs);
+  for (const double step : {1.0, 0.75, 0.5, 0.25, 0.0, -1.0}) {
+    Trajectory trial = traj;
+    for (std::size_t i = 0; i < trial.wt.size(); ++i)
+      trial.wt[i] = searched[i] + std::max(step, 0.0) * (optimised[i] - searched[i]);
+    if (step > 0.0 && step < 1.0 && trial.wt == searched) continue;
+    if (!spline_nodes(trial, step < 0.0 ? 0.5 : 1.0)) continue;
+    if (checked_peak(env, lo, hi, dofs, check_times(trial.wt), trial) < rest_peak) {
+      traj.wt = std::move(trial.wt);
+      traj.wv = std::move(trial.wv);
+      traj.wa = std::move(trial.wa);
+      return true;
+    }
+  }
+  return false;
 }
 
 Vec3 outward_normal(const Scene& scene, const Vec3& p) {

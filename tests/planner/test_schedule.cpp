@@ -9,9 +9,12 @@
 #include "planner/plan_task.hpp"
 #include "planner/schedule.hpp"
 #include "planner/transit.hpp"
+#include "planner/transit_internal.hpp"
 #include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
+
+#include <Eigen/Dense>
 
 #include <cmath>
 
@@ -92,6 +95,63 @@ TEST(Schedule, OffsetClosureDerivativesMatchCentralDifferences) {
 }
 
 // The baton plan's grasps and transits, from the same pipeline as `regrasp plan`.
+// The smoothed middle piece's waypoint velocities (spline_nodes, Thomas' algorithm) against a
+// dense solve of the clamped cubic spline's equations, per joint, on uneven waypoint times; the
+// interior accelerations agree from both sides of each waypoint (the spline's defining
+// condition), and the trajectory evaluated just either side of a waypoint has its velocity and
+// acceleration.
+TEST(TransitSpline, NodesSolveTheClampedSplineAndAreC2) {
+  using transit_internal::Trajectory;
+  Trajectory traj;
+  traj.has_middle = true;
+  traj.t_a = 0.2;
+  traj.t_b = 1.1;
+  traj.retreat_end = traj.t_a;
+  traj.approach_start = traj.t_b;
+  traj.wt = {0.2, 0.27, 0.5, 0.56, 0.8, 1.1};
+  for (std::size_t i = 0; i < traj.wt.size(); ++i)
+    traj.wq.push_back(FingerVec(std::sin(3.0 * i), std::cos(2.0 * i) - 0.5 * i, 0.0));
+  traj.v0 = FingerVec(2.0, -1.0, 0.0);
+  traj.a0 = FingerVec(30.0, 5.0, 0.0);
+  traj.v1 = FingerVec(-0.5, 0.7, 0.0);
+  traj.a1 = FingerVec(-4.0, 12.0, 0.0);
+  ASSERT_TRUE(transit_internal::spline_nodes(traj, 1.0));
+  const std::size_t n = traj.wt.size() - 1;
+  ASSERT_EQ(traj.wv.size(), n + 1);
+  std::vector<double> h(n);
+  for (std::size_t i = 0; i < n; ++i) h[i] = traj.wt[i + 1] - traj.wt[i];
+  for (int j = 0; j < 2; ++j) {
+    const auto d = [&](std::size_t i) { return (traj.wq[i + 1][j] - traj.wq[i][j]) / h[i]; };
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(n - 1), static_cast<Eigen::Index>(n - 1));
+    Eigen::VectorXd b(static_cast<Eigen::Index>(n - 1));
+    for (std::size_t i = 1; i < n; ++i) {
+      const auto r = static_cast<Eigen::Index>(i - 1);
+      A(r, r) = 2.0 * (h[i - 1] + h[i]);
+      b(r) = 3.0 * (h[i] * d(i - 1) + h[i - 1] * d(i));
+      if (i > 1) A(r, r - 1) = h[i];
+      else b(r) -= h[i] * traj.v0[j];
+      if (i + 1 < n) A(r, r + 1) = h[i - 1];
+      else b(r) -= h[i - 1] * traj.v1[j];
+    }
+    const Eigen::VectorXd m = A.fullPivLu().solve(b);
+    for (std::size_t i = 1; i < n; ++i) {
+      EXPECT_NEAR(traj.wv[i][j], m(static_cast<Eigen::Index>(i - 1)), 1e-10) << "joint " << j << " node " << i;
+      const double from_left = (-6.0 * d(i - 1) + 2.0 * traj.wv[i - 1][j] + 4.0 * traj.wv[i][j]) / h[i - 1];
+      EXPECT_NEAR(traj.wa[i][j], from_left, 1e-8 * std::max(1.0, std::abs(from_left))) << "joint " << j;
+    }
+  }
+  for (std::size_t i = 0; i <= n; ++i) {
+    for (const double side : {-1e-9, 1e-9}) {
+      const double t = std::clamp(traj.wt[i] + side, traj.t_a, traj.t_b);
+      JointState js;
+      ASSERT_TRUE(traj.eval(t, js));
+      EXPECT_LT((js.q - traj.wq[i]).cwiseAbs().maxCoeff(), 1e-7) << "node " << i;
+      EXPECT_LT((js.qd - traj.wv[i]).cwiseAbs().maxCoeff(), 1e-5) << "node " << i;
+      EXPECT_LT((js.qdd - traj.wa[i]).cwiseAbs().maxCoeff(), 1e-3) << "node " << i;
+    }
+  }
+}
+
 class BatonPlanFixture : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -312,6 +372,52 @@ TEST_F(BatonPlanFixture, GridFallbackFindsTheTransitsWithoutRrtConnect) {
       EXPECT_LE(r.motion.state(t).qd.cwiseAbs().maxCoeff(), 1.875 * kTransitJointSpeed + ends + 1e-6) << t;
   }
   EXPECT_GT(found, 0);
+}
+
+// The middle piece passes its waypoints without stopping (smooth_middle): on the baton's transits
+// between two contacts, planned again from the same seed with and without it (the same search,
+// so the same waypoints), the smoothed transit is clear (plan_transit re-checks it), continuous in
+// acceleration (no step over 1e-5 s anywhere, where a rest-to-rest blend has none either: the
+// check is of the waypoints' shared velocities and accelerations) and accelerates less at its
+// peak than the rest-to-rest one; at least one transit is smoothed.
+TEST_F(BatonPlanFixture, SmoothedTransitsKeepAccelerationContinuousAndLower) {
+  const Task& task = model_->task();
+  const RotationProfile profile(task.motion);
+  int smoothed = 0;
+  const auto peak = [](const FreeMotion& m) {
+    double out = 0.0;
+    for (double t = m.t_start; t <= m.t_end; t += 1e-4) out = std::max(out, m.state(t).qdd.cwiseAbs().maxCoeff());
+    return out;
+  };
+  for (TransitRequest req : contact_transits(task, profile, phases_)) {
+    (void)seed_ompl(7);
+    const TransitResult smooth = plan_transit(req);
+    req.smooth = false;
+    (void)seed_ompl(7);
+    const TransitResult rest = plan_transit(req);
+    ASSERT_TRUE(smooth.ok) << smooth.error;
+    ASSERT_TRUE(rest.ok) << rest.error;
+    EXPECT_FALSE(rest.smoothed);
+    EXPECT_EQ(smooth.waypoints, rest.waypoints);
+    if (!smooth.smoothed) continue;
+    ++smoothed;
+    EXPECT_LT(peak(smooth.motion), peak(rest.motion)) << "finger " << req.finger;
+    // The largest change of qdd between samples 1e-5 s apart; both are C2, so it is their
+    // jerk times 1e-5 (a step at a waypoint would be tens to hundreds of rad/s^2).
+    const auto largest_step = [&](const FreeMotion& m) {
+      constexpr double h = 1e-5;
+      double out = 0.0;
+      JointState prev = m.state(req.t_start);
+      for (double t = req.t_start + h; t <= req.t_end; t += h) {
+        const JointState s = m.state(t);
+        out = std::max(out, (s.qdd - prev.qdd).cwiseAbs().maxCoeff());
+        prev = s;
+      }
+      return out;
+    };
+    EXPECT_LT(largest_step(smooth.motion), 1.0) << "finger " << req.finger << ": an acceleration step";
+  }
+  EXPECT_GT(smoothed, 0);
 }
 
 // A free end of a transit (a finger free from the start, or released for good) may be any
