@@ -122,8 +122,29 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   const auto t0 = std::chrono::steady_clock::now();
   silence_ompl();
   SequenceResult result;
+  // The wall-clock safeguard covers the whole call, the continuation analysis included: a
+  // placement after the deadline fails uncached and the call ends with TimeLimit.
+  const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                 std::chrono::duration<double>(settings.time_limit * kWallClockScale));
+  struct ClearDeadline {
+    SequenceModel& m;
+    ~ClearDeadline() { m.set_deadline(std::nullopt); }
+  } clear_deadline{*model};
+  model->set_deadline(deadline);
+  const auto limit_reached = [&](const std::string& stage) {
+    result.status = SequenceStatus::TimeLimit;
+    result.time_capped = true;
+    result.message = "the wall-clock limit planner.time_limit = " + degrees_free(settings.time_limit) + " s stopped " +
+                     stage + "; raise planner.time_limit (the result does not depend on it otherwise)";
+    result.placements = model->placements();
+    result.checks = model->checks();
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return result;
+  };
   if (settings.informed && !model->analysed()) model->analyse();
   result.analysis_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (model->time_capped())
+    return limit_reached("the continuation analysis after " + std::to_string(model->placements()) + " placements");
   if (model->analysed() && model->continuable_nodes(0).empty()) {
     // No initial grasp starts a complete sequence: nothing to search.
     result.status = model->budget_exhausted() ? SequenceStatus::BudgetExhausted : SequenceStatus::Infeasible;
@@ -174,7 +195,6 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   }
   ob::IterationTerminationCondition iter(iterations);
   bool capped = false;
-  const auto deadline = t0 + std::chrono::duration<double>(settings.time_limit * kWallClockScale);
   ob::PlannerTerminationCondition ptc([&iter, &capped, deadline] {
     if (iter.eval()) return true;
     if (std::chrono::steady_clock::now() > deadline) {
@@ -190,14 +210,11 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   planner->getPlannerData(data);
   result.tree_states = data.numVertices();
 
-  if (capped) {
-    result.status = SequenceStatus::TimeLimit;
-    result.message = "the wall-clock limit planner.time_limit = " + degrees_free(settings.time_limit) +
-                     " s stopped the search after " + std::to_string(result.iterations) + " of its " +
-                     std::to_string(iterations) +
-                     " iterations; raise planner.time_limit (the result does not depend on it otherwise)";
-    result.placements = model->placements();
-    result.checks = model->checks();
+  if (capped || model->time_capped()) {
+    // A placement the deadline refused may have changed the search even when the iterations
+    // ended it: an error either way, never that search's result.
+    return limit_reached("the search after " + std::to_string(result.iterations) + " of its " +
+                         std::to_string(iterations) + " iterations");
   } else if (status == ob::PlannerStatus::EXACT_SOLUTION && pdef->hasExactSolution()) {
     const auto path = pdef->getSolutionPath()->as<og::PathGeometric>();
     for (std::size_t i = 0; i < path->getStateCount(); ++i) {

@@ -24,9 +24,10 @@
 // constructed, so seed_ompl() re-seeds before every search (plan_task does); only
 // PlannerStatus::EXACT_SOLUTION counts as success; termination is an
 // iteration count (ompl::base::IterationTerminationCondition) or'ed with the wall-clock cap
-// (time_limit); a run stopped by the cap fails with status TimeLimit instead of returning the
-// best sequence so far, so the result never depends on the machine's load; OMPL's console output
-// is silenced.
+// (time_limit, from the start of the call: it covers the continuation analysis too, whose
+// placements after the deadline fail uncached, SequenceModel::set_deadline); a run stopped by
+// the cap fails with status TimeLimit instead of returning the best sequence so far, so the
+// result never depends on the machine's load; OMPL's console output is silenced.
 #pragma once
 
 #include "planner/task.hpp"

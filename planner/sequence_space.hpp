@@ -41,10 +41,12 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <functional>
 #include <map>
 #include <set>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
@@ -276,6 +278,15 @@ class SequenceModel {
   int placements() const { return placements_; }
   int checks() const { return checks_; }
   bool budget_exhausted() const { return budget_exhausted_; }
+  // A wall-clock safeguard over the placements (plan_sequence sets it for its call, then clears
+  // it): a placement asked for after the deadline fails uncached, like one past the placement
+  // budget, and time_capped() turns true, so that the caller reports the limit (an error) and
+  // never a result the clock cut short.
+  void set_deadline(std::optional<std::chrono::steady_clock::time_point> deadline) {
+    deadline_ = deadline;
+    time_capped_ = false;
+  }
+  bool time_capped() const { return time_capped_; }
   const std::string& last_failure() const { return last_failure_; }
   // Why candidates of `phase` were rejected, most common cause first ("812 not force closure,
   // 230 grasp not stiff enough under the joint servos, ..."; at most `causes` of them); empty
@@ -333,6 +344,8 @@ class SequenceModel {
   int placements_ = 0;
   int checks_ = 0;
   bool budget_exhausted_ = false;
+  std::optional<std::chrono::steady_clock::time_point> deadline_;
+  bool time_capped_ = false;
   int deepest_ = -1;
   std::string last_failure_;
   std::map<int, std::map<std::string, int>> rejections_;  // phase -> cause -> count

@@ -129,8 +129,8 @@ bool SequenceModel::continuable(const GraspNode& node) {
         if (ok) break;
       }
     }
-  // A negative answer that the budget cut short is not cached: it is not known.
-  if (!ok && budget_exhausted_) return false;
+  // A negative answer that the budget or the clock cut short is not cached: it is not known.
+  if (!ok && (budget_exhausted_ || time_capped_)) return false;
   return continuation_.emplace(key, ok).first->second;
 }
 
@@ -186,7 +186,9 @@ void SequenceModel::analyse() {
             }
           }
     frontier.swap(next_frontier);
+    if (time_capped_) return;  // incomplete: not analysed
   }
+  if (time_capped_) return;
   analysed_ = true;
 }
 

@@ -222,6 +222,12 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
     out = it->second.second;
     return it->second.first;
   }
+  if (deadline_ && std::chrono::steady_clock::now() > *deadline_) {
+    time_capped_ = true;
+    out = GraspNode();
+    out.phase = -2;
+    return false;  // not cached: the clock, not the grasp, failed
+  }
   if (placements_ >= options_.max_placements) {
     budget_exhausted_ = true;
     out = GraspNode();

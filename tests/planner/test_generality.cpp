@@ -6,6 +6,7 @@
 #include "core/io/scene_io.hpp"
 #include "core/shape.hpp"
 #include "core/verify.hpp"
+#include "core/build_info.hpp"
 #include "planner/handover.hpp"
 #include "planner/plan_task.hpp"
 #include "planner/sequence_planner.hpp"
@@ -13,6 +14,9 @@
 #include "planner/task_io.hpp"
 
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
 
 #include <cmath>
 #include <map>
@@ -303,6 +307,62 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
   ASSERT_FALSE(r.ok);
   EXPECT_NE(r.error.find("time_limit"), std::string::npos) << r.error;
   EXPECT_TRUE(r.plan.samples.empty());
+}
+
+// The wall-clock limit covers the continuation analysis too: when the clock passes it in the
+// middle of the analysis (the placer stalls past it at its 600th placement), the analysis stops
+// with TimeLimit, its later placements refused uncached, and the same model, asked again without
+// the stall, gives exactly the result of a fresh model: the capped call left no answer behind
+// that the clock had cut short.
+TEST(Budgets, WallClockLimitStopsTheAnalysisAndLeavesNoTrace) {
+  const Task task = io::parse_task(small_json());
+  // The stall comes after 600 of the 1,984 placements the analysis makes (about 10 ms of them
+  // in a Release build), where a negative answer cut short and kept would drop grasps from the
+  // lists (it drops one of phase 0's ten).
+  constexpr double kLimit = 0.1;
+  constexpr int kStall = 600;
+  int calls = 0;
+  bool stall = true;
+  const PlaceContacts stalling = [&](const OptimizeRequest& q) {
+    if (stall && ++calls == kStall)
+      std::this_thread::sleep_for(std::chrono::duration<double>(1.5 * kLimit * kWallClockScale));
+    return place_at_cell_centres(q);
+  };
+  const PlaceContacts plain = [](const OptimizeRequest& q) { return place_at_cell_centres(q); };
+  SearchSettings capped;
+  capped.informed = true;
+  capped.time_limit = kLimit;
+  auto model = std::make_shared<SequenceModel>(task, small_options(), stalling);
+  const SequenceResult r = plan_sequence(model, capped);
+  EXPECT_EQ(r.status, SequenceStatus::TimeLimit);
+  EXPECT_TRUE(r.time_capped);
+  EXPECT_NE(r.message.find("continuation analysis"), std::string::npos) << r.message;
+  EXPECT_FALSE(model->analysed());
+  EXPECT_EQ(r.placements, kStall);
+  stall = false;
+  SearchSettings normal;
+  normal.informed = true;
+  (void)seed_ompl(3);
+  const SequenceResult again = plan_sequence(model, normal);
+  (void)seed_ompl(3);
+  auto reference_model = std::make_shared<SequenceModel>(task, small_options(), plain);
+  const SequenceResult reference = plan_sequence(reference_model, normal);
+  ASSERT_EQ(reference.status, SequenceStatus::Solved) << reference.message;
+  // The analyses agree grasp for grasp: the lists the sampler draws from.
+  ASSERT_TRUE(model->analysed());
+  EXPECT_EQ(again.placements, reference.placements) << "a placement refused by the clock was kept";
+  for (int p = 0; p < model->phase_count(); ++p)
+    EXPECT_EQ(model->continuable_nodes(p).size(), reference_model->continuable_nodes(p).size()) << "phase " << p;
+  EXPECT_GT(reference.placements, r.placements) << "the stall came after the analysis had ended";
+  EXPECT_EQ(again.status, reference.status);
+  EXPECT_FALSE(model->time_capped());
+  EXPECT_DOUBLE_EQ(again.cost, reference.cost);
+  ASSERT_EQ(again.grasps.size(), reference.grasps.size());
+  for (std::size_t i = 0; i < again.grasps.size(); ++i)
+    for (int k = 0; k < again.grasps[i].count; ++k) {
+      EXPECT_EQ(again.grasps[i].finger[k], reference.grasps[i].finger[k]);
+      EXPECT_LT((again.grasps[i].point[k] - reference.grasps[i].point[k]).norm(), 1e-12);
+    }
 }
 
 // Four fingers holding two at a time: a finger the sequence never uses, or two free fingers in
