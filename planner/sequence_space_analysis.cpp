@@ -188,7 +188,6 @@ void SequenceModel::analyse() {
     frontier.swap(next_frontier);
     if (time_capped_) return;  // incomplete: not analysed
   }
-  if (time_capped_) return;
   analysed_ = true;
 }
 

@@ -152,14 +152,14 @@ TransitResult plan_transit(const TransitRequest& req) {
       traj->v1 = s1.qd;
       traj->a1 = s1.qdd;
       traj->has_middle = true;
-      res.smooth = [traj, req, span](const std::vector<FreeMotion>* others) {
+      res.smooth = [traj, req](const std::vector<FreeMotion>* others) {
         TransitRequest with = req;
         with.others = others;
         FingerVec lo, hi;
         const Finger& finger = with.scene->fingers[static_cast<std::size_t>(with.finger)];
         transit_internal::joint_box(finger, lo, hi);
         return transit_internal::smooth_middle(Environment(with), lo, hi, finger.dofs(),
-                                               recheck_times(with.t_start, span), *traj);
+                                               recheck_times(with.t_start, with.t_end - with.t_start), *traj);
       };
       if (req.smooth) res.smoothed = res.smooth(req.others);
       res.waypoints = static_cast<int>(traj->wq.size());

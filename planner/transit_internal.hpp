@@ -113,8 +113,6 @@ bool spline_nodes(Trajectory& traj, double scale);
 // The times of a transit's final re-check (plan_transit): span / n apart from t_start, n the
 // fewest steps of at most kTransitCheckStep (at least 2). smooth_middle checks them too.
 std::vector<double> recheck_times(double t_start, double span);
-// The times of `grid` (sorted) within [a, b], appended to out.
-void grid_times_within(const std::vector<double>& grid, double a, double b, std::vector<double>& out);
 
 // The joint box of the middle piece's search: the finger's joint limits, or +-1.5 pi.
 void joint_box(const Finger& f, FingerVec& lo, FingerVec& hi);

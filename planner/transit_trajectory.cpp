@@ -100,10 +100,6 @@ std::vector<double> recheck_times(double t_start, double span) {
   return out;
 }
 
-void grid_times_within(const std::vector<double>& grid, double a, double b, std::vector<double>& out) {
-  for (auto it = std::lower_bound(grid.begin(), grid.end(), a); it != grid.end() && *it <= b; ++it) out.push_back(*it);
-}
-
 void joint_box(const Finger& f, FingerVec& lo, FingerVec& hi) {
   lo.setZero();
   hi.setZero();
@@ -165,6 +161,11 @@ bool spline_nodes(Trajectory& traj, double scale) {
 namespace {
 
 constexpr double kPeakSpeed = 1.875 * kTransitJointSpeed;  // the rest-to-rest quintic's peak
+
+// The times of `grid` (sorted) within [a, b], appended to out.
+void grid_times_within(const std::vector<double>& grid, double a, double b, std::vector<double>& out) {
+  for (auto it = std::lower_bound(grid.begin(), grid.end(), a); it != grid.end() && *it <= b; ++it) out.push_back(*it);
+}
 
 // The largest joint acceleration of the middle piece on its check times, or infinity when a
 // sample collides, leaves the joint box or exceeds the speed bound.
@@ -268,7 +269,7 @@ bool smooth_middle(const Environment& env, const FingerVec& lo, const FingerVec&
     Trajectory trial = traj;
     for (std::size_t i = 0; i < trial.wt.size(); ++i)
       trial.wt[i] = searched[i] + std::max(step, 0.0) * (optimised[i] - searched[i]);
-    if (step > 0.0 && step < 1.0 && trial.wt == searched) continue;
+    if (step > 0.0 && trial.wt == searched) continue;  // the same as step 0
     if (!spline_nodes(trial, step < 0.0 ? 0.5 : 1.0)) continue;
     if (checked_peak(env, lo, hi, dofs, check_times(trial.wt), trial) < rest_peak) {
       traj.wt = std::move(trial.wt);

@@ -140,6 +140,8 @@ TEST(TransitSpline, NodesSolveTheClampedSplineAndAreC2) {
       EXPECT_NEAR(traj.wa[i][j], from_left, 1e-8 * std::max(1.0, std::abs(from_left))) << "joint " << j;
     }
   }
+  // 1e-9 s from a waypoint, q, qd and qdd move by about qd, qdd and the jerk times 1e-9 (at most
+  // 41 rad/s, 1.3e3 rad/s^2 and 1.5e5 rad/s^3 on this path), inside 1e-7, 1e-5 and 1e-3.
   for (std::size_t i = 0; i <= n; ++i) {
     for (const double side : {-1e-9, 1e-9}) {
       const double t = std::clamp(traj.wt[i] + side, traj.t_a, traj.t_b);
