@@ -60,6 +60,30 @@ Eigen::MatrixXd cone_edge_wrenches(const Eigen::Ref<const Eigen::MatrixXd>& poin
   return w;
 }
 
+namespace {
+
+// Qhull writes its diagnostics to errfile (stderr when null): to /dev/null, opened once per
+// thread and closed when the thread ends. Opened per hull, the open and close cost a fifth of
+// the hull's own time.
+struct DiagnosticsSink {
+  FILE* file = nullptr;
+  DiagnosticsSink() : file(std::fopen("/dev/null", "w")) {
+    if (!file) file = std::tmpfile();
+  }
+  ~DiagnosticsSink() {
+    if (file) std::fclose(file);
+  }
+  DiagnosticsSink(const DiagnosticsSink&) = delete;
+  DiagnosticsSink& operator=(const DiagnosticsSink&) = delete;
+};
+
+FILE* diagnostics_sink() {
+  thread_local DiagnosticsSink sink;
+  return sink.file;
+}
+
+}  // namespace
+
 ForceClosureResult hull_epsilon(const Eigen::Ref<const Eigen::MatrixXd>& points) {
   ForceClosureResult res;
   const int dim = static_cast<int>(points.rows()), count = static_cast<int>(points.cols());
@@ -69,9 +93,7 @@ ForceClosureResult hull_epsilon(const Eigen::Ref<const Eigen::MatrixXd>& points)
   std::vector<coordT> coords(static_cast<std::size_t>(dim) * count);
   for (int j = 0; j < count; ++j)
     for (int i = 0; i < dim; ++i) coords[static_cast<std::size_t>(j) * dim + i] = points(i, j);
-  // Qhull writes diagnostics to errfile (stderr when null): send them to a sink.
-  FILE* sink = std::fopen("/dev/null", "w");
-  if (!sink) sink = std::tmpfile();
+  FILE* sink = diagnostics_sink();
   qhT qh_storage;
   qhT* qh = &qh_storage;
   qh_zero(qh, sink);
@@ -98,7 +120,6 @@ ForceClosureResult hull_epsilon(const Eigen::Ref<const Eigen::MatrixXd>& points)
   qh_freeqhull(qh, !qh_ALL);
   int curlong = 0, totlong = 0;
   qh_memfreeshort(qh, &curlong, &totlong);
-  if (sink) std::fclose(sink);
   return res;
 }
 
