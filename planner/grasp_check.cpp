@@ -1,8 +1,8 @@
 // Whole-grasp feasibility (MODEL.md "Feasibility", paper section IV-B). A grasp that cannot be
 // evaluated (bad contacts, IK, singular J / W / M_sys) stops there; then joint limits, holding,
-// force closure, clearance and torque limits are all computed, even after one fails, so that
-// the contact optimiser gets every constraint value from one call; `failure` is the first
-// failing one in that order. Touching (clearance 0) passes with the default min_clearance 0.
+// force closure, clearance, servo stability and torque limits are all computed, even after one
+// fails, so that the contact optimiser gets every constraint value from one call (unless
+// FeasibilityOptions::stop_at_first_failure); `failure` is the first failing one in that order. Touching (clearance 0) passes with the default min_clearance 0.
 #include "planner/grasp_check.hpp"
 
 #include "core/stiffness.hpp"
@@ -112,7 +112,7 @@ ContactConditions contact_conditions(const Scene& scene, const Workspace& sys,
     cc.failure = GraspFailure::NotHolding;
     cc.contact = h.best.limiting_contact;
   }
-  if (options.check_force_closure) {
+  if (options.check_force_closure && !(options.stop_at_first_failure && cc.failure != GraspFailure::None)) {
     Eigen::MatrixXd points(c, k);
     for (int i = 0; i < k; ++i) points.col(i) = sys.a[static_cast<std::size_t>(i)].head(c);
     ForceClosureOptions fo;
@@ -155,6 +155,7 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
       r.contact = contact;
     }
   };
+  const auto done = [&r, &options] { return options.stop_at_first_failure && r.failure != GraspFailure::None; };
 
   // Joint limits.
   r.q.resize(k, c);
@@ -171,6 +172,8 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
     }
   }
 
+  if (done()) return r;
+
   // Holding and force closure (cached per orientation when asked).
   ContactConditions computed;
   const ContactConditions* cc = cache && cache->valid ? cache : nullptr;
@@ -182,7 +185,9 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
       normals.col(i) = n_U.head(c);
     }
     computed = contact_conditions(scene, sys, normals, options);
-    if (cache) *cache = computed;
+    // Cached only when complete (force closure is skipped after a holding failure when stopping
+    // at the first failure).
+    if (cache && !options.stop_at_first_failure) *cache = computed;
     cc = &computed;
   }
   r.holding_margin = cc->holding_margin;
@@ -190,6 +195,7 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
   r.contact_forces = cc->contact_forces;
   r.epsilon = cc->epsilon;
   if (cc->failure != GraspFailure::None) first(cc->failure, cc->contact);
+  if (done()) return r;
 
   // Collision clearance of the contacting fingers' links (object and finger-finger).
   r.clearance = std::numeric_limits<double>::infinity();
@@ -219,6 +225,7 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
     r.clearance += options.min_clearance;
     if (r.clearance < options.min_clearance) first(GraspFailure::Collision, worst);
   }
+  if (done()) return r;
 
   // Stability under the joint servos, with the forces a plan would use.
   if (options.servo_frequency > 0.0 && scene.dimension == 2) {
@@ -229,6 +236,7 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
     r.stiffness_ratio = gs.evaluable ? gs.ratio : 0.0;
     if (!gs.evaluable || !(gs.ratio >= options.min_stiffness_ratio)) first(GraspFailure::Unstable, -1);
   }
+  if (done()) return r;
 
   // Torques: tau = M_sys [xdd; lambda] + g_sys (eq. 6 at rest).
   Eigen::VectorXd state = Eigen::VectorXd::Zero(sys.nj);

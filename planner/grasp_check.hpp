@@ -52,6 +52,12 @@ struct FeasibilityOptions {
   // Which mu_T the check reports (and the optimiser and the search maximise): the paper's or the
   // time-normalised one (core/measure.hpp; the task's planner.measure).
   MeasureScale measure = MeasureScale::Raw;
+  // Return at the first failing condition, leaving the later values (margins, epsilon,
+  // clearance, stiffness, torques) at their defaults. The failure reported is the same as
+  // without it (the conditions are checked in the same order), so a caller that needs only the
+  // verdict (the sequence search's validity checks) may set it; the optimiser, which uses every
+  // value as a constraint, must not.
+  bool stop_at_first_failure = false;
   ForceMargins force_margins() const { return ForceMargins{squeeze_margin, friction_margin, mass_margin}; }
 };
 
@@ -105,9 +111,10 @@ struct ContactConditions {
 };
 
 // check_grasp with a reusable workspace and the object's boundary maps built once: use one per
-// thread in loops. check() always fills every value it can (margins, epsilon, clearance, q, tau)
-// even after a failure, so that an optimiser can use them as constraint values; `failure` is the
-// first failing condition in the order of GraspFailure.
+// thread in loops. check() fills every value it can (margins, epsilon, clearance, q, tau) even
+// after a failure, so that an optimiser can use them as constraint values, unless
+// options.stop_at_first_failure; `failure` is the first failing condition in the order of
+// GraspFailure.
 class GraspChecker {
  public:
   explicit GraspChecker(const Scene& scene);

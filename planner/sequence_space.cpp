@@ -182,9 +182,11 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
     FeasibilityOptions opt = options_.feasibility;
     // Force closure does not depend on the pose (the wrenches turn with the object): checked once.
     opt.check_force_closure = opt.check_force_closure && i == 0;
+    opt.stop_at_first_failure = true;  // only the verdict and its cause are kept
     if (options_.dynamic_holding) opt.object_acceleration = ps.accels[i];
     ++checks_;
-    const GraspCheck chk = check_grasp(task_.scene, ps.poses[i], contacts, Eigen::VectorXd(), opt);
+    if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
+    const GraspCheck chk = checker_->check(ps.poses[i], contacts, Eigen::VectorXd(), opt);
     if (!chk.ok()) {
       ni.valid = false;
       ni.why = "at " + std::to_string(ps.poses[i].phi * 180.0 / kPi) + " deg: " + chk.message();

@@ -151,6 +151,10 @@ struct PhaseSamples {
 class SequenceModel {
  public:
   SequenceModel(const Task& task, SequenceOptions options, PlaceContacts place);
+  SequenceModel(const SequenceModel&) = delete;
+  SequenceModel& operator=(const SequenceModel&) = delete;
+  SequenceModel(SequenceModel&&) = delete;
+  SequenceModel& operator=(SequenceModel&&) = delete;
 
   const Task& task() const { return task_; }
   const SequenceOptions& options() const { return options_; }
@@ -328,6 +332,9 @@ class SequenceModel {
   std::map<std::array<int, 3>, PhaseSamples> samples_;
   std::unordered_map<std::string, std::pair<bool, GraspNode>> placement_cache_;
   std::unordered_map<std::string, NodeInfo> info_cache_;
+  // The validity checks' workspace and boundary maps, built at the first check; it refers to
+  // task_.scene, hence the model is neither copied nor moved.
+  std::unique_ptr<GraspChecker> checker_;
   std::unordered_map<std::string, bool> switch_cache_;
   std::unordered_map<std::string, bool> in_time_cache_;
   std::unordered_map<std::string, bool> release_binds_cache_;

@@ -370,14 +370,17 @@ OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
       return out;
     }
   }
-  FeasibilityOptions later = r.feasibility;
+  // Only the verdict and, at `pose`, the values of a feasible grasp are kept.
+  FeasibilityOptions first = r.feasibility;
+  first.stop_at_first_failure = true;
+  FeasibilityOptions later = first;
   later.obstacles.clear();
   // Force closure does not depend on the pose (the contact wrenches turn with the object, which
   // leaves the hull's shape and so epsilon unchanged): checked at `pose` only.
   later.check_force_closure = false;
   for (std::size_t i = 0; i <= r.also_feasible_at.size(); ++i) {
     const GraspCheck chk = check_grasp(*r.scene, i == 0 ? r.pose : r.also_feasible_at[i - 1], contacts,
-                                       i == 0 ? r.weights : Eigen::VectorXd(), i == 0 ? r.feasibility : later);
+                                       i == 0 ? r.weights : Eigen::VectorXd(), i == 0 ? first : later);
     if (!chk.ok()) {
       out.status = OptimizeStatus::Infeasible;
       out.message = (i == 0 ? std::string("at pose: ") : "at also_feasible_at[" + std::to_string(i - 1) + "]: ") +

@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 namespace regrasp::planner {
 namespace {
 
@@ -211,6 +213,37 @@ TEST(GraspCheck, CachedContactConditionsGiveTheSameAnswer) {
     EXPECT_NEAR(a.holding_margin, b.holding_margin, 1e-9);
     EXPECT_NEAR(a.epsilon, b.epsilon, 1e-12);
   }
+}
+
+// Stopping at the first failure (the sequence search's validity checks) reports the same
+// failure, contact and message as the full check, over a sweep of pinches that fails in
+// several ways (unreachable, singular, not holding, not force closure, collision).
+TEST(GraspCheck, StoppingAtTheFirstFailureReportsTheSameFailure) {
+  OptimizeFile f = peg();
+  GraspChecker checker(f.scene);
+  std::vector<Contact> contacts;
+  Pose pose;
+  FeasibilityOptions full, quick;
+  full.min_clearance = quick.min_clearance = 0.05;
+  quick.stop_at_first_failure = true;
+  std::set<GraspFailure> seen;
+  int compared = 0;
+  for (const double mu : {0.02, 0.5}) {
+    f.scene.object.friction = mu;
+    for (double y_t = -0.5; y_t <= 3.0; y_t += 0.25)
+      for (double y_c = -1.0; y_c <= 2.0; y_c += 0.25) {
+        pinch_grasp(f.scene, f.map, f.request.pose, y_t, y_c, contacts, pose);
+        const GraspCheck a = checker.check(pose, contacts, f.scene.weights, full);
+        const GraspCheck b = checker.check(pose, contacts, f.scene.weights, quick);
+        ASSERT_EQ(a.failure, b.failure) << "y_t " << y_t << ", y_c " << y_c << ", mu " << mu;
+        EXPECT_EQ(a.contact, b.contact);
+        EXPECT_EQ(a.message(), b.message());
+        if (a.ok()) EXPECT_DOUBLE_EQ(a.mu_T, b.mu_T);
+        seen.insert(a.failure);
+        ++compared;
+      }
+  }
+  EXPECT_GE(seen.size(), 4u) << compared << " grasps compared";
 }
 
 }  // namespace
