@@ -2,6 +2,7 @@
 #include "planner/sequence_planner.hpp"
 #include "core/build_info.hpp"
 
+#include "planner/nearest_neighbors_internal.hpp"
 #include "planner/sequence_space_ompl.hpp"
 
 #include <ompl/base/PlannerTerminationCondition.h>
@@ -9,7 +10,6 @@
 #include <ompl/base/ScopedState.h>
 #include <ompl/base/SpaceInformation.h>
 #include <ompl/base/terminationconditions/IterationTerminationCondition.h>
-#include <ompl/datastructures/NearestNeighborsLinear.h>
 #include <ompl/geometric/PathGeometric.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
 #include <ompl/util/Console.h>
@@ -169,7 +169,7 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   pdef->setOptimizationObjective(std::make_shared<SequenceObjective>(si, model));
 
   auto planner = std::make_shared<og::RRTstar>(si);
-  planner->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+  planner->setNearestNeighbors<NearestNeighborsLinearOnce>();
   // The range is the largest distance between grasps (SequenceStateSpace::distance): OMPL's
   // k-nearest RRT* only chooses parents and rewires among neighbours closer than the range. A
   // raw sample (uniform, not a grasp) is farther than that from everything, so RRT* always steers

@@ -32,6 +32,9 @@ endfunction()
 # the sanitizers) and the task suite (tasks/suite/, one case per file).
 regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
 regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:PlanApi.TimeNormalised*:ContactOptimizer.Spatial*:Lattice.*:MuBand.BatonPlanBand")
+# OMPL's headers for the nearest-neighbour structure's comparison with OMPL's own.
+target_include_directories(test_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(test_planner PRIVATE ${OMPL_LIBRARIES})
 # test_cli: the physics replays, the study recipe (plans and trials), and the two proofs that the baton has no sequence under soft
 # servos (7 s each in Release, 150-170 s under the sanitizers: the exhaustive analysis on both
 # lattices with every way to insert regrasps).
