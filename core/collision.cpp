@@ -12,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -179,7 +180,8 @@ ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vecto
   };
 
   if (scene.dimension == 2) {
-    const PlanarShape shape(scene.object.shape);
+    std::optional<PlanarShape> own;
+    const PlanarShape& shape = options.planar_shape ? *options.planar_shape : own.emplace(scene.object.shape);
     const Eigen::Rotation2Dd R_UO(pose.phi);
     const Vec2 p_UO = pose.position.head<2>();
     auto to_O = [&](const Vec3& p_U) -> Vec2 { return R_UO.inverse() * (p_U.head<2>() - p_UO); };

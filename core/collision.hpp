@@ -44,6 +44,9 @@ struct CollisionOptions {
   double tip_exclusion = -1.0;       // metres; < 0: kDefaultTipExclusionFraction * distal length
   bool finger_finger = true;         // also check pairs of fingers
   bool with_object = true;           // check links against the object
+  // The object's planar shape, built once by a caller that checks many poses (it must be
+  // PlanarShape(scene.object.shape)); null: built per call. Ignored for spatial scenes.
+  const PlanarShape* planar_shape = nullptr;
 };
 
 struct FingerState {

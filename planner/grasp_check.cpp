@@ -72,6 +72,8 @@ GraspChecker::GraspChecker(const Scene& scene)
 
 GraspChecker::~GraspChecker() = default;
 
+const PlanarShape* GraspChecker::planar_shape() const { return shapes_->planar ? &*shapes_->planar : nullptr; }
+
 Vec3 GraspChecker::normal_at(const Vec3& p_OC) const {
   if (shapes_->planar) {
     const Vec2 n = shapes_->planar->normal_at(p_OC.head<2>());
@@ -207,13 +209,16 @@ GraspCheck GraspChecker::check(const Pose& pose, const std::vector<Contact>& con
       states[s].q = sys.q[s];
       states[s].in_contact = true;
     }
-    const ClearanceResult cr = clearance(scene, pose, states);
+    CollisionOptions with_object;
+    with_object.planar_shape = planar_shape();
+    const ClearanceResult cr = clearance(scene, pose, states, with_object);
     r.clearance = cr.clearance - options.min_clearance;
     int worst = cr.state_a;
     // Link-link clearance to each obstacle finger, measured against its own threshold; the
     // reported clearance is the smallest excess over the threshold that applies.
     CollisionOptions pair_only;
     pair_only.with_object = false;
+    pair_only.planar_shape = with_object.planar_shape;
     for (const FingerState& obstacle : options.obstacles)
       for (std::size_t s = 0; s < states.size(); ++s) {
         const double c = clearance(scene, pose, {states[s], obstacle}, pair_only).clearance - options.obstacle_clearance;

@@ -134,6 +134,9 @@ class GraspChecker {
   const Scene& scene() const { return scene_; }
   // Inward unit normal in O at a body point on the boundary (projected onto it).
   Vec3 normal_at(const Vec3& p_OC) const;
+  // The object's planar shape, built once (null for a spatial scene), for clearance() calls
+  // (CollisionOptions::planar_shape).
+  const PlanarShape* planar_shape() const;
 
  private:
   struct Shapes;

@@ -332,8 +332,8 @@ class SequenceModel {
   std::map<std::array<int, 3>, PhaseSamples> samples_;
   std::unordered_map<std::string, std::pair<bool, GraspNode>> placement_cache_;
   std::unordered_map<std::string, NodeInfo> info_cache_;
-  // The validity checks' workspace and boundary maps, built at the first check; it refers to
-  // task_.scene, hence the model is neither copied nor moved.
+  // The validity checks' workspace and the object's shape (also for switch_clear), built at the
+  // first check; it refers to task_.scene, hence the model is neither copied nor moved.
   std::unique_ptr<GraspChecker> checker_;
   std::unordered_map<std::string, bool> switch_cache_;
   std::unordered_map<std::string, bool> in_time_cache_;

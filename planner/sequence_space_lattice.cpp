@@ -378,9 +378,10 @@ OptimizeResult place_at_cell_centres(const OptimizeRequest& r) {
   // Force closure does not depend on the pose (the contact wrenches turn with the object, which
   // leaves the hull's shape and so epsilon unchanged): checked at `pose` only.
   later.check_force_closure = false;
+  GraspChecker checker(*r.scene);
   for (std::size_t i = 0; i <= r.also_feasible_at.size(); ++i) {
-    const GraspCheck chk = check_grasp(*r.scene, i == 0 ? r.pose : r.also_feasible_at[i - 1], contacts,
-                                       i == 0 ? r.weights : Eigen::VectorXd(), i == 0 ? first : later);
+    const GraspCheck chk = checker.check(i == 0 ? r.pose : r.also_feasible_at[i - 1], contacts,
+                                         i == 0 ? r.weights : Eigen::VectorXd(), i == 0 ? first : later);
     if (!chk.ok()) {
       out.status = OptimizeStatus::Infeasible;
       out.message = (i == 0 ? std::string("at pose: ") : "at also_feasible_at[" + std::to_string(i - 1) + "]: ") +

@@ -144,6 +144,7 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
     if (!seen) all.push_back(c);
   }
   bool ok = true;
+  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
   for (std::size_t w = 0; w < window.size() && ok; ++w) {
     const Pose& pose = window[w];
     std::vector<FingerState> states;
@@ -159,12 +160,14 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
     if (!ok) break;
     CollisionOptions opt;
     opt.finger_finger = true;
+    opt.planar_shape = checker_->planar_shape();
     ok = clearance(task_.scene, pose, states, opt).clearance >= options_.feasibility.min_clearance;
     if (w != 1) continue;
     // At the switch the released finger starts to retreat from there: every finger of b clears
     // it by obstacle_clearance (the rule the placement applies, FeasibilityOptions::obstacles).
     CollisionOptions pair_only;
     pair_only.with_object = false;
+    pair_only.planar_shape = opt.planar_shape;
     for (std::size_t i = 0; ok && i < a.contacts().size(); ++i) {
       const FingerState& released = states[i];
       if (b.holds(released.finger)) continue;
