@@ -64,6 +64,27 @@ TEST(CollisionPlanar, PegGraspIsClearWithTipExclusion) {
   EXPECT_NEAR(clearance(s90, Pose::planar(0.0, 1.0, 90 * kDeg), st).clearance, r.clearance, 1e-12);
 }
 
+// A prebuilt shape (CollisionOptions::planar_shape) gives the same result as one built per call.
+TEST(CollisionPlanar, PrebuiltShapeGivesTheSameClearance) {
+  const Scene s = peg_scene(0.02);
+  const PlanarShape shape(s.object.shape);
+  CollisionOptions prebuilt;
+  prebuilt.planar_shape = &shape;
+  int compared = 0;
+  for (double phi = -30.0; phi <= 30.0; phi += 15.0)
+    for (double y = 0.5; y <= 1.5; y += 0.25) {
+      const std::vector<FingerState> st = {reach(s, 0, Vec2(-0.5, 1.5)), reach(s, 1, Vec2(0.5, 1.3))};
+      const Pose pose = Pose::planar(0.05, y, phi * kDeg);
+      const ClearanceResult a = clearance(s, pose, st), b = clearance(s, pose, st, prebuilt);
+      EXPECT_EQ(a.clearance, b.clearance);
+      EXPECT_EQ(a.state_a, b.state_a);
+      EXPECT_EQ(a.link_a, b.link_a);
+      EXPECT_EQ(a.state_b, b.state_b);
+      ++compared;
+    }
+  EXPECT_EQ(compared, 25);
+}
+
 TEST(CollisionPlanar, DistalLinkThroughObjectIsCaught) {
   // The left finger reaching the right face passes through the object.
   const Scene s = peg_scene();
