@@ -2,7 +2,8 @@
 // evaluated (bad contacts, IK, singular J / W / M_sys) stops there; then joint limits, holding,
 // force closure, clearance, servo stability and torque limits are all computed, even after one
 // fails, so that the contact optimiser gets every constraint value from one call (unless
-// FeasibilityOptions::stop_at_first_failure); `failure` is the first failing one in that order. Touching (clearance 0) passes with the default min_clearance 0.
+// FeasibilityOptions::stop_at_first_failure); `failure` is the first failing one in that order.
+// Touching (clearance 0) passes with the default min_clearance 0.
 #include "planner/grasp_check.hpp"
 
 #include "core/stiffness.hpp"

@@ -7,9 +7,10 @@
 // size-3 search. This structure computes the n distances once, in element order, and then runs
 // the same std::partial_sort (or std::sort) over (distance, element) pairs with a comparator on
 // the distance alone. The comparisons see the same outcomes in the same order, so the results
-// are the same elements in the same order as OMPL's (tests/planner/test_sequence_search.cpp),
-// and only the set of distances evaluated differs in order. With fewer than two elements no
+// are the same elements in the same order as OMPL's (tests/planner/test_nearest_neighbors.cpp);
+// only the order in which the distances are evaluated differs. With fewer than two elements no
 // distance is computed, as in OMPL's; k = 0 (which RRT* never asks) returns no element at once.
+// The scratch vector makes a query non-reentrant: one structure per planner, as RRT* uses it.
 #pragma once
 
 #include <ompl/datastructures/NearestNeighborsLinear.h>
