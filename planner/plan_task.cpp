@@ -1,6 +1,7 @@
 // The planning pipeline (planner/plan_task.hpp).
 #include "planner/plan_task.hpp"
 
+#include "core/build_info.hpp"
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/io/scene_writer.hpp"
@@ -9,6 +10,8 @@
 #include "planner/transit.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -117,8 +120,18 @@ std::string failed_transit_class(const SequenceModel& model, const std::vector<G
   return {};
 }
 
-void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& task_json, const PlanProgress& progress,
-                    const std::string& stage) {
+using Clock = std::chrono::steady_clock;
+
+// The TimeLimit error of the whole call (planner.time_limit), stopped before `what`.
+std::string time_limit_error(const Task& task, const std::string& what) {
+  char limit[32];
+  std::snprintf(limit, sizeof limit, "%.6g", task.planner.time_limit);
+  return std::string("plan: the wall-clock limit planner.time_limit = ") + limit + " s stopped the planning before " +
+         what + "; raise planner.time_limit (the result does not depend on it otherwise)";
+}
+
+void search_attempt(Attempt& at, int placement_budget, Clock::time_point deadline, const nlohmann::json& task_json,
+                    const PlanProgress& progress, const std::string& stage) {
   PlanTaskResult& out = at.result;
   const Task& task = at.task;
   SequenceOptions opt = sequence_options(task);
@@ -128,6 +141,7 @@ void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& tas
   SearchSettings settings;
   settings.iterations = static_cast<unsigned>(task.planner.iterations);
   settings.time_limit = task.planner.time_limit;
+  settings.deadline = deadline;  // the limit covers the whole call, not each search
   settings.informed = true;
   auto search = [&] {
     out.polish = PolishStats();
@@ -145,7 +159,16 @@ void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& tas
   // verifier (a check the lattice does not make, e.g. a link near a contact during a retreat), is
   // removed from the lattice and the search runs again, until a sequence plans and verifies,
   // the lattice has no sequence left, or the repair budget is spent.
+  // Between the stages of the repair loop (each bounded by its own work budget; the search also
+  // stops at the deadline itself), the whole call's wall-clock safeguard.
+  const auto out_of_time = [&](const std::string& what) {
+    if (Clock::now() <= deadline) return false;
+    at.status = SequenceStatus::TimeLimit;
+    out.error = time_limit_error(task, what + " (" + stage + ")");
+    return true;
+  };
   while (out.sequence.ok()) {
+    if (out_of_time("the transits of sequence " + std::to_string(out.transit_repairs + 1))) return;
     at.phases = grasp_phases(task, *out.model, out.sequence, at.inserted);
     // Planned in the model's copy of the task: the trajectories refer to its scene, which the
     // result's model keeps alive.
@@ -153,6 +176,7 @@ void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& tas
     std::string failure;
     int blame = at.transits.blame_phase;
     if (at.transits.ok) {
+      if (out_of_time("building and verifying the plan of sequence " + std::to_string(out.transit_repairs + 1))) return;
       if (build_and_check(at, task_json, opt, blame)) break;
       failure = out.error;
       if (blame <= 0) {
@@ -190,6 +214,7 @@ void search_attempt(Attempt& at, int placement_budget, const nlohmann::json& tas
       }
     }
     ++out.transit_repairs;
+    if (out_of_time("search " + std::to_string(out.transit_repairs + 1))) return;
     if (progress)
       progress(stage + ": repair " + std::to_string(out.transit_repairs) + " of " + std::to_string(kMaxTransitRepairs));
     search();
@@ -313,8 +338,12 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
     t.planner.cells_per_face = cells;
     return t;
   };
-  // One placement budget for the whole call, shared by the attempts in turn.
+  // One placement budget for the whole call, shared by the attempts in turn, and one wall-clock
+  // safeguard (planner.time_limit): reaching it ends the call with TimeLimit, whatever stage it is in.
   int budget = kPlacementBudget;
+  const Clock::time_point deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                         std::chrono::duration<double>(task.planner.time_limit * kWallClockScale));
   std::unique_ptr<Attempt> best_ptr;
   int failing = 0, tried = 0;
   std::size_t tried_lattices = 0;
@@ -328,7 +357,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
     own->task = at_lattice(task, lattices[li]);
     own->inserted.assign(task.phases.size(), false);
     const std::string lattice = std::to_string(lattices[li]) + " cells per face";
-    search_attempt(*own, budget, task_json, progress, lattice);
+    search_attempt(*own, budget, deadline, task_json, progress, lattice);
     budget -= own->result.model ? own->result.model->placements() : 0;
     if (li == 0)
       failing = std::clamp(own->result.model ? own->result.model->deepest_phase() : 0, 0,
@@ -353,7 +382,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
           }
           auto at = std::make_unique<Attempt>();
           at->task = at_lattice(with_inserted(task, splits, at->inserted), lattices[li]);
-          search_attempt(*at, budget, task_json, progress,
+          search_attempt(*at, budget, deadline, task_json, progress,
                          lattice + ", " + std::to_string(extra) + " inserted, way " + std::to_string(attempts) + " of " +
                              std::to_string(kMaxInsertionAttempts));
           budget -= at->result.model ? at->result.model->placements() : 0;

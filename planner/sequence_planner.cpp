@@ -124,8 +124,9 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   SequenceResult result;
   // The wall-clock safeguard covers the whole call, the continuation analysis included: a
   // placement after the deadline fails uncached and the call ends with TimeLimit.
-  const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                 std::chrono::duration<double>(settings.time_limit * kWallClockScale));
+  const auto deadline = settings.deadline ? *settings.deadline
+                                          : t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                     std::chrono::duration<double>(settings.time_limit * kWallClockScale));
   struct ClearDeadline {
     SequenceModel& m;
     ~ClearDeadline() { m.set_deadline(std::nullopt); }

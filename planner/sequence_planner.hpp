@@ -33,6 +33,8 @@
 #include "planner/task.hpp"
 #include "planner/sequence_space.hpp"
 
+#include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -78,6 +80,9 @@ struct SearchSettings {
   unsigned iterations = 0;   // 0: default_iterations(task), or 20 per grasp on a complete
                              // sequence when informed
   double time_limit = 60.0;  // s, wall-clock safeguard (reaching it is an error: TimeLimit)
+  // When set, the safeguard's end instead of now + time_limit (a caller whose limit covers
+  // several searches, as plan_task's covers the whole call); the error still names time_limit.
+  std::optional<std::chrono::steady_clock::time_point> deadline;
   // Run the model's continuation analysis first (SequenceModel::analyse) and sample only grasps
   // that lie on complete sequences. Needs a placer that takes cells (place_at_cell_centres).
   bool informed = false;

@@ -35,7 +35,10 @@ std::optional<Objective> objective_from_name(const std::string& name);
 
 struct PlannerSettings {
   unsigned seed = 1;
-  double time_limit = 60.0;  // s, wall-clock safeguard: reaching it is an error, never a different plan
+  // s, wall-clock safeguard over the whole plan_task call (every search, transit and check):
+  // reaching it is an error, never a different plan. The work budgets (planner/plan_task.hpp)
+  // decide results; 300 s lies above the slowest suite task on a 2-core machine (182 s).
+  double time_limit = 300.0;
   int iterations = 0;        // 0: planner default (iteration-based termination when > 0)
   double sample_rate = 100.0;  // Hz
   Objective objective = Objective::Paper;

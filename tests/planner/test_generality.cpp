@@ -309,6 +309,40 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
   EXPECT_TRUE(r.plan.samples.empty());
 }
 
+// A caller's deadline (SearchSettings::deadline, what plan_task passes so that planner.time_limit
+// covers its whole call) replaces now + time_limit: one already past stops the search with
+// TimeLimit whatever time_limit says, and a distant one lets it finish with the same result as
+// an ordinary search although time_limit alone would have stopped it at once.
+TEST(Budgets, CallerDeadlineReplacesTheSearchesOwnLimit) {
+  const Task task = io::parse_task(small_json());
+  SearchSettings past;
+  past.informed = true;
+  past.time_limit = 1e6;
+  past.deadline = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  auto model = std::make_shared<SequenceModel>(task, small_options(), place_at_cell_centres);
+  const SequenceResult stopped = plan_sequence(model, past);
+  EXPECT_EQ(stopped.status, SequenceStatus::TimeLimit) << stopped.message;
+  EXPECT_NE(stopped.message.find("planner.time_limit = 1e+06 s"), std::string::npos) << stopped.message;
+
+  SearchSettings distant;
+  distant.informed = true;
+  distant.time_limit = 1e-9;
+  distant.deadline = std::chrono::steady_clock::now() + std::chrono::hours(1);
+  SearchSettings normal;
+  normal.informed = true;
+  (void)seed_ompl(3);
+  const SequenceResult finished =
+      plan_sequence(std::make_shared<SequenceModel>(task, small_options(), place_at_cell_centres), distant);
+  (void)seed_ompl(3);
+  const SequenceResult reference =
+      plan_sequence(std::make_shared<SequenceModel>(task, small_options(), place_at_cell_centres), normal);
+  ASSERT_EQ(reference.status, SequenceStatus::Solved) << reference.message;
+  EXPECT_EQ(finished.status, SequenceStatus::Solved) << finished.message;
+  EXPECT_EQ(finished.cost, reference.cost);
+  ASSERT_EQ(finished.grasps.size(), reference.grasps.size());
+  for (std::size_t i = 0; i < finished.grasps.size(); ++i) EXPECT_TRUE(finished.grasps[i].same_as(reference.grasps[i]));
+}
+
 // The wall-clock limit covers the continuation analysis too: when the clock passes it in the
 // middle of the analysis (the placer stalls past it at its 600th placement), the analysis stops
 // with TimeLimit, its later placements refused uncached, and the same model, asked again without
