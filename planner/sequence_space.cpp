@@ -172,8 +172,14 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
     ni.why = "not a grasp of the task";
     return info_cache_.emplace(key, ni).first->second;
   }
+  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
+  return info_cache_.emplace(key, evaluate_info(node, samples(node), *checker_, checks_)).first->second;
+}
+
+SequenceModel::NodeInfo SequenceModel::evaluate_info(const GraspNode& node, const PhaseSamples& ps,
+                                                     GraspChecker& checker, int& checks) const {
+  NodeInfo ni;
   const std::vector<Contact> contacts = node.contacts();
-  const PhaseSamples& ps = samples(node);
   const Eigen::VectorXd& T = task_.phases[static_cast<std::size_t>(node.phase)].weights;
   ni.valid = true;
   ni.mu_min = std::numeric_limits<double>::infinity();
@@ -184,9 +190,8 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
     opt.check_force_closure = opt.check_force_closure && i == 0;
     opt.stop_at_first_failure = true;  // only the verdict and its cause are kept
     if (options_.dynamic_holding) opt.object_acceleration = ps.accels[i];
-    ++checks_;
-    if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
-    const GraspCheck chk = checker_->check(ps.poses[i], contacts, Eigen::VectorXd(), opt);
+    ++checks;
+    const GraspCheck chk = checker.check(ps.poses[i], contacts, Eigen::VectorXd(), opt);
     if (!chk.ok()) {
       ni.valid = false;
       ni.why = "at " + std::to_string(ps.poses[i].phi * 180.0 / kPi) + " deg: " + chk.message();
@@ -208,7 +213,7 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
     ni.mu_min = std::min(ni.mu_min, mws.mu_T);
   }
   if (!ni.valid) ni.mu_min = 0.0;
-  return info_cache_.emplace(key, ni).first->second;
+  return ni;
 }
 
 double SequenceModel::edge_cost(const GraspNode& b) {

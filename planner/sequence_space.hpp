@@ -61,6 +61,9 @@ using PlaceContacts = std::function<OptimizeResult(const OptimizeRequest&)>;
 // The task's objective (planner/task.hpp Objective).
 using SequenceObjectiveKind = Objective;
 
+// At most this many threads compute a batch of placements (SequenceOptions::threads).
+inline constexpr int kMaxPlacementThreads = 8;
+
 struct SequenceOptions {
   SequenceObjectiveKind objective = SequenceObjectiveKind::Paper;
   // Spacing of the feasibility samples across a phase (rad): 5 deg resolves the baton's 30 to
@@ -93,6 +96,9 @@ struct SequenceOptions {
   // Grid spacing (rad) of a movable switch's candidate angles, at most max_switch_choices of them.
   double switch_step = 5.0 * kPi / 180.0;
   int max_switch_choices = 7;
+  // Threads that compute the lattice's placements (SequenceModel::place_successors_ahead); 0:
+  // the machine's cores. The result does not depend on it.
+  int threads = 0;
 };
 
 // One grasp (the content of a state).
@@ -317,6 +323,54 @@ class SequenceModel {
   bool place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
              const std::vector<int>& fixed_cells, const std::vector<int>& free,
              const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing);
+  // place() in three parts, so that a batch of placements can be computed on several threads:
+  // prepare (the cache, the budget and the clock, the prefilter and the placer's request;
+  // serial), compute (the placer and the new grasp's checks across its phase; touches nothing
+  // of the model's, so several run at once) and commit (statistics, rejections, caches; serial,
+  // in the order place() would have made them).
+  struct Placement {
+    std::string key;
+    int phase = 0, sw_in = 0, sw_out = 0;
+    std::vector<Contact> fixed;
+    std::vector<int> fixed_cells, free, free_cells;
+    const PhaseSamples* samples = nullptr;
+    OptimizeRequest request;
+    OptimizeResult result;
+    GraspNode node;                 // when the placer succeeded
+    std::optional<NodeInfo> info;   // node's, computed ahead (unless it was known)
+    int checks = 0;
+  };
+  // True when the placement is settled without computing (`ok` and `out` set): cached,
+  // prefiltered, or refused by the budget or the clock. `ahead`: for place_ahead(), which leaves
+  // a refusal (and its flag) to place() itself.
+  bool prepare_placement(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
+                         const std::vector<int>& fixed_cells, const std::vector<int>& free,
+                         const std::vector<int>& free_cells, const std::vector<Contact>& releasing, Placement& p,
+                         GraspNode& out, bool& ok, bool ahead);
+  // `checker` (the calling thread's): also the new grasp's checks; null: left to info().
+  void compute_placement(Placement& p, GraspChecker* checker = nullptr) const;
+  bool commit_placement(Placement& p, GraspNode& out);
+  NodeInfo evaluate_info(const GraspNode& node, const PhaseSamples& ps, GraspChecker& checker, int& checks) const;
+  // The arguments of successor()'s placement; false when it has none.
+  struct SuccessorPlacement {
+    int phase = 0, sw_in = 0, choice = 0;
+    std::vector<Contact> fixed, releasing;
+    std::vector<int> fixed_cells;
+    int cell = -1;
+  };
+  bool successor_placement(const GraspNode& from, int release, int regrasp, int candidate, SuccessorPlacement& a) const;
+  // Makes, ahead and on options_.threads threads, the placements that every successor of `from`
+  // needs (the continuation analysis asks for nearly all of them in the end); the results are
+  // committed in successor order, so that the caches, the statistics and the budget end as if
+  // place() had made them one by one in that order, whatever the number of threads.
+  void place_successors_ahead(const GraspNode& from);
+  // The same for initial grasps of `fingers` at these candidates (initial_candidates()).
+  void place_initial_ahead(const std::vector<int>& fingers, const std::vector<int>& candidates);
+  // Computes a prepared batch on the threads, then commits it in order.
+  void run_ahead(std::vector<Placement>& batch);
+  // The arguments of initial()'s placement; false when the candidate has none.
+  bool initial_placement(const std::vector<int>& fingers, int candidate, std::vector<int>& f, std::vector<int>& cells,
+                         int& choice) const;
   Vec3 cell_point(int cell) const;
   int region_of(const Vec3& p) const;  // the face of a body point; on a one-face shape its window
   bool cell_ok(int phase, int sw_in, int sw_out, int finger, int cell);

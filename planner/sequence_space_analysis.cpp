@@ -119,6 +119,7 @@ bool SequenceModel::continuable(const GraspNode& node) {
   const std::string key = state_key(node);
   auto it = continuation_.find(key);
   if (it != continuation_.end()) return it->second;
+  place_successors_ahead(node);
   bool ok = false;
   for (int i = 0; i < node.count && !ok; ++i)
     for (int g = 0; g < finger_count() && !ok; ++g) {
@@ -161,12 +162,21 @@ void SequenceModel::analyse() {
   continuable_.assign(static_cast<std::size_t>(phase_count()), {});
   std::set<std::string> seen;
   std::vector<GraspNode> frontier;
-  for (const auto& fingers : initial_finger_sets())
-    for (int cand : initial_candidates(fingers)) {
-      GraspNode first;
-      if (initial(fingers, first, cand) && continuable(first) && seen.insert(state_key(first)).second)
-        frontier.push_back(first);
+  for (const auto& fingers : initial_finger_sets()) {
+    const std::vector<int> candidates = initial_candidates(fingers);
+    // Placed ahead in chunks, each chunk's continuations searched before the next is placed.
+    constexpr std::size_t kChunk = 64;
+    for (std::size_t c0 = 0; c0 < candidates.size(); c0 += kChunk) {
+      const std::size_t c1 = std::min(candidates.size(), c0 + kChunk);
+      place_initial_ahead(fingers, std::vector<int>(candidates.begin() + static_cast<std::ptrdiff_t>(c0),
+                                                    candidates.begin() + static_cast<std::ptrdiff_t>(c1)));
+      for (std::size_t ci = c0; ci < c1; ++ci) {
+        GraspNode first;
+        if (initial(fingers, first, candidates[ci]) && continuable(first) && seen.insert(state_key(first)).second)
+          frontier.push_back(first);
+      }
     }
+  }
   // Forward from the start: every continuable successor of a listed grasp (the first max_listed
   // of each phase).
   for (int p = 0; p < phase_count(); ++p) {

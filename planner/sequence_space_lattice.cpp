@@ -14,7 +14,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <functional>
+#include <thread>
+#include <unordered_set>
 
 namespace regrasp::planner {
 
@@ -199,6 +202,18 @@ std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int 
 bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
                           const std::vector<int>& fixed_cells, const std::vector<int>& free,
                           const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing) {
+  Placement p;
+  bool ok = false;
+  if (prepare_placement(phase, sw_in, sw_out, fixed, fixed_cells, free, free_cells, releasing, p, out, ok, false))
+    return ok;
+  compute_placement(p);
+  return commit_placement(p, out);
+}
+
+bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
+                                      const std::vector<int>& fixed_cells, const std::vector<int>& free,
+                                      const std::vector<int>& free_cells, const std::vector<Contact>& releasing,
+                                      Placement& p, GraspNode& out, bool& ok, bool ahead) {
   // On the lattice the releasing finger is left to switch_clear(), which applies the same
   // clearance rule at the switch: the placement, and its cache entry, is then shared by every
   // grasp the regrasp can come from.
@@ -216,23 +231,21 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
   }
   append_int(bytes, -2);
   append_contacts(bytes, obstacles);
-  std::string key = bytes.str();
-  auto it = placement_cache_.find(key);
+  p.key = bytes.str();
+  auto it = placement_cache_.find(p.key);
   if (it != placement_cache_.end()) {
     out = it->second.second;
-    return it->second.first;
+    ok = it->second.first;
+    return true;
   }
-  if (deadline_ && std::chrono::steady_clock::now() > *deadline_) {
-    time_capped_ = true;
+  const bool late = deadline_ && std::chrono::steady_clock::now() > *deadline_;
+  if (late || placements_ >= options_.max_placements) {
+    ok = false;
+    if (ahead) return true;  // placing ahead leaves the refusal, and its flag, to place()
+    (late ? time_capped_ : budget_exhausted_) = true;
     out = GraspNode();
     out.phase = -2;
-    return false;  // not cached: the clock, not the grasp, failed
-  }
-  if (placements_ >= options_.max_placements) {
-    budget_exhausted_ = true;
-    out = GraspNode();
-    out.phase = -2;
-    return false;  // not cached: the budget, not the grasp, failed
+    return true;  // not cached: the clock or the budget, not the grasp, failed
   }
   // On the lattice, the exact prefilter first (see successor_candidates()).
   bool pre = true;
@@ -249,11 +262,20 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
   if (!pre) {
     out = GraspNode();
     out.phase = -2;
-    placement_cache_.emplace(key, std::make_pair(false, out));
-    return false;
+    placement_cache_.emplace(p.key, std::make_pair(false, out));
+    ok = false;
+    return true;
   }
-  const PhaseSamples& ps = samples(phase, sw_in, sw_out);
-  OptimizeRequest req;
+  p.phase = phase;
+  p.sw_in = sw_in;
+  p.sw_out = sw_out;
+  p.fixed = fixed;
+  p.fixed_cells = fixed_cells;
+  p.free = free;
+  p.free_cells = free_cells;
+  p.samples = &samples(phase, sw_in, sw_out);
+  const PhaseSamples& ps = *p.samples;
+  OptimizeRequest& req = p.request;
   req.scene = &task_.scene;
   req.pose = ps.poses[static_cast<std::size_t>(ps.i_start)];
   req.weights = task_.phases[static_cast<std::size_t>(phase)].weights;
@@ -288,33 +310,118 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
   // One free contact: a fine sampling of its cell; the initial pair: the optimiser's automatic
   // sampling (the product grid would be the square).
   if (free.size() == 1) req.samples_per_variable = options_.optimizer_samples;
-  ++placements_;
-  const OptimizeResult r = place_(req);
-  GraspNode node;
-  bool ok = r.ok();
-  if (ok) {
-    node.phase = phase;
-    node.sw_in = sw_in;
-    node.sw_out = sw_out;
-    node.count = static_cast<int>(r.contacts.size());
-    for (int i = 0; i < node.count; ++i) {
-      node.finger[i] = r.contacts[i].finger;
-      node.point[i] = r.contacts[i].p_OC;
-      node.cell[i] = -1;
-      for (std::size_t k = 0; k < fixed.size(); ++k)  // kept contacts keep their cells
-        if (fixed[k].finger == node.finger[i] && k < fixed_cells.size()) node.cell[i] = fixed_cells[k];
-      for (std::size_t k = 0; k < free.size(); ++k)
-        if (free[k] == node.finger[i]) node.cell[i] = free_cells[k];
-    }
-    node.sort();
-    ok = info(node).valid;
-    if (!ok) reject(phase, info(node).why, info(node).why);
-  } else {
-    reject(phase, r.message, r.message);
+  return false;
+}
+
+void SequenceModel::compute_placement(Placement& p, GraspChecker* checker) const {
+  p.result = place_(p.request);
+  if (!p.result.ok()) return;
+  GraspNode& node = p.node;
+  node.phase = p.phase;
+  node.sw_in = p.sw_in;
+  node.sw_out = p.sw_out;
+  node.count = static_cast<int>(p.result.contacts.size());
+  for (int i = 0; i < node.count; ++i) {
+    node.finger[i] = p.result.contacts[i].finger;
+    node.point[i] = p.result.contacts[i].p_OC;
+    node.cell[i] = -1;
+    for (std::size_t k = 0; k < p.fixed.size(); ++k)  // kept contacts keep their cells
+      if (p.fixed[k].finger == node.finger[i] && k < p.fixed_cells.size()) node.cell[i] = p.fixed_cells[k];
+    for (std::size_t k = 0; k < p.free.size(); ++k)
+      if (p.free[k] == node.finger[i]) node.cell[i] = p.free_cells[k];
   }
-  placement_cache_.emplace(key, std::make_pair(ok, node));
-  out = node;
+  node.sort();
+  // The grasp's checks across its phase, unless known; with a checker of the caller's thread
+  // when placed ahead (info() then finds them).
+  if (checker && info_cache_.find(node_key(node)) == info_cache_.end()) {
+    p.checks = 0;
+    p.info = evaluate_info(node, *p.samples, *checker, p.checks);
+  }
+}
+
+bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
+  ++placements_;
+  bool ok = p.result.ok();
+  if (ok) {
+    if (p.info && info_cache_.emplace(node_key(p.node), *p.info).second) checks_ += p.checks;
+    const NodeInfo& ni = info(p.node);
+    ok = ni.valid;
+    if (!ok) reject(p.phase, ni.why, ni.why);
+  } else {
+    reject(p.phase, p.result.message, p.result.message);
+  }
+  placement_cache_.emplace(p.key, std::make_pair(ok, p.node));
+  out = p.node;
   return ok;
+}
+
+void SequenceModel::place_successors_ahead(const GraspNode& from) {
+  if (!lattice_ || from.phase < 0 || from.phase + 1 >= phase_count()) return;
+  // The placements successor() will ask for, in its order, that are not settled yet.
+  std::vector<Placement> batch;
+  std::unordered_set<std::string> keys;
+  for (int i = 0; i < from.count; ++i)
+    for (int g = 0; g < finger_count(); ++g) {
+      if (from.holds(g)) continue;
+      for (int cand : successor_candidates(from, from.finger[i], g)) {
+        SuccessorPlacement a;
+        if (!successor_placement(from, from.finger[i], g, cand, a)) continue;
+        if (placements_ + static_cast<int>(batch.size()) >= options_.max_placements) break;
+        Placement p;
+        GraspNode settled;
+        bool ok = false;
+        if (prepare_placement(a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, {g}, {a.cell}, a.releasing, p,
+                              settled, ok, true))
+          continue;
+        if (keys.insert(p.key).second) batch.push_back(std::move(p));
+      }
+    }
+  run_ahead(batch);
+}
+
+void SequenceModel::place_initial_ahead(const std::vector<int>& fingers, const std::vector<int>& candidates) {
+  if (!lattice_) return;
+  std::vector<Placement> batch;
+  std::unordered_set<std::string> keys;
+  for (int cand : candidates) {
+    std::vector<int> f, cells;
+    int choice = 0;
+    if (!initial_placement(fingers, cand, f, cells, choice)) continue;
+    if (placements_ + static_cast<int>(batch.size()) >= options_.max_placements) break;
+    Placement p;
+    GraspNode settled;
+    bool ok = false;
+    if (prepare_placement(0, 0, choice, {}, {}, f, cells, {}, p, settled, ok, true)) continue;
+    if (keys.insert(p.key).second) batch.push_back(std::move(p));
+  }
+  run_ahead(batch);
+}
+
+void SequenceModel::run_ahead(std::vector<Placement>& batch) {
+  if (batch.empty()) return;
+  // Job j on thread j mod n; each thread its own checker. The model is only read meanwhile.
+  const int hw = options_.threads > 0 ? options_.threads : static_cast<int>(std::thread::hardware_concurrency());
+  const int n = std::clamp(hw, 1, std::min(kMaxPlacementThreads, static_cast<int>(batch.size())));
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(n));
+  const auto work = [&](int t) {
+    try {
+      GraspChecker checker(task_.scene);
+      for (std::size_t j = static_cast<std::size_t>(t); j < batch.size(); j += static_cast<std::size_t>(n))
+        compute_placement(batch[j], &checker);
+    } catch (...) {
+      errors[static_cast<std::size_t>(t)] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < n; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (std::thread& th : pool) th.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+  for (Placement& p : batch) {
+    GraspNode out;
+    (void)commit_placement(p, out);
+  }
 }
 
 int SequenceModel::initial_candidate_of(const GraspNode& node) const {

@@ -20,11 +20,12 @@ namespace regrasp::planner {
 using sequence_internal::append_bits;
 using sequence_internal::append_int;
 
-bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out, int candidate) {
-  std::vector<int> f = fingers;
+bool SequenceModel::initial_placement(const std::vector<int>& fingers, int candidate, std::vector<int>& f,
+                                      std::vector<int>& cells, int& choice) const {
+  f = fingers;
   std::sort(f.begin(), f.end());
-  std::vector<int> cells(f.size(), -1);
-  int choice = 0;
+  cells.assign(f.size(), -1);
+  choice = 0;
   if (candidate >= 0) {
     int digits = candidate;
     for (std::size_t i = 0; i < f.size(); ++i) {
@@ -34,30 +35,44 @@ bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out, int
     choice = digits;
     if (choice >= exit_choices(0)) return false;
   }
+  return true;
+}
+
+bool SequenceModel::initial(const std::vector<int>& fingers, GraspNode& out, int candidate) {
+  std::vector<int> f, cells;
+  int choice = 0;
+  if (!initial_placement(fingers, candidate, f, cells, choice)) return false;
   const bool ok = place(0, 0, choice, {}, {}, f, cells, out, {});
   if (ok) deepest_ = std::max(deepest_, 0);
   return ok;
 }
 
-bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate) {
+bool SequenceModel::successor_placement(const GraspNode& from, int release, int regrasp, int candidate,
+                                        SuccessorPlacement& a) const {
   if (from.phase < 0 || from.phase + 1 >= phase_count()) return false;
   if (!from.holds(release) || from.holds(regrasp)) return false;
-  const int phase = from.phase + 1;
-  const int cell = candidate >= 0 ? candidate % cell_count() : -1;
-  const int choice = candidate >= 0 ? candidate / cell_count() : 0;
-  if (choice >= exit_choices(phase)) return false;
-  std::vector<Contact> fixed, releasing;
-  std::vector<int> fixed_cells;
+  a.phase = from.phase + 1;
+  a.sw_in = from.sw_out;
+  a.cell = candidate >= 0 ? candidate % cell_count() : -1;
+  a.choice = candidate >= 0 ? candidate / cell_count() : 0;
+  if (a.choice >= exit_choices(a.phase)) return false;
   const std::vector<Contact> held = from.contacts();
   for (int i = 0; i < from.count; ++i) {
     if (held[static_cast<std::size_t>(i)].finger == release) {
-      releasing.push_back(held[static_cast<std::size_t>(i)]);
+      a.releasing.push_back(held[static_cast<std::size_t>(i)]);
     } else {
-      fixed.push_back(held[static_cast<std::size_t>(i)]);
-      fixed_cells.push_back(from.cell[i]);
+      a.fixed.push_back(held[static_cast<std::size_t>(i)]);
+      a.fixed_cells.push_back(from.cell[i]);
     }
   }
-  if (!place(phase, from.sw_out, choice, fixed, fixed_cells, {regrasp}, {cell}, out, releasing)) return false;
+  return true;
+}
+
+bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate) {
+  SuccessorPlacement a;
+  if (!successor_placement(from, release, regrasp, candidate, a)) return false;
+  const std::vector<Contact>& releasing = a.releasing;
+  if (!place(a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, {regrasp}, {a.cell}, out, releasing)) return false;
   if (!regrasp_in_time(from, out)) {
     reject(out.phase, "transit too short (or its ends out of reach)",
            "finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
@@ -87,7 +102,7 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
   }
   remember_release(out, release, releasing.front().p_OC);
   // The deepest phase a chain of regrasps from the start has reached so far.
-  deepest_ = std::max(deepest_, phase);
+  deepest_ = std::max(deepest_, a.phase);
   return true;
 }
 

@@ -15,6 +15,8 @@
 
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <chrono>
 #include <thread>
 
@@ -307,6 +309,54 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
   ASSERT_FALSE(r.ok);
   EXPECT_NE(r.error.find("time_limit"), std::string::npos) << r.error;
   EXPECT_TRUE(r.plan.samples.empty());
+}
+
+// The lattice's placements are computed ahead on several threads (SequenceOptions::threads) and
+// committed in order: the search's result, its statistics, the grasps the analysis lists and
+// the rejection counts are the same for any number of threads.
+TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
+  const Task task = io::parse_task(small_json());
+  struct Run {
+    SequenceResult result;
+    std::vector<std::vector<std::string>> listed;
+    std::vector<std::string> rejections;
+  };
+  const auto run = [&](int threads) {
+    SequenceOptions opt = small_options();
+    opt.threads = threads;
+    auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+    SearchSettings s;
+    s.informed = true;
+    (void)seed_ompl(5);
+    Run r;
+    r.result = plan_sequence(model, s);
+    for (int p = 0; p < model->phase_count(); ++p) {
+      r.listed.emplace_back();
+      for (const GraspNode& n : model->continuable_nodes(p)) {
+        std::ostringstream key;
+        key.precision(17);
+        key << n.phase << ' ' << n.sw_in << ' ' << n.sw_out << ' ' << n.released;
+        for (int i = 0; i < n.count; ++i) key << ' ' << n.finger[i] << ' ' << n.point[i].transpose();
+        r.listed.back().push_back(key.str());
+      }
+      r.rejections.push_back(model->rejection_summary(p, 100));
+    }
+    return r;
+  };
+  const Run one = run(1);
+  ASSERT_EQ(one.result.status, SequenceStatus::Solved) << one.result.message;
+  EXPECT_GT(one.result.placements, 100);
+  for (const int threads : {2, 3, 8}) {
+    const Run r = run(threads);
+    EXPECT_EQ(r.result.status, one.result.status) << threads << " threads";
+    EXPECT_EQ(r.result.cost, one.result.cost) << threads << " threads";
+    EXPECT_EQ(r.result.placements, one.result.placements) << threads << " threads";
+    EXPECT_EQ(r.result.checks, one.result.checks) << threads << " threads";
+    EXPECT_EQ(r.listed, one.listed) << threads << " threads";
+    EXPECT_EQ(r.rejections, one.rejections) << threads << " threads";
+    ASSERT_EQ(r.result.grasps.size(), one.result.grasps.size());
+    for (std::size_t i = 0; i < r.result.grasps.size(); ++i) EXPECT_TRUE(r.result.grasps[i].same_as(one.result.grasps[i]));
+  }
 }
 
 // A caller's deadline (SearchSettings::deadline, what plan_task passes so that planner.time_limit
