@@ -8,6 +8,7 @@
 // sequence_space_lattice.cpp, the regrasps in sequence_space_regrasp.cpp and the continuation
 // analysis in sequence_space_analysis.cpp.
 #include "planner/sequence_space.hpp"
+#include "planner/worker_pool_internal.hpp"
 #include "planner/sequence_space_internal.hpp"
 
 #include "core/constants.hpp"
@@ -63,6 +64,8 @@ void GraspNode::sort() {
 }
 
 // ---------------------------------------------------------------------------------------------
+SequenceModel::~SequenceModel() = default;
+
 SequenceModel::SequenceModel(const Task& task, SequenceOptions options, PlaceContacts place)
     : task_(task), options_(std::move(options)), place_(std::move(place)) {
   if (!place_) place_ = [](const OptimizeRequest& r) { return optimize_contacts(r); };

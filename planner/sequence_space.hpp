@@ -61,6 +61,8 @@ using PlaceContacts = std::function<OptimizeResult(const OptimizeRequest&)>;
 // The task's objective (planner/task.hpp Objective).
 using SequenceObjectiveKind = Objective;
 
+class WorkerPool;  // planner/worker_pool_internal.hpp
+
 // At most this many threads compute a batch of placements (SequenceOptions::threads).
 inline constexpr int kMaxPlacementThreads = 8;
 
@@ -161,6 +163,7 @@ class SequenceModel {
   SequenceModel& operator=(const SequenceModel&) = delete;
   SequenceModel(SequenceModel&&) = delete;
   SequenceModel& operator=(SequenceModel&&) = delete;
+  ~SequenceModel();
 
   const Task& task() const { return task_; }
   const SequenceOptions& options() const { return options_; }
@@ -389,6 +392,10 @@ class SequenceModel {
   // The validity checks' workspace and the object's shape (also for switch_clear), built at the
   // first check; it refers to task_.scene, hence the model is neither copied nor moved.
   std::unique_ptr<GraspChecker> checker_;
+  // The threads of the placements made ahead (started at the first batch) and one checker per
+  // thread.
+  std::unique_ptr<WorkerPool> pool_;
+  std::vector<std::unique_ptr<GraspChecker>> ahead_checkers_;
   std::unordered_map<std::string, bool> switch_cache_;
   std::unordered_map<std::string, bool> in_time_cache_;
   std::unordered_map<std::string, bool> release_binds_cache_;

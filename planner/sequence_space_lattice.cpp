@@ -7,6 +7,7 @@
 // centre and tests planar force closure first by Nguyen's friction-cone condition.
 #include "planner/sequence_space.hpp"
 #include "planner/sequence_space_internal.hpp"
+#include "planner/worker_pool_internal.hpp"
 
 #include "core/collision.hpp"
 #include "core/dynamics.hpp"
@@ -14,7 +15,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <functional>
 #include <thread>
 #include <unordered_set>
@@ -399,25 +399,15 @@ void SequenceModel::place_initial_ahead(const std::vector<int>& fingers, const s
 
 void SequenceModel::run_ahead(std::vector<Placement>& batch) {
   if (batch.empty()) return;
-  // Job j on thread j mod n; each thread its own checker. The model is only read meanwhile.
-  const int hw = options_.threads > 0 ? options_.threads : static_cast<int>(std::thread::hardware_concurrency());
-  const int n = std::clamp(hw, 1, std::min(kMaxPlacementThreads, static_cast<int>(batch.size())));
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(n));
-  const auto work = [&](int t) {
-    try {
-      GraspChecker checker(task_.scene);
-      for (std::size_t j = static_cast<std::size_t>(t); j < batch.size(); j += static_cast<std::size_t>(n))
-        compute_placement(batch[j], &checker);
-    } catch (...) {
-      errors[static_cast<std::size_t>(t)] = std::current_exception();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < n; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (std::thread& th : pool) th.join();
-  for (const std::exception_ptr& e : errors)
-    if (e) std::rethrow_exception(e);
+  if (!pool_) {
+    const int hw = options_.threads > 0 ? options_.threads : static_cast<int>(std::thread::hardware_concurrency());
+    pool_ = std::make_unique<WorkerPool>(std::clamp(hw, 1, kMaxPlacementThreads));
+    for (int w = 0; w < pool_->threads(); ++w) ahead_checkers_.push_back(std::make_unique<GraspChecker>(task_.scene));
+  }
+  // The model is only read while the batch runs; each thread checks with its own checker.
+  pool_->run(batch.size(), [&](std::size_t j, int worker) {
+    compute_placement(batch[j], ahead_checkers_[static_cast<std::size_t>(worker)].get());
+  });
   for (Placement& p : batch) {
     GraspNode out;
     (void)commit_placement(p, out);

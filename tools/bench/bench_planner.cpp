@@ -36,7 +36,8 @@ void BM_PlanBaton(benchmark::State& state) {
     state.counters["repairs"] = r.transit_repairs;
   }
 }
-BENCHMARK(BM_PlanBaton)->Unit(benchmark::kMillisecond)->Iterations(3);
+// Wall time, with the CPU of every thread (the lattice's placements run on the machine's cores).
+BENCHMARK(BM_PlanBaton)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime()->UseRealTime();
 
 nlohmann::json generated_task(int fingers, int switches) {
   nlohmann::json t = baton_json();
@@ -93,6 +94,8 @@ void BM_SequenceScaling(benchmark::State& state) {
 BENCHMARK(BM_SequenceScaling)
     ->ArgsProduct({{3, 4, 5, 6}, {3, 6, 9, 12}})
     ->Unit(benchmark::kMillisecond)
-    ->Iterations(1);
+    ->Iterations(1)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
 
 }  // namespace
