@@ -98,8 +98,10 @@ struct SequenceOptions {
   // Grid spacing (rad) of a movable switch's candidate angles, at most max_switch_choices of them.
   double switch_step = 5.0 * kPi / 180.0;
   int max_switch_choices = 7;
-  // Threads that compute the lattice's placements (SequenceModel::place_successors_ahead); 0:
-  // the machine's cores. The result does not depend on it.
+  // The lattice's placements are made ahead on `threads` threads (0: the machine's cores;
+  // SequenceModel::place_successors_ahead) unless place_ahead is false. Neither changes the
+  // result, its statistics or its budget.
+  bool place_ahead = true;
   int threads = 0;
 };
 
@@ -327,16 +329,16 @@ class SequenceModel {
              const std::vector<int>& fixed_cells, const std::vector<int>& free,
              const std::vector<int>& free_cells, GraspNode& out, const std::vector<Contact>& releasing);
   // place() in three parts, so that a batch of placements can be computed on several threads:
-  // prepare (the cache, the budget and the clock, the prefilter and the placer's request;
-  // serial), compute (the placer and the new grasp's checks across its phase; touches nothing
-  // of the model's, so several run at once) and commit (statistics, rejections, caches; serial,
-  // in the order place() would have made them).
+  // prepare (the cache, the budget and the clock, the prefilter; serial), compute (the placer's
+  // request, the placer and the new grasp's checks across its phase; reads the model only, so
+  // several run at once) and commit (statistics, rejections, caches; serial, when place() asks).
   struct Placement {
     std::string key;
     int phase = 0, sw_in = 0, sw_out = 0;
     std::vector<Contact> fixed;
     std::vector<int> fixed_cells, free, free_cells;
     const PhaseSamples* samples = nullptr;
+    std::vector<Contact> releasing;
     OptimizeRequest request;
     OptimizeResult result;
     GraspNode node;                 // when the placer succeeded
@@ -350,6 +352,7 @@ class SequenceModel {
                          const std::vector<int>& fixed_cells, const std::vector<int>& free,
                          const std::vector<int>& free_cells, const std::vector<Contact>& releasing, Placement& p,
                          GraspNode& out, bool& ok, bool ahead);
+  void build_request(Placement& p) const;  // the placer's request (prepared p)
   // `checker` (the calling thread's): also the new grasp's checks; null: left to info().
   void compute_placement(Placement& p, GraspChecker* checker = nullptr) const;
   bool commit_placement(Placement& p, GraspNode& out);
@@ -363,14 +366,16 @@ class SequenceModel {
   };
   bool successor_placement(const GraspNode& from, int release, int regrasp, int candidate, SuccessorPlacement& a) const;
   // Makes, ahead and on options_.threads threads, the placements that every successor of `from`
-  // needs (the continuation analysis asks for nearly all of them in the end); the results are
-  // committed in successor order, so that the caches, the statistics and the budget end as if
-  // place() had made them one by one in that order, whatever the number of threads.
+  // needs (the continuation analysis asks for nearly all of them in the end). They are kept
+  // apart (ahead_) and committed only when place() asks for them, so that the caches, the
+  // statistics, the rejections and the budget are exactly those of placing one by one, whatever
+  // the number of threads.
   void place_successors_ahead(const GraspNode& from);
   // The same for initial grasps of `fingers` at these candidates (initial_candidates()).
   void place_initial_ahead(const std::vector<int>& fingers, const std::vector<int>& candidates);
   // Computes a prepared batch on the threads, then commits it in order.
   void run_ahead(std::vector<Placement>& batch);
+  void stop_ahead_threads();
   // The arguments of initial()'s placement; false when the candidate has none.
   bool initial_placement(const std::vector<int>& fingers, int candidate, std::vector<int>& f, std::vector<int>& cells,
                          int& choice) const;
@@ -396,6 +401,13 @@ class SequenceModel {
   // thread.
   std::unique_ptr<WorkerPool> pool_;
   std::vector<std::unique_ptr<GraspChecker>> ahead_checkers_;
+  // Placements made ahead that place() has not asked for yet (by key): committed (counted,
+  // cached, their rejections recorded) only when it does, so that the search, its statistics and
+  // its budget are exactly those of placing one by one. Dropped after each analysis.
+  std::unordered_map<std::string, Placement> ahead_;
+  // The checks of the grasps placed ahead (by node key) and their count, for info() when a
+  // placement that reaches the same grasp is committed; not read by info() itself.
+  std::unordered_map<std::string, std::pair<NodeInfo, int>> ahead_info_;
   std::unordered_map<std::string, bool> switch_cache_;
   std::unordered_map<std::string, bool> in_time_cache_;
   std::unordered_map<std::string, bool> release_binds_cache_;

@@ -159,6 +159,12 @@ std::vector<std::vector<int>> SequenceModel::initial_finger_sets() const {
 }
 
 void SequenceModel::analyse() {
+  // The threads of the placements made ahead serve this analysis only: a model kept after
+  // planning (a result's) holds none.
+  struct StopThreads {
+    SequenceModel& m;
+    ~StopThreads() { m.stop_ahead_threads(); }
+  } stop{*this};
   continuable_.assign(static_cast<std::size_t>(phase_count()), {});
   std::set<std::string> seen;
   std::vector<GraspNode> frontier;

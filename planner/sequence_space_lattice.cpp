@@ -206,6 +206,14 @@ bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Co
   bool ok = false;
   if (prepare_placement(phase, sw_in, sw_out, fixed, fixed_cells, free, free_cells, releasing, p, out, ok, false))
     return ok;
+  // Made ahead: committed now, where the one-by-one search would have made it.
+  auto it = ahead_.find(p.key);
+  if (it != ahead_.end()) {
+    Placement q = std::move(it->second);
+    ahead_.erase(it);
+    return commit_placement(q, out);
+  }
+  build_request(p);
   compute_placement(p);
   return commit_placement(p, out);
 }
@@ -260,10 +268,11 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
         if (free_cells[j] >= 0) pre = pair_ok(phase, sw_in, sw_out, free[j], free_cells[j], free[i], free_cells[i]);
     }
   if (!pre) {
+    ok = false;
+    if (ahead) return true;  // cached by place() itself, after its budget check
     out = GraspNode();
     out.phase = -2;
     placement_cache_.emplace(p.key, std::make_pair(false, out));
-    ok = false;
     return true;
   }
   p.phase = phase;
@@ -274,7 +283,18 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   p.free = free;
   p.free_cells = free_cells;
   p.samples = &samples(phase, sw_in, sw_out);
+  p.releasing = releasing;
+  return false;
+}
+
+void SequenceModel::build_request(Placement& p) const {
   const PhaseSamples& ps = *p.samples;
+  const int phase = p.phase;
+  const std::vector<Contact>& fixed = p.fixed;
+  const std::vector<int>& free = p.free;
+  const std::vector<int>& free_cells = p.free_cells;
+  const std::vector<Contact> no_obstacles;
+  const std::vector<Contact>& obstacles = lattice_ ? no_obstacles : p.releasing;
   OptimizeRequest& req = p.request;
   req.scene = &task_.scene;
   req.pose = ps.poses[static_cast<std::size_t>(ps.i_start)];
@@ -310,7 +330,6 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   // One free contact: a fine sampling of its cell; the initial pair: the optimiser's automatic
   // sampling (the product grid would be the square).
   if (free.size() == 1) req.samples_per_variable = options_.optimizer_samples;
-  return false;
 }
 
 void SequenceModel::compute_placement(Placement& p, GraspChecker* checker) const {
@@ -333,7 +352,8 @@ void SequenceModel::compute_placement(Placement& p, GraspChecker* checker) const
   node.sort();
   // The grasp's checks across its phase, unless known; with a checker of the caller's thread
   // when placed ahead (info() then finds them).
-  if (checker && info_cache_.find(node_key(node)) == info_cache_.end()) {
+  const std::string key = node_key(node);
+  if (checker && info_cache_.find(key) == info_cache_.end() && ahead_info_.find(key) == ahead_info_.end()) {
     p.checks = 0;
     p.info = evaluate_info(node, *p.samples, *checker, p.checks);
   }
@@ -343,7 +363,18 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
   ++placements_;
   bool ok = p.result.ok();
   if (ok) {
-    if (p.info && info_cache_.emplace(node_key(p.node), *p.info).second) checks_ += p.checks;
+    // The grasp's checks as computed ahead (by this placement or another that found the same
+    // grasp), counted when they first enter the cache, as info() counts them.
+    const std::string key = node_key(p.node);
+    if (info_cache_.find(key) == info_cache_.end()) {
+      if (p.info) {
+        info_cache_.emplace(key, *p.info);
+        checks_ += p.checks;
+      } else if (auto it = ahead_info_.find(key); it != ahead_info_.end()) {
+        info_cache_.emplace(key, it->second.first);
+        checks_ += it->second.second;
+      }
+    }
     const NodeInfo& ni = info(p.node);
     ok = ni.valid;
     if (!ok) reject(p.phase, ni.why, ni.why);
@@ -356,7 +387,7 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
 }
 
 void SequenceModel::place_successors_ahead(const GraspNode& from) {
-  if (!lattice_ || from.phase < 0 || from.phase + 1 >= phase_count()) return;
+  if (!lattice_ || !options_.place_ahead || from.phase < 0 || from.phase + 1 >= phase_count()) return;
   // The placements successor() will ask for, in its order, that are not settled yet.
   std::vector<Placement> batch;
   std::unordered_set<std::string> keys;
@@ -366,35 +397,42 @@ void SequenceModel::place_successors_ahead(const GraspNode& from) {
       for (int cand : successor_candidates(from, from.finger[i], g)) {
         SuccessorPlacement a;
         if (!successor_placement(from, from.finger[i], g, cand, a)) continue;
-        if (placements_ + static_cast<int>(batch.size()) >= options_.max_placements) break;
+        if (placements_ + static_cast<int>(ahead_.size() + batch.size()) >= options_.max_placements) break;
         Placement p;
         GraspNode settled;
         bool ok = false;
         if (prepare_placement(a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, {g}, {a.cell}, a.releasing, p,
                               settled, ok, true))
           continue;
-        if (keys.insert(p.key).second) batch.push_back(std::move(p));
+        if (ahead_.count(p.key) == 0 && keys.insert(p.key).second) batch.push_back(std::move(p));
       }
     }
   run_ahead(batch);
 }
 
 void SequenceModel::place_initial_ahead(const std::vector<int>& fingers, const std::vector<int>& candidates) {
-  if (!lattice_) return;
+  if (!lattice_ || !options_.place_ahead) return;
   std::vector<Placement> batch;
   std::unordered_set<std::string> keys;
   for (int cand : candidates) {
     std::vector<int> f, cells;
     int choice = 0;
     if (!initial_placement(fingers, cand, f, cells, choice)) continue;
-    if (placements_ + static_cast<int>(batch.size()) >= options_.max_placements) break;
+    if (placements_ + static_cast<int>(ahead_.size() + batch.size()) >= options_.max_placements) break;
     Placement p;
     GraspNode settled;
     bool ok = false;
     if (prepare_placement(0, 0, choice, {}, {}, f, cells, {}, p, settled, ok, true)) continue;
-    if (keys.insert(p.key).second) batch.push_back(std::move(p));
+    if (ahead_.count(p.key) == 0 && keys.insert(p.key).second) batch.push_back(std::move(p));
   }
   run_ahead(batch);
+}
+
+void SequenceModel::stop_ahead_threads() {
+  pool_.reset();
+  ahead_checkers_.clear();
+  ahead_.clear();
+  ahead_info_.clear();
 }
 
 void SequenceModel::run_ahead(std::vector<Placement>& batch) {
@@ -406,11 +444,14 @@ void SequenceModel::run_ahead(std::vector<Placement>& batch) {
   }
   // The model is only read while the batch runs; each thread checks with its own checker.
   pool_->run(batch.size(), [&](std::size_t j, int worker) {
+    build_request(batch[j]);
     compute_placement(batch[j], ahead_checkers_[static_cast<std::size_t>(worker)].get());
   });
+  // Kept until place() asks for them: only then do they count, in its order.
   for (Placement& p : batch) {
-    GraspNode out;
-    (void)commit_placement(p, out);
+    if (p.info) ahead_info_.emplace(node_key(p.node), std::make_pair(*p.info, p.checks));
+    std::string key = p.key;
+    ahead_.emplace(std::move(key), std::move(p));
   }
 }
 

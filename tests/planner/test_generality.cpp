@@ -311,25 +311,30 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
   EXPECT_TRUE(r.plan.samples.empty());
 }
 
-// The lattice's placements are computed ahead on several threads (SequenceOptions::threads) and
-// committed in order: the search's result, its statistics, the grasps the analysis lists and
-// the rejection counts are the same for any number of threads.
+// The lattice's placements are made ahead on several threads (SequenceOptions::threads) and
+// committed when the search asks for them: the search's result, its statistics, the grasps the
+// analysis lists and the rejection counts are those of placing one by one, for any number of
+// threads, and with a placement budget that ends the analysis half-way too.
 TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
   const Task task = io::parse_task(small_json());
   struct Run {
     SequenceResult result;
     std::vector<std::vector<std::string>> listed;
     std::vector<std::string> rejections;
+    bool exhausted = false;
   };
-  const auto run = [&](int threads) {
+  const auto run = [&](int threads, int budget = 400000) {
     SequenceOptions opt = small_options();
+    opt.place_ahead = threads > 0;
     opt.threads = threads;
+    opt.max_placements = budget;
     auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
     SearchSettings s;
     s.informed = true;
     (void)seed_ompl(5);
     Run r;
     r.result = plan_sequence(model, s);
+    r.exhausted = model->budget_exhausted();
     for (int p = 0; p < model->phase_count(); ++p) {
       r.listed.emplace_back();
       for (const GraspNode& n : model->continuable_nodes(p)) {
@@ -343,10 +348,20 @@ TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
     }
     return r;
   };
-  const Run one = run(1);
+  const Run one = run(0);  // one by one
   ASSERT_EQ(one.result.status, SequenceStatus::Solved) << one.result.message;
   EXPECT_GT(one.result.placements, 100);
-  for (const int threads : {2, 3, 8}) {
+  const Run cut = run(0, one.result.placements / 2);
+  EXPECT_TRUE(cut.exhausted) << cut.result.message;
+  for (const int threads : {1, 2, 3, 8}) {
+    const Run c = run(threads, one.result.placements / 2);
+    EXPECT_EQ(c.result.status, cut.result.status) << threads << " threads";
+    EXPECT_TRUE(c.exhausted) << threads << " threads";
+    EXPECT_EQ(c.result.cost, cut.result.cost) << threads << " threads";
+    EXPECT_EQ(c.listed, cut.listed) << threads << " threads";
+    EXPECT_EQ(c.result.placements, cut.result.placements) << threads << " threads";
+    EXPECT_EQ(c.result.message, cut.result.message) << threads << " threads";
+    EXPECT_EQ(c.rejections, cut.rejections) << threads << " threads";
     const Run r = run(threads);
     EXPECT_EQ(r.result.status, one.result.status) << threads << " threads";
     EXPECT_EQ(r.result.cost, one.result.cost) << threads << " threads";
