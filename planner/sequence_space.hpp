@@ -408,6 +408,7 @@ class SequenceModel {
   // The checks of the grasps placed ahead (by node key) and their count, for info() when a
   // placement that reaches the same grasp is committed; not read by info() itself.
   std::unordered_map<std::string, std::pair<NodeInfo, int>> ahead_info_;
+  bool analysing_ = false;  // inside analyse(), the only place placements are made ahead
   std::unordered_map<std::string, bool> switch_cache_;
   std::unordered_map<std::string, bool> in_time_cache_;
   std::unordered_map<std::string, bool> release_binds_cache_;

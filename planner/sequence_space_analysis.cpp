@@ -159,12 +159,16 @@ std::vector<std::vector<int>> SequenceModel::initial_finger_sets() const {
 }
 
 void SequenceModel::analyse() {
-  // The threads of the placements made ahead serve this analysis only: a model kept after
-  // planning (a result's) holds none.
-  struct StopThreads {
+  // Placements are made ahead during the analysis only, and its threads stop with it: a model
+  // kept after planning (a result's) holds none.
+  struct Ahead {
     SequenceModel& m;
-    ~StopThreads() { m.stop_ahead_threads(); }
-  } stop{*this};
+    explicit Ahead(SequenceModel& model) : m(model) { m.analysing_ = true; }
+    ~Ahead() {
+      m.analysing_ = false;
+      m.stop_ahead_threads();
+    }
+  } ahead{*this};
   continuable_.assign(static_cast<std::size_t>(phase_count()), {});
   std::set<std::string> seen;
   std::vector<GraspNode> frontier;

@@ -387,7 +387,7 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
 }
 
 void SequenceModel::place_successors_ahead(const GraspNode& from) {
-  if (!lattice_ || !options_.place_ahead || from.phase < 0 || from.phase + 1 >= phase_count()) return;
+  if (!lattice_ || !options_.place_ahead || !analysing_ || from.phase < 0 || from.phase + 1 >= phase_count()) return;
   // The placements successor() will ask for, in its order, that are not settled yet.
   std::vector<Placement> batch;
   std::unordered_set<std::string> keys;
@@ -411,7 +411,7 @@ void SequenceModel::place_successors_ahead(const GraspNode& from) {
 }
 
 void SequenceModel::place_initial_ahead(const std::vector<int>& fingers, const std::vector<int>& candidates) {
-  if (!lattice_ || !options_.place_ahead) return;
+  if (!lattice_ || !options_.place_ahead || !analysing_) return;
   std::vector<Placement> batch;
   std::unordered_set<std::string> keys;
   for (int cand : candidates) {
