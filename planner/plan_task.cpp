@@ -11,7 +11,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -122,14 +121,6 @@ std::string failed_transit_class(const SequenceModel& model, const std::vector<G
 
 using Clock = std::chrono::steady_clock;
 
-// The TimeLimit error of the whole call (planner.time_limit), stopped before `what`.
-std::string time_limit_error(const Task& task, const std::string& what) {
-  char limit[32];
-  std::snprintf(limit, sizeof limit, "%.6g", task.planner.time_limit);
-  return std::string("plan: the wall-clock limit planner.time_limit = ") + limit + " s stopped the planning before " +
-         what + "; raise planner.time_limit (the result does not depend on it otherwise)";
-}
-
 void search_attempt(Attempt& at, int placement_budget, Clock::time_point deadline, const nlohmann::json& task_json,
                     const PlanProgress& progress, const std::string& stage) {
   PlanTaskResult& out = at.result;
@@ -164,7 +155,7 @@ void search_attempt(Attempt& at, int placement_budget, Clock::time_point deadlin
   const auto out_of_time = [&](const std::string& what) {
     if (Clock::now() <= deadline) return false;
     at.status = SequenceStatus::TimeLimit;
-    out.error = time_limit_error(task, what + " (" + stage + ")");
+    out.error = "plan: " + time_limit_message(task.planner.time_limit, "the planning before " + what + " (" + stage + ")");
     return true;
   };
   while (out.sequence.ok()) {

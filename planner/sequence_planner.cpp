@@ -86,6 +86,11 @@ std::string infeasible_message(const SequenceModel& model) {
 
 }  // namespace
 
+std::string time_limit_message(double time_limit, const std::string& stopped) {
+  return "the wall-clock limit planner.time_limit = " + degrees_free(time_limit) + " s stopped " + stopped +
+         "; raise planner.time_limit (the result does not depend on it otherwise)";
+}
+
 bool seed_ompl(unsigned seed) {
   // OMPL keeps one generator of seeds per process; every ompl::RNG takes its seed from it when it
   // is constructed. Re-seeding it restarts that sequence (OMPL logs an error about it, silenced
@@ -135,8 +140,7 @@ SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model, const 
   const auto limit_reached = [&](const std::string& stage) {
     result.status = SequenceStatus::TimeLimit;
     result.time_capped = true;
-    result.message = "the wall-clock limit planner.time_limit = " + degrees_free(settings.time_limit) + " s stopped " +
-                     stage + "; raise planner.time_limit (the result does not depend on it otherwise)";
+    result.message = time_limit_message(settings.time_limit, stage);
     result.placements = model->placements();
     result.checks = model->checks();
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -93,6 +93,10 @@ struct SearchSettings {
 // large tasks.
 unsigned default_iterations(const Task& task);
 
+// The one-line error of a run that planner.time_limit (`time_limit` s) stopped in `stopped`
+// ("the search after ...").
+std::string time_limit_message(double time_limit, const std::string& stopped);
+
 // The search. `model` carries the task, the options and the placement caches.
 [[nodiscard]] SequenceResult plan_sequence(const std::shared_ptr<SequenceModel>& model,
                                            const SearchSettings& settings);

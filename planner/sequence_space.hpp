@@ -371,6 +371,12 @@ class SequenceModel {
   // statistics, the rejections and the budget are exactly those of placing one by one, whatever
   // the number of threads.
   void place_successors_ahead(const GraspNode& from);
+  // Prepares one placement ahead and queues it in `batch` unless it is settled, kept already
+  // or queued (`keys`); false when the budget leaves no room for more.
+  bool queue_ahead(std::vector<Placement>& batch, std::unordered_set<std::string>& keys, int phase, int sw_in,
+                   int sw_out, const std::vector<Contact>& fixed, const std::vector<int>& fixed_cells,
+                   const std::vector<int>& free, const std::vector<int>& free_cells,
+                   const std::vector<Contact>& releasing);
   // The same for initial grasps of `fingers` at these candidates (initial_candidates()).
   void place_initial_ahead(const std::vector<int>& fingers, const std::vector<int>& candidates);
   // Computes a prepared batch on the threads, then commits it in order.

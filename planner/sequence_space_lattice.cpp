@@ -352,8 +352,9 @@ void SequenceModel::compute_placement(Placement& p, GraspChecker* checker) const
   node.sort();
   // The grasp's checks across its phase, unless known; with a checker of the caller's thread
   // when placed ahead (info() then finds them).
+  if (!checker) return;
   const std::string key = node_key(node);
-  if (checker && info_cache_.find(key) == info_cache_.end() && ahead_info_.find(key) == ahead_info_.end()) {
+  if (info_cache_.find(key) == info_cache_.end() && ahead_info_.find(key) == ahead_info_.end()) {
     p.checks = 0;
     p.info = evaluate_info(node, *p.samples, *checker, p.checks);
   }
@@ -365,14 +366,16 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
   if (ok) {
     // The grasp's checks as computed ahead (by this placement or another that found the same
     // grasp), counted when they first enter the cache, as info() counts them.
-    const std::string key = node_key(p.node);
-    if (info_cache_.find(key) == info_cache_.end()) {
-      if (p.info) {
-        info_cache_.emplace(key, *p.info);
-        checks_ += p.checks;
-      } else if (auto it = ahead_info_.find(key); it != ahead_info_.end()) {
-        info_cache_.emplace(key, it->second.first);
-        checks_ += it->second.second;
+    if (p.info || !ahead_info_.empty()) {
+      const std::string key = node_key(p.node);
+      if (info_cache_.find(key) == info_cache_.end()) {
+        if (p.info) {
+          info_cache_.emplace(key, *p.info);
+          checks_ += p.checks;
+        } else if (auto it = ahead_info_.find(key); it != ahead_info_.end()) {
+          info_cache_.emplace(key, it->second.first);
+          checks_ += it->second.second;
+        }
       }
     }
     const NodeInfo& ni = info(p.node);
@@ -386,6 +389,21 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
   return ok;
 }
 
+bool SequenceModel::queue_ahead(std::vector<Placement>& batch, std::unordered_set<std::string>& keys, int phase,
+                                int sw_in, int sw_out, const std::vector<Contact>& fixed,
+                                const std::vector<int>& fixed_cells, const std::vector<int>& free,
+                                const std::vector<int>& free_cells, const std::vector<Contact>& releasing) {
+  // The placements kept and queued never outnumber what the budget has left.
+  if (placements_ + static_cast<int>(ahead_.size() + batch.size()) >= options_.max_placements) return false;
+  Placement p;
+  GraspNode settled;
+  bool ok = false;
+  if (!prepare_placement(phase, sw_in, sw_out, fixed, fixed_cells, free, free_cells, releasing, p, settled, ok, true) &&
+      ahead_.count(p.key) == 0 && keys.insert(p.key).second)
+    batch.push_back(std::move(p));
+  return true;
+}
+
 void SequenceModel::place_successors_ahead(const GraspNode& from) {
   if (!lattice_ || !options_.place_ahead || !analysing_ || from.phase < 0 || from.phase + 1 >= phase_count()) return;
   // The placements successor() will ask for, in its order, that are not settled yet.
@@ -396,15 +414,9 @@ void SequenceModel::place_successors_ahead(const GraspNode& from) {
       if (from.holds(g)) continue;
       for (int cand : successor_candidates(from, from.finger[i], g)) {
         SuccessorPlacement a;
-        if (!successor_placement(from, from.finger[i], g, cand, a)) continue;
-        if (placements_ + static_cast<int>(ahead_.size() + batch.size()) >= options_.max_placements) break;
-        Placement p;
-        GraspNode settled;
-        bool ok = false;
-        if (prepare_placement(a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, {g}, {a.cell}, a.releasing, p,
-                              settled, ok, true))
-          continue;
-        if (ahead_.count(p.key) == 0 && keys.insert(p.key).second) batch.push_back(std::move(p));
+        if (successor_placement(from, from.finger[i], g, cand, a) &&
+            !queue_ahead(batch, keys, a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, {g}, {a.cell}, a.releasing))
+          break;
       }
     }
   run_ahead(batch);
@@ -417,13 +429,8 @@ void SequenceModel::place_initial_ahead(const std::vector<int>& fingers, const s
   for (int cand : candidates) {
     std::vector<int> f, cells;
     int choice = 0;
-    if (!initial_placement(fingers, cand, f, cells, choice)) continue;
-    if (placements_ + static_cast<int>(ahead_.size() + batch.size()) >= options_.max_placements) break;
-    Placement p;
-    GraspNode settled;
-    bool ok = false;
-    if (prepare_placement(0, 0, choice, {}, {}, f, cells, {}, p, settled, ok, true)) continue;
-    if (ahead_.count(p.key) == 0 && keys.insert(p.key).second) batch.push_back(std::move(p));
+    if (initial_placement(fingers, cand, f, cells, choice) && !queue_ahead(batch, keys, 0, 0, choice, {}, {}, f, cells, {}))
+      break;
   }
   run_ahead(batch);
 }

@@ -94,7 +94,6 @@ TEST(Schedule, OffsetClosureDerivativesMatchCentralDifferences) {
   for (double t = 0.1; t < 1.0; t += 0.2) expect_consistent(state, t, 1e-6, 1e-5, "offset");
 }
 
-// The baton plan's grasps and transits, from the same pipeline as `regrasp plan`.
 // The smoothed middle piece's waypoint velocities (spline_nodes, Thomas' algorithm) against a
 // dense solve of the clamped cubic spline's equations, per joint, on uneven waypoint times; the
 // interior accelerations agree from both sides of each waypoint (the spline's defining
@@ -154,6 +153,7 @@ TEST(TransitSpline, NodesSolveTheClampedSplineAndAreC2) {
   }
 }
 
+// The baton plan's grasps and transits, from the same pipeline as `regrasp plan`.
 class BatonPlanFixture : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
