@@ -122,7 +122,9 @@ struct GraspNode {
   // it left: its transit must reach its next contact in time when it regrasps at the switch out
   // of this grasp (SequenceModel::regrasp_in_time). Part of the search state (same_as and
   // SequenceModel::state_key() compare it), not of the grasp (the caches of placements and
-  // checks ignore it). None (-1) where it cannot matter (SequenceModel::remember_release).
+  // checks ignore it). None (-1) where it cannot matter (SequenceModel::remember_release): kept
+  // only when the finger's time depends on it, or when a forbidden transit class of kind 'C'
+  // for that finger and switch names it.
   int released = -1;
   Vec3 released_point = Vec3::Zero();
   std::vector<Contact> contacts() const;
@@ -423,6 +425,9 @@ class SequenceModel {
   std::map<std::vector<int>, std::vector<int>> candidates_cache_;
   std::unordered_set<std::string> forbidden_;
   std::unordered_set<std::string> forbidden_classes_;
+  // (switch, finger) of the forbidden classes of kind 'C': a finger released at the switch before
+  // keeps its released contact in the state (remember_release), so that class_forbidden sees it.
+  std::set<std::pair<int, int>> release_kept_;
   std::unordered_map<std::string, bool> continuation_;
   std::vector<std::vector<GraspNode>> continuable_;
   bool analysed_ = false;

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <iterator>
 
@@ -109,6 +110,16 @@ bool SequenceModel::class_forbidden(const GraspNode& a, const GraspNode& b) cons
 
 void SequenceModel::forbid_class(const std::string& key) {
   if (key.empty() || !forbidden_classes_.insert(key).second) return;
+  if (key[0] == 'C') {
+    // transit_class's layout: the kind, then b.phase, b.sw_in, a.sw_in, r_in. Without the
+    // released contact in a's state the search cannot tell the class (remember_release).
+    const auto int_at = [&key](std::size_t i) {
+      int v = 0;
+      std::memcpy(&v, key.data() + 1 + i * sizeof(int), sizeof(int));
+      return v;
+    };
+    release_kept_.emplace(int_at(0), int_at(3));
+  }
   for (auto it = continuation_.begin(); it != continuation_.end();) it = it->second ? continuation_.erase(it) : std::next(it);
   analysed_ = false;
 }

@@ -253,7 +253,9 @@ void SequenceModel::remember_release(GraspNode& b, int release, const Vec3& poin
       }
       release_binds_cache_.emplace(key, binds);
     }
-    if (!binds) return;
+    // A class of kind 'C' (transit_class) forbidden for this finger at this switch needs the
+    // contact it left.
+    if (!binds && release_kept_.count({b.phase + 1, release}) == 0) return;
   }
   b.released = release;
   b.released_point = point;

@@ -223,6 +223,61 @@ TEST(TransitClasses, ForbiddingAClassRemovesItsFaceOnly) {
       << model->rejection_summary(1);
 }
 
+// A class of kind 'C' (a finger released at one switch regrasps at the next) names the contact
+// the finger left. On the lattice that contact is dropped from the state wherever it cannot
+// matter for the finger's time (SequenceModel::remember_release), and the search could then not
+// tell the class: forbidding it would remove nothing and the repair would meet the same
+// failure again. Once such a class is forbidden, the grasps entered by that release keep the
+// released contact, and the regrasp of the class is refused.
+TEST(TransitClasses, AForbiddenContactToContactClassIsSeenByTheSearch) {
+  const Task task = io::parse_task(baton_json());
+  auto model = std::make_shared<SequenceModel>(task, sequence_options(task), place_at_cell_centres);
+  // A chain g0 -> g1 -> g2 whose finger r, released into g1, regrasps in g2, with g1's released
+  // contact dropped from the state.
+  struct Step {
+    int release, regrasp, candidate;
+  };
+  GraspNode g0, g1, g2;
+  Step s1{}, s2{};
+  Vec3 left = Vec3::Zero();
+  bool found = false;
+  for (const std::vector<int>& fingers : model->initial_finger_sets()) {
+    for (const int ic : model->initial_candidates(fingers)) {
+      if (found || !model->initial(fingers, g0, ic)) continue;
+      for (int i = 0; i < g0.count && !found; ++i)
+        for (int x = 0; x < model->finger_count() && !found; ++x) {
+          const int r = g0.finger[static_cast<std::size_t>(i)];
+          if (g0.holds(x)) continue;
+          for (const int c1 : model->successor_candidates(g0, r, x)) {
+            if (found || !model->successor(g0, r, x, g1, c1) || g1.released >= 0) continue;
+            for (int j = 0; j < g1.count && !found; ++j)
+              for (const int c2 : model->successor_candidates(g1, g1.finger[static_cast<std::size_t>(j)], r)) {
+                if (!model->successor(g1, g1.finger[static_cast<std::size_t>(j)], r, g2, c2)) continue;
+                s1 = {r, x, c1};
+                s2 = {g1.finger[static_cast<std::size_t>(j)], r, c2};
+                left = g0.point[static_cast<std::size_t>(i)];
+                found = true;
+                break;
+              }
+          }
+        }
+    }
+    if (found) break;
+  }
+  ASSERT_TRUE(found) << "no chain whose released contact is dropped: the test says nothing";
+  EXPECT_TRUE(model->transit_class('C', g1, g2).empty()) << "the state does not hold the released contact";
+  const std::string key = model->transit_class('C', g1, g2, &left);
+  ASSERT_FALSE(key.empty());
+  EXPECT_FALSE(model->class_forbidden(g1, g2));
+  model->forbid_class(key);
+  GraspNode again;
+  ASSERT_TRUE(model->successor(g0, s1.release, s1.regrasp, again, s1.candidate));
+  EXPECT_EQ(again.released, s1.release) << "the grasp entered by the release keeps the contact left";
+  EXPECT_EQ(model->transit_class('C', again, g2), key);
+  EXPECT_TRUE(model->class_forbidden(again, g2));
+  GraspNode n;
+  EXPECT_FALSE(model->successor(again, s2.release, s2.regrasp, n, s2.candidate));
+}
 // A movable switch's grid contains the fixed angle, so its optimum is at least as good; the
 // search still equals the enumeration, and the chosen angle lies in the range.
 TEST(MovableSwitch, OptimumNoWorseThanFixedAndSearchEqualsEnumeration) {
