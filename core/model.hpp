@@ -69,6 +69,9 @@ struct Finger {
   double base_angle = 0.0;
   std::vector<PlanarLink> planar_links;  // 2 entries
   int elbow = 1;                          // sign of q2: the IK branch
+  // A task file's "elbow": "auto": the planner chooses the branch (planner/plan_task.hpp) and
+  // writes it into the plan's task; elbow is then only a placeholder (+1).
+  bool elbow_auto = false;
   // The chain (spatial fingers give it directly).
   Vec3 base_position = Vec3::Zero();
   Quat base_rotation = Quat::Identity();

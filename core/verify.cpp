@@ -170,7 +170,9 @@ VerifyReport verify_plan(const ManipulationTask& task, const Plan& plan, const V
 }
 
 VerifyReport verify_plan(const Plan& plan, const VerifyOptions& options) {
-  return verify_plan(io::parse_manipulation_task_at(plan.task, "task"), plan, options);
+  const ManipulationTask task = io::parse_manipulation_task_at(plan.task, "task");
+  io::require_named_elbows(task.scene, "task");
+  return verify_plan(task, plan, options);
 }
 
 nlohmann::json report_to_json(const VerifyReport& report) {

@@ -75,7 +75,7 @@ OptimizeFile parse_optimize_file(const io::Json& doc) {
   root.allow_only({"dimension", "gravity", "hand", "object", "weights", "output_point", "description", "pose",
                    "contacts", "free_pose", "feasibility", "measure", "optimizer", "map"});
   OptimizeFile f;
-  f.scene = read_scene(root, /*weights_required=*/true);
+  f.scene = read_scene(root, /*weights_required=*/true, /*elbow_auto_allowed=*/false);
   const Scene& scene = f.scene;
   OptimizeRequest& r = f.request;
   r.pose = io::read_pose(root.get("pose"), scene.dimension);

@@ -57,7 +57,7 @@ std::vector<double> read_torque_limits(const Node& node, int dofs) {
   return out;
 }
 
-Finger read_planar_finger(const Node& node) {
+Finger read_planar_finger(const Node& node, bool elbow_auto_allowed) {
   node.allow_only({"name", "base", "base_angle", "links", "elbow", "joint_limits", "torque_limits",
                    "link_radius"});
   Finger f;
@@ -81,8 +81,18 @@ Finger read_planar_finger(const Node& node) {
     f.planar_links.push_back(pl);
   }
   const Node elbow = node.get("elbow");
-  f.elbow = elbow.integer();
-  if (f.elbow != 1 && f.elbow != -1) elbow.fail("expected +1 or -1, found " + brief(elbow.value()));
+  if (elbow.value().is_string()) {
+    if (elbow.value().get<std::string>() != "auto")
+      elbow.fail("expected +1, -1 or \"auto\", found " + brief(elbow.value()));
+    if (!elbow_auto_allowed)
+      elbow.fail("\"auto\" is for the tasks of regrasp plan, which chooses the branch; here give +1 or -1");
+    f.elbow_auto = true;
+  } else {
+    f.elbow = elbow.integer();
+    if (f.elbow != 1 && f.elbow != -1)
+      elbow.fail(std::string("expected +1 or -1") + (elbow_auto_allowed ? " or \"auto\"" : "") + ", found " +
+                 brief(elbow.value()));
+  }
   if (auto jl = node.find("joint_limits")) f.joint_limits = read_joint_limits(*jl, 2);
   if (auto tl = node.find("torque_limits")) f.torque_limits = read_torque_limits(*tl, 2);
   if (auto r = node.find("link_radius")) f.link_radius = r->non_negative();
@@ -208,7 +218,7 @@ Eigen::VectorXd read_weights(const Node& node, int dimension) {
   return w;
 }
 
-Scene read_scene(const Node& root, bool weights_required) {
+Scene read_scene(const Node& root, bool weights_required, bool elbow_auto_allowed) {
   root.expect_object();
   Scene s;
   if (auto d = root.find("dimension")) {
@@ -226,7 +236,7 @@ Scene read_scene(const Node& root, bool weights_required) {
   std::set<std::string> names;
   for (std::size_t i = 0; i < fingers.size(); ++i) {
     const Node fn = fingers.at(i);
-    Finger f = s.dimension == 2 ? read_planar_finger(fn) : read_spatial_finger(fn);
+    Finger f = s.dimension == 2 ? read_planar_finger(fn, elbow_auto_allowed) : read_spatial_finger(fn);
     if (!names.insert(f.name).second) fn.get("name").fail("duplicate finger name \"" + f.name + "\"");
     s.fingers.push_back(std::move(f));
   }
@@ -234,6 +244,14 @@ Scene read_scene(const Node& root, bool weights_required) {
   if (weights_required || root.has("weights")) s.weights = read_weights(root.get("weights"), s.dimension);
   if (auto op = root.find("output_point")) s.output_point = vec3_of(*op, s.dimension);
   return s;
+}
+
+void require_named_elbows(const Scene& scene, const std::string& root_path) {
+  for (std::size_t i = 0; i < scene.fingers.size(); ++i)
+    if (scene.fingers[i].elbow_auto)
+      throw InputError(child_path(child_path(child_path(child_path(root_path, "hand"), "fingers"), i), "elbow"),
+                       "a plan's task names each elbow (+1 or -1), the branch the plan was made with; "
+                       "\"auto\" is for the tasks of regrasp plan");
 }
 
 Pose read_pose(const Node& node, int dimension) {
@@ -277,7 +295,7 @@ GraspFile parse_grasp(const Json& doc) {
   root.allow_only({"dimension", "gravity", "hand", "object", "weights", "output_point", "description",
                    "pose", "contacts"});
   GraspFile g;
-  g.scene = read_scene(root, /*weights_required=*/true);
+  g.scene = read_scene(root, /*weights_required=*/true, /*elbow_auto_allowed=*/false);
   g.grasp.pose = read_pose(root.get("pose"), g.scene.dimension);
   const Node contacts = root.get("contacts");
   if (contacts.size() == 0) contacts.fail("expected at least one contact");
@@ -303,7 +321,7 @@ ManipulationTask read_manipulation_task(const Node& root) {
   // The planner's settings are planner/task_io.hpp's to read; here only their shape is checked.
   if (auto pl = root.find("planner")) pl->expect_object();
   ManipulationTask t;
-  t.scene = read_scene(root, /*weights_required=*/false);
+  t.scene = read_scene(root, /*weights_required=*/false, /*elbow_auto_allowed=*/true);
   const int dim = t.scene.dimension;
 
   const Node motion = root.get("motion");

@@ -16,7 +16,11 @@ inline constexpr const char* kSceneKeys[] = {"dimension", "gravity", "hand", "ob
 
 // Reads the shared blocks of `root` (an object; the caller checks for unknown top-level keys).
 // `weights_required`: grasp files need `weights`; task files carry them per phase.
-Scene read_scene(const Node& root, bool weights_required);
+// elbow_auto_allowed: a planar finger's "elbow" may be "auto" (task files; Finger::elbow_auto).
+Scene read_scene(const Node& root, bool weights_required, bool elbow_auto_allowed);
+// A plan's task names every elbow (+1 or -1): the planner wrote the branches it chose. Throws
+// InputError at "<root_path>.hand.fingers[i].elbow" for an "auto" one.
+void require_named_elbows(const Scene& scene, const std::string& root_path);
 
 // Object pose: planar [x, y, phi]; spatial {position, quaternion [w, x, y, z]} or {position, rpy}.
 Pose read_pose(const Node& node, int dimension);

@@ -26,7 +26,10 @@ Json finger_json(const Finger& f, int dimension) {
     for (const PlanarLink& l : f.planar_links)
       links.push_back({{"length", l.length}, {"mass", l.mass}, {"inertia", l.inertia}, {"com", l.com}});
     out["links"] = links;
-    out["elbow"] = f.elbow;
+    if (f.elbow_auto)
+      out["elbow"] = "auto";
+    else
+      out["elbow"] = f.elbow;
   } else {
     out["base"] = {{"position", numbers_json(f.base_position)}, {"quaternion", quaternion_json(f.base_rotation)}};
     Json joints = Json::array();
