@@ -254,6 +254,9 @@ void add_plan_band(const Task& task, Plan& plan, const BandOptions& options) {
   validate_band_options(options);
   const Scene& scene = task.scene;
   if (plan.dimension != 2 || scene.dimension != 2) throw std::invalid_argument("mu_T band: planar plans only");
+  for (const Finger& f : scene.fingers)
+    if (f.elbow_auto)
+      throw std::invalid_argument("mu_T band: finger \"" + f.name + "\" has \"elbow\": \"auto\"; give the plan's task (with_elbows)");
   const double delta = band_delta(scene, options);
   const RotationProfile profile(task.motion);
   const PlanarShape shape(scene.object.shape);

@@ -3,6 +3,8 @@
 
 #include "core/build_info.hpp"
 #include "core/io/plan_io.hpp"
+#include "core/kinematics.hpp"
+#include "core/shape.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/io/scene_writer.hpp"
 #include "core/verify.hpp"
@@ -14,6 +16,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <stdexcept>
 #include <unordered_map>
 
 namespace regrasp::planner {
@@ -315,7 +318,12 @@ PlanTaskResult plan_task(const Task& task, const PlanProgress& progress) {
   return plan_task(task, doc, progress);
 }
 
-PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, const PlanProgress& progress) {
+namespace {
+
+// plan_task with every elbow named: `budget` (placements) and `deadline` are the whole call's.
+// elbows_chosen: the elbows are an assignment of plan_task's (no hint to set them "auto").
+PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_json, const PlanProgress& progress,
+                                 int& budget, Clock::time_point deadline, bool elbows_chosen) {
   (void)seed_ompl(task.planner.seed);  // every call from its own seed, whatever ran before
   // On the task's lattice, then (when that admits no sequence) on one twice as fine, since a grasp
   // that only holds near a corner or an edge may have no cell centre there: the task's own
@@ -331,10 +339,6 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
   };
   // One placement budget for the whole call, shared by the attempts in turn, and one wall-clock
   // safeguard (planner.time_limit): reaching it ends the call with TimeLimit, whatever stage it is in.
-  int budget = kPlacementBudget;
-  const Clock::time_point deadline =
-      Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                         std::chrono::duration<double>(task.planner.time_limit * kWallClockScale));
   std::unique_ptr<Attempt> best_ptr;
   int failing = 0, tried = 0;
   std::size_t tried_lattices = 0;
@@ -408,6 +412,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
       if (!movable && task.phases.size() > 1) widen.push_back("switch ranges from_deg [lo, hi]");
       if (lattices.back() < 48) widen.push_back("more planner.cells_per_face");
       if (task.planner.servo_frequency > 0.0) widen.push_back("stiffer servos (planner.servo_frequency)");
+      if (!elbows_chosen && task.scene.dimension == 2) widen.push_back("\"elbow\": \"auto\" on the fingers");
       if (!widen.empty()) {
         out.error += "; might widen it: ";
         for (std::size_t i = 0; i < widen.size(); ++i) out.error += (i ? ", " : "") + widen[i];
@@ -423,6 +428,138 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
   out.status = SequenceStatus::Solved;
   out.ok = true;
   return out;
+}
+
+}  // namespace
+
+std::vector<std::vector<int>> elbow_assignments(const Task& task) {
+  std::vector<int> autos, preferred;
+  const Pose& start = task.motion.start;
+  const PlanarShape shape(task.scene.object.shape);
+  for (std::size_t i = 0; i < task.scene.fingers.size(); ++i) {
+    const Finger& f = task.scene.fingers[i];
+    if (!f.elbow_auto) continue;
+    autos.push_back(static_cast<int>(i));
+    // The branch whose elbow stands farther from the object's centre when the fingertip is at
+    // the boundary point nearest the finger's base at the start (pulled within reach): the
+    // links then bend away from the object rather than around it.
+    const Vec3 base = f.base_position;
+    const double reach = f.planar_links[0].length + f.planar_links[1].length;
+    const Vec2 local = Eigen::Rotation2Dd(-start.phi) * (base - start.position).head<2>();
+    const Vec2 near = shape.eval(shape.project(local)).p;
+    Vec3 target = start.position;
+    target.head<2>() += Eigen::Rotation2Dd(start.phi) * near;
+    const Vec3 d = target - base;
+    if (d.norm() > 0.999 * reach) target = base + d * (0.999 * reach / d.norm());
+    int best = 1;
+    double best_distance = -1.0;
+    for (const int e : {1, -1}) {
+      Finger g = f;
+      g.elbow = e;
+      FingerVec q = FingerVec::Zero();
+      if (inverse_kinematics(g, 2, target, q) != IkStatus::Ok) continue;
+      FingerKinematics fk;
+      forward_kinematics(g, q, fk);
+      const double distance = (fk.joint_origin[1] - start.position).norm();
+      if (distance > best_distance + 1e-12) {
+        best = e;
+        best_distance = distance;
+      }
+    }
+    preferred.push_back(best);
+  }
+  // Every assignment, the preferred one first, then by the number of fingers flipped from it,
+  // ties by the flipped set (as a binary number, finger order).
+  const int n = static_cast<int>(autos.size());
+  std::vector<unsigned> masks(std::size_t{1} << n);
+  for (unsigned m = 0; m < masks.size(); ++m) masks[m] = m;
+  std::stable_sort(masks.begin(), masks.end(), [](unsigned a, unsigned b) {
+    return __builtin_popcount(a) < __builtin_popcount(b);
+  });
+  std::vector<std::vector<int>> out;
+  for (const unsigned m : masks) {
+    std::vector<int> elbows(task.scene.fingers.size(), 0);
+    for (std::size_t i = 0; i < task.scene.fingers.size(); ++i) elbows[i] = task.scene.fingers[i].elbow;
+    for (int k = 0; k < n; ++k)
+      elbows[static_cast<std::size_t>(autos[static_cast<std::size_t>(k)])] =
+          (m >> k) & 1U ? -preferred[static_cast<std::size_t>(k)] : preferred[static_cast<std::size_t>(k)];
+    out.push_back(std::move(elbows));
+  }
+  return out;
+}
+
+Task with_elbows(Task task, const std::vector<int>& elbows) {
+  if (elbows.size() != task.scene.fingers.size()) throw std::invalid_argument("with_elbows: one elbow per finger");
+  for (std::size_t i = 0; i < elbows.size(); ++i) {
+    task.scene.fingers[i].elbow = elbows[i] >= 0 ? 1 : -1;
+    task.scene.fingers[i].elbow_auto = false;
+  }
+  return task;
+}
+
+PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, const PlanProgress& progress) {
+  int budget = kPlacementBudget;
+  const Clock::time_point deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                         std::chrono::duration<double>(task.planner.time_limit * kWallClockScale));
+  bool any_auto = false;
+  for (const Finger& f : task.scene.fingers) any_auto = any_auto || f.elbow_auto;
+  if (!any_auto) {
+    PlanTaskResult r = plan_named_elbows(task, task_json, progress, budget, deadline, false);
+    if (r.ok)
+      for (const Finger& f : task.scene.fingers) r.elbows.push_back(f.elbow);
+    return r;
+  }
+  // "elbow": "auto": the task with each assignment of the free branches in turn
+  // (elbow_assignments), each from the task's own seed and with a placement budget of its own
+  // (the plan is the one the task with those elbows written out would give), the deadline the
+  // whole call's; the first that plans is taken, its elbows written into the plan's task.
+  const std::vector<std::vector<int>> assignments = elbow_assignments(task);
+  PlanTaskResult first;
+  bool budget_ran_out = false;
+  const auto names = [&](const std::vector<int>& elbows) {
+    std::string s;
+    for (std::size_t i = 0; i < elbows.size(); ++i)
+      if (task.scene.fingers[i].elbow_auto)
+        s += (s.empty() ? "" : ", ") + task.scene.fingers[i].name + (elbows[i] > 0 ? " +1" : " -1");
+    return s;
+  };
+  for (std::size_t k = 0; k < assignments.size(); ++k) {
+    budget = kPlacementBudget;  // each assignment is a task of its own
+    const Task t = with_elbows(task, assignments[k]);
+    nlohmann::json j = task_json;
+    for (std::size_t i = 0; i < t.scene.fingers.size(); ++i)
+      if (task.scene.fingers[i].elbow_auto) j["hand"]["fingers"][i]["elbow"] = assignments[k][i];
+    const std::string label = "elbows " + names(assignments[k]) + " (" + std::to_string(k + 1) + " of " +
+                              std::to_string(assignments.size()) + ")";
+    PlanProgress inner;
+    if (progress) inner = [&](const std::string& stage) { progress(label + ": " + stage); };
+    PlanTaskResult r = plan_named_elbows(t, j, inner, budget, deadline, true);
+    r.elbow_assignments = static_cast<int>(k + 1);
+    if (r.ok) {
+      r.elbows = assignments[k];
+      if (r.plan.summary.planner) (*r.plan.summary.planner)["elbow_assignments_tried"] = r.elbow_assignments;
+      return r;
+    }
+    budget_ran_out = budget_ran_out || r.status == SequenceStatus::BudgetExhausted;
+    const bool stop = r.status == SequenceStatus::TimeLimit;
+    if (k == 0) first = std::move(r);
+    if (stop) {
+      if (k > 0) {
+        first.status = r.status;
+        first.error = r.error + " (elbow assignment " + std::to_string(k + 1) + " of " +
+                      std::to_string(assignments.size()) + ")";
+      }
+      return first;
+    }
+  }
+  // None planned: the first (preferred) assignment's reason, and how many were tried.
+  first.elbow_assignments = static_cast<int>(assignments.size());
+  if (budget_ran_out && first.status == SequenceStatus::Infeasible) first.status = SequenceStatus::BudgetExhausted;
+  first.error += " (elbows " + names(assignments.front()) + "; the same with each of the " +
+                 std::to_string(assignments.size()) + " assignments of the \"auto\" elbows" +
+                 (budget_ran_out ? ", some of them ending on a work budget" : "") + ")";
+  return first;
 }
 
 nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r) {

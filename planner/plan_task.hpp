@@ -64,6 +64,8 @@ struct PlanTaskResult {
   SequenceResult sequence;            // with every contact placed in its cell
   PolishStats polish;
   int transit_repairs = 0;
+  int elbow_assignments = 0;          // "elbow": "auto": the assignments tried (0: none is free)
+  std::vector<int> elbows;            // every finger's elbow in the plan (with_elbows), when ok
   int transit_classes = 0;            // classes of regrasps removed after two failed transits
   std::shared_ptr<SequenceModel> model;   // the lattice model (for evaluate_sequence)
   std::shared_ptr<SequenceModel> refine;  // the optimiser model
@@ -89,6 +91,19 @@ using PlanProgress = std::function<void(const std::string& stage)>;
 // ok = false and the reader's one-line error naming it, and nothing is planned) and embedded in
 // the plan as io::task_to_json writes it.
 [[nodiscard]] PlanTaskResult plan_task(const Task& task, const PlanProgress& progress = {});
+
+// The assignments of the planar fingers' elbows that plan_task tries, in order, for a task whose
+// fingers have "elbow": "auto" (Finger::elbow_auto; the others keep theirs): first, each free
+// finger on the branch whose elbow stands farther from the object's centre when its fingertip
+// is at the object's boundary point nearest its base at the start pose (pulled within reach),
+// so that its links bend away from the object; then the assignments that flip one free finger
+// from that, then two, and so on, ties in finger order.
+// Each is a vector of every finger's elbow (+1 / -1). One assignment (every finger's own) when
+// none is free.
+std::vector<std::vector<int>> elbow_assignments(const Task& task);
+// `task` with every finger's elbow set from `elbows` (one per finger) and none left "auto": the
+// task a plan of plan_task was made for is with_elbows(task, result.elbows) (for add_plan_band).
+Task with_elbows(Task task, const std::vector<int>& elbows);
 
 // A plan summary's free-form planner statistics.
 nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r);

@@ -17,6 +17,7 @@
 #include "planner/schedule.hpp"
 
 #include <algorithm>
+#include <stdexcept>
 #include <cmath>
 #include <limits>
 
@@ -68,6 +69,10 @@ SequenceModel::~SequenceModel() = default;
 
 SequenceModel::SequenceModel(const Task& task, SequenceOptions options, PlaceContacts place)
     : task_(task), options_(std::move(options)), place_(std::move(place)) {
+  for (const Finger& f : task_.scene.fingers)
+    if (f.elbow_auto)
+      throw std::invalid_argument("sequence model: finger \"" + f.name +
+                                  "\" has \"elbow\": \"auto\"; plan_task chooses it (elbow_assignments, with_elbows)");
   if (!place_) place_ = [](const OptimizeRequest& r) { return optimize_contacts(r); };
   using Placer = OptimizeResult (*)(const OptimizeRequest&);
   const Placer* target = place_.target<Placer>();

@@ -118,7 +118,7 @@ void setup_plan(CLI::App& sub) {
     Plan& plan = r.plan;
     if (!o->no_band) {
       try {
-        add_plan_band(task, plan, band);
+        add_plan_band(with_elbows(task, r.elbows), plan, band);
       } catch (const std::invalid_argument& e) {
         throw Failure(std::string("mu_T band: ") + e.what(), 2);
       }

@@ -136,7 +136,9 @@ LoadedPlan load_plan(const std::string& filename) {
 VerifyReport verify(const LoadedPlan& p, std::string& error) {
   try {
     // The whole embedded task file is read (its planner block too), then the plan verified.
-    return verify_plan(io::parse_task_at(p.plan.task, "task"), p.plan);
+    const Task task = io::parse_task_at(p.plan.task, "task");
+    io::require_named_elbows(task.scene, "task");
+    return verify_plan(task, p.plan);
   } catch (const io::InputError& e) {
     error = std::string("cannot verify: ") + e.what();
   } catch (const std::invalid_argument& e) {
@@ -242,7 +244,8 @@ void write_trials_outputs(const planner::TrialsReport& t, const ReplayOptions& o
 // The band recomputed into the plan (and its document) for the viewer and the figures.
 void add_band(LoadedPlan& p, const planner::BandOptions& options) {
   try {
-    const Task task = io::parse_task(p.plan.task);
+    const Task task = io::parse_task_at(p.plan.task, "task");
+    io::require_named_elbows(task.scene, "task");
     planner::add_plan_band(task, p.plan, options);
     p.doc = io::plan_to_json(p.plan);
   } catch (const io::InputError& e) {

@@ -7,7 +7,8 @@
 // reported as skipped with that line (ctest lists it), not failed: which of these tasks the
 // planner solves is the planner's business, not the suite's. But a task it calls infeasible is
 // checked by exhaustive enumeration on both lattices it searched (the task's switches; the
-// inserted regrasps would multiply the work by the ways to insert them).
+// inserted regrasps would multiply the work by the ways to insert them), and for a task whose
+// elbows are "auto", with every assignment of them.
 //
 // Label `long` (tests/CMakeLists.txt): `tools/test` runs it, `tools/test --sanitize` does not.
 #include "core/io/plan_io.hpp"
@@ -78,14 +79,27 @@ TEST_P(SuiteTask, PlansVerifiesAndRoundTrips) {
       // A claim of infeasibility, checked by another method: exhaustive enumeration of every
       // sequence (enumerate_sequences, no continuation analysis, no sampling) on the task's
       // lattice and on the finer one, with the task's own switches, finds none either.
+      // With "elbow": "auto", on every assignment of the free elbows (each written out here).
       EXPECT_EQ(r.transit_repairs, 0) << "a claim after transit repairs rests on the transit planner too";
-      for (const int cells : {task.planner.cells_per_face, 2 * task.planner.cells_per_face}) {
-        if (cells > 64) continue;  // the finest lattice plan_task searches
-        Task t = task;
-        t.planner.cells_per_face = cells;
-        auto model = std::make_shared<SequenceModel>(t, sequence_options(t), place_at_cell_centres);
-        const SequenceResult e = enumerate_sequences(model);
-        EXPECT_EQ(e.status, SequenceStatus::Infeasible) << cells << " cells per face: " << e.message;
+      std::vector<int> free;
+      for (std::size_t i = 0; i < task.scene.fingers.size(); ++i)
+        if (task.scene.fingers[i].elbow_auto) free.push_back(static_cast<int>(i));
+      for (unsigned mask = 0; mask < (1U << free.size()); ++mask) {
+        Task variant = task;
+        for (std::size_t k = 0; k < free.size(); ++k) {
+          Finger& f = variant.scene.fingers[static_cast<std::size_t>(free[k])];
+          f.elbow = (mask >> k) & 1U ? -1 : 1;
+          f.elbow_auto = false;
+        }
+        for (const int cells : {task.planner.cells_per_face, 2 * task.planner.cells_per_face}) {
+          if (cells > 64) continue;  // the finest lattice plan_task searches
+          Task t = variant;
+          t.planner.cells_per_face = cells;
+          auto model = std::make_shared<SequenceModel>(t, sequence_options(t), place_at_cell_centres);
+          const SequenceResult e = enumerate_sequences(model);
+          EXPECT_EQ(e.status, SequenceStatus::Infeasible)
+              << cells << " cells per face, elbow assignment " << mask << ": " << e.message;
+        }
       }
     }
     RecordProperty("does_not_plan", r.error);

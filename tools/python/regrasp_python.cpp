@@ -173,7 +173,7 @@ py::dict plan(const py::object& task_in, std::optional<unsigned> seed, bool band
     const auto t0 = std::chrono::steady_clock::now();
     planner::PlanTaskResult r = planner::plan_task(task, doc);
     if (!r.ok) throw PlanningError(r.error);
-    if (band) planner::add_plan_band(task, r.plan, planner::BandOptions{});
+    if (band) planner::add_plan_band(planner::with_elbows(task, r.elbows), r.plan, planner::BandOptions{});
     r.plan.summary.planning_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     out = io::plan_to_json(r.plan);
   }
@@ -191,7 +191,9 @@ py::dict verify(const py::object& plan_in) {
   io::Json out;
   {
     py::gil_scoped_release release;
-    out = report_to_json(verify_plan(io::parse_task_at(p.task, "task"), p));
+    const Task task = io::parse_task_at(p.task, "task");
+    io::require_named_elbows(task.scene, "task");
+    out = report_to_json(verify_plan(task, p));
   }
   return to_py(out);
 }
