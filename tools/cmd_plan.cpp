@@ -139,6 +139,14 @@ void setup_plan(CLI::App& sub) {
       std::cout << " (time-normalised " << lo << ")";
     }
     std::cout << ", " << plan.samples.size() << " samples -> " << o->out << "\n";
+    if (r.elbow_assignments > 0) {  // "elbow": "auto" (planner/plan_task.hpp elbow_assignments)
+      std::cout << "elbows:";
+      for (std::size_t i = 0; i < task.scene.fingers.size(); ++i)
+        if (task.scene.fingers[i].elbow_auto)
+          std::cout << " " << task.scene.fingers[i].name << (r.elbows[i] > 0 ? " +1" : " -1");
+      std::cout << " (assignment " << r.elbow_assignments << " of " << elbow_assignments(task).size()
+                << " of the \"auto\" elbows)\n";
+    }
     if (plan.summary.mu_T_band) {
       const PlanBandSettings& b = *plan.summary.mu_T_band;
       std::cout << "mu_T band: contacts +-" << b.delta << " m along the surface (" << b.grid << " offsets each), holding at "

@@ -200,3 +200,27 @@ TEST(PlanCli, BadBandOptionIsOneLineNamingItAndWritesNothing) {
   EXPECT_NE(r.code, 0);
   EXPECT_FALSE(exists(out));
 }
+
+// "elbow": "auto": the command says which branches it chose, the plan's task names them, and the
+// plan replays through the verifier with that task.
+TEST(PlanCli, AutoElbowsArePrintedAndNamedInThePlan) {
+  ScratchDir dir;
+  nlohmann::json task = nlohmann::json::parse(read_text(kBatonTask));
+  for (auto& f : task["hand"]["fingers"]) f["elbow"] = "auto";
+  const std::string in = dir.file("auto.json"), out = dir.file("auto.plan.json");
+  std::ofstream(in) << task.dump(1);
+  const CommandResult r = run_regrasp("plan '" + in + "' --no-band -o '" + out + "'");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const auto line = r.out.find("elbows: f1 ");
+  ASSERT_NE(line, std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" of 8 of the \"auto\" elbows)", line), std::string::npos) << r.out;
+  const nlohmann::json plan = nlohmann::json::parse(read_text(out));
+  for (const auto& f : plan["task"]["hand"]["fingers"]) {
+    ASSERT_TRUE(f["elbow"].is_number_integer()) << f.dump();
+    const int e = f["elbow"].get<int>();
+    EXPECT_TRUE(e == 1 || e == -1);
+    EXPECT_NE(r.out.find(f["name"].get<std::string>() + (e > 0 ? " +1" : " -1"), line), std::string::npos) << r.out;
+  }
+  const CommandResult v = run_regrasp("replay '" + out + "'");
+  EXPECT_EQ(v.code, 0) << v.out << v.err;
+}
