@@ -2,9 +2,11 @@
 #include "planner/physics_controller.hpp"
 
 #include "core/contact.hpp"
+#include "core/dynamics.hpp"
 #include "core/kinematics.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 #include <cmath>
@@ -61,6 +63,38 @@ Eigen::Matrix3d object_space_inertia(const Eigen::Matrix3d& M_O, const Eigen::Re
     L += A.transpose() * M[static_cast<std::size_t>(i)] * A;
   }
   return 0.5 * (L + L.transpose());
+}
+
+ObjectControlStiffness object_control_stiffness(const Scene& scene, const Pose& pose, const std::vector<Contact>& contacts,
+                                                const ObjectControlOptions& options) {
+  ObjectControlStiffness out;
+  if (scene.dimension != 2 || contacts.size() < 2) return out;
+  const auto k = static_cast<Eigen::Index>(contacts.size());
+  Eigen::Matrix2Xd a(2, k);
+  std::vector<Eigen::Matrix2d> J(contacts.size()), M(contacts.size());
+  for (Eigen::Index i = 0; i < k; ++i) {
+    const Contact& c = contacts[static_cast<std::size_t>(i)];
+    const Finger& finger = scene.fingers[static_cast<std::size_t>(c.finger)];
+    const Vec3 tip = pose.position + contact_offset(scene, pose, c.p_OC);
+    FingerVec q = FingerVec::Zero();
+    FingerKinematics fk;
+    if (inverse_kinematics(finger, 2, tip, q, false, fk) != IkStatus::Ok) return out;
+    a.col(i) = fk.tip.head<2>() - pose.position.head<2>();
+    J[static_cast<std::size_t>(i)] = fk.J.topLeftCorner<2, 2>();
+    M[static_cast<std::size_t>(i)] = finger_inertia(finger, fk).topLeftCorner<2, 2>();
+    if (!invertible(J[static_cast<std::size_t>(i)])) return out;
+  }
+  Eigen::Matrix3d M_O = Eigen::Matrix3d::Zero();
+  M_O(0, 0) = M_O(1, 1) = scene.object.mass;
+  M_O(2, 2) = scene.object.inertia_planar;
+  out.K = options.frequency * options.frequency * object_space_inertia(M_O, a, J, M);
+  const double L = characteristic_length(scene.object.shape, scene.dimension);
+  const Eigen::Vector3d d(1.0, 1.0, 1.0 / L);
+  out.min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(d.asDiagonal() * out.K * d.asDiagonal())
+                           .eigenvalues()
+                           .minCoeff();
+  out.evaluable = true;
+  return out;
 }
 
 std::vector<Eigen::Vector3d> plan_object_velocities(const Plan& plan) {

@@ -200,6 +200,28 @@ Eigen::MatrixXd planar_grasp_matrix(const Eigen::Ref<const Eigen::Matrix2Xd>& a)
 Eigen::Matrix3d object_space_inertia(const Eigen::Matrix3d& M_O, const Eigen::Ref<const Eigen::Matrix2Xd>& a,
                                      const std::vector<Eigen::Matrix2d>& J, const std::vector<Eigen::Matrix2d>& M);
 
+// The object controller's static stiffness at a grasp: the object pushed from x_ref to x, the
+// holding fingertips sticking (each finger at the inverse kinematics of its body-fixed contact
+// point, at rest), the controller's torques exert w_plan + w_c through J^T (the internal part
+// P R_d f_ref turns with the object and exerts no wrench, the finger's geometric stiffness K(f)
+// is absent since the forces are mapped through J at the measured q), so the restoring wrench
+// is -K (x - x_ref) with K = w_o^2 Lambda at the grasp: symmetric, positive definite wherever the
+// grasp's Jacobians are invertible, whatever the squeeze. This is core/stiffness.hpp's check
+// (there under joint PD servos, whose fixed torques keep the squeeze's forces in U while the
+// contacts turn, a negative rotational stiffness) expressed against the default controller: a
+// grasp the planner accepts (reachable, J invertible) always passes it, so the planner checks
+// the servo stability only for joint PD (planner.servo_frequency).
+// Tested against central differences of the controller's own wrench
+// (PhysicsControllerBaton.StiffnessIsLambdaTimesWSquaredWhereJointPdIsUnstable).
+struct ObjectControlStiffness {
+  bool evaluable = false;  // planar, every contact reachable, J_i invertible
+  Eigen::Matrix3d K = Eigen::Matrix3d::Zero();  // d(-w) / dx at x_ref (x, y, phi)
+  // Smallest eigenvalue of D K D, D = diag(1, 1, 1 / L) (N / m, as GraspStiffness's).
+  double min_eigenvalue = 0.0;
+};
+ObjectControlStiffness object_control_stiffness(const Scene& scene, const Pose& pose, const std::vector<Contact>& contacts,
+                                                const ObjectControlOptions& options);
+
 // The plan's object velocity at every sample: central differences of the poses, one-sided
 // second-order differences at the first and last sample (planar: [xd, yd, phid]).
 std::vector<Eigen::Vector3d> plan_object_velocities(const Plan& plan);

@@ -14,7 +14,9 @@
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
+#include "core/stiffness.hpp"
 #include "planner/physics_controller.hpp"
+#include "planner/plan_task.hpp"
 #include "planner/task_io.hpp"
 
 #include <Eigen/LU>
@@ -408,4 +410,97 @@ TEST(PhysicsController, OneFingerIsNoGrasp) {
   ObjectControlInput in = input_at(60);
   in.fingers.resize(1);
   EXPECT_FALSE(object_control(setup().task.scene, ObjectControlOptions{}, in).ok);
+}
+
+// The stiffness check expressed against the object controller (object_control_stiffness): on
+// the baton's last grasp, which squeezes near one end of the baton and diverges under 40 rad/s
+// joint servos (core/stiffness.hpp's H has a negative eigenvalue there, planner/physics.hpp),
+// the object controller's restoring wrench, by central differences of the controller's own
+// torques with the fingertips following the displaced object (inverse kinematics of the
+// body-fixed contacts, at rest), is -w_o^2 Lambda (x - x_ref): symmetric and positive definite.
+TEST(PhysicsControllerBaton, StiffnessIsLambdaTimesWSquaredWhereJointPdIsUnstable) {
+  const io::Json doc = io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
+  const Task task = io::parse_task(doc);
+  const PlanTaskResult r = plan_task(task, doc);
+  ASSERT_TRUE(r.ok) << r.error;
+  const Scene& scene = task.scene;
+  const Plan& plan = r.plan;
+  const PlanPhase& last = plan.phases.back();
+  const double t_mid = 0.5 * (last.t_start + last.t_end);
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < plan.samples.size(); ++i)
+    if (std::abs(plan.samples[i].t - t_mid) < std::abs(plan.samples[k].t - t_mid)) k = i;
+  const PlanSample& s = plan.samples[k];
+  ASSERT_EQ(s.contact_forces.size(), last.fingers.size()) << "a sample outside the handover windows";
+  std::vector<Contact> contacts;
+  Eigen::VectorXd forces(2 * static_cast<Eigen::Index>(last.fingers.size()));
+  ObjectControlInput ref;
+  ref.x_ref = pose3(s);
+  ref.xd = ref.xd_ref = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < last.fingers.size(); ++i) {
+    ObjectControlFinger f;
+    f.finger = scene.finger_index(last.fingers[i]);
+    contacts.push_back({f.finger, Vec3(last.contacts[i].x(), last.contacts[i].y(), 0.0)});
+    for (int c = 0; c < 2; ++c) {
+      f.q_ref[c] = s.q[static_cast<Eigen::Index>(2 * f.finger + c)];
+      f.qd[c] = f.qd_ref[c] = 0.0;
+    }
+    for (const PlanContactForce& cf : s.contact_forces)
+      if (cf.finger == last.fingers[i]) {
+        f.f_ref = cf.force.head<2>();
+        f.n_ref = cf.normal->head<2>();
+      }
+    forces.segment<2>(2 * static_cast<Eigen::Index>(i)) = f.f_ref;
+    f.f_meas = f.f_ref;
+    // The fingers' own dynamics left out of the feedforward and of the balance below alike.
+    f.tau_ff = jacobian(scene.fingers[static_cast<std::size_t>(f.finger)], f.q_ref).transpose() * f.f_ref;
+    const Eigen::Vector2d a = turn(s.pose.phi, last.contacts[i].head<2>());
+    ref.w_plan += Eigen::Vector3d(f.f_ref.x(), f.f_ref.y(), a.x() * f.f_ref.y() - a.y() * f.f_ref.x());
+    ref.fingers.push_back(f);
+  }
+  ObjectControlOptions o;
+  o.force_gain = 0.0;   // no internal-force feedback (it needs the measured forces)
+  o.max_squeeze = 1.0;  // the guard off
+  // The wrench the controller's torques exert on the object at pose x_ref + dx, the fingertips on
+  // their body-fixed contacts: f_i = J_i(q_i)^-T tau_i.
+  const auto wrench = [&](const Eigen::Vector3d& dx) {
+    ObjectControlInput in = ref;
+    in.x = ref.x_ref + dx;
+    const Pose p = Pose::planar(in.x.x(), in.x.y(), in.x.z());
+    Eigen::Vector3d w = Eigen::Vector3d::Zero();
+    for (ObjectControlFinger& f : in.fingers) {
+      const Finger& finger = scene.fingers[static_cast<std::size_t>(f.finger)];
+      FingerVec q = FingerVec::Zero();
+      const Contact& c = contacts[static_cast<std::size_t>(&f - in.fingers.data())];
+      EXPECT_EQ(inverse_kinematics(finger, 2, p.position + contact_offset(scene, p, c.p_OC), q), IkStatus::Ok);
+      f.q = q.head<2>();
+    }
+    const ObjectControlOutput out = object_control(scene, o, in);
+    EXPECT_TRUE(out.ok);
+    for (std::size_t i = 0; i < in.fingers.size(); ++i) {
+      const ObjectControlFinger& f = in.fingers[i];
+      const Finger& finger = scene.fingers[static_cast<std::size_t>(f.finger)];
+      const Eigen::Vector2d fi = jacobian(finger, f.q).transpose().inverse() * out.tau[i];
+      FingerVec q = FingerVec::Zero();
+      q.head<2>() = f.q;
+      const Eigen::Vector2d a = fingertip(finger, q).head<2>() - in.x.head<2>();
+      w += Eigen::Vector3d(fi.x(), fi.y(), a.x() * fi.y() - a.y() * fi.x());
+    }
+    return w;
+  };
+  EXPECT_LT((wrench(Eigen::Vector3d::Zero()) - ref.w_plan).norm(), 1e-6 * ref.w_plan.norm());
+  const double h = 1e-5;
+  Eigen::Matrix3d K_fd;
+  for (int j = 0; j < 3; ++j) {
+    const Eigen::Vector3d e = h * Eigen::Vector3d::Unit(j);
+    K_fd.col(j) = -(wrench(e) - wrench(-e)) / (2.0 * h);
+  }
+  const Pose pose = Pose::planar(ref.x_ref.x(), ref.x_ref.y(), ref.x_ref.z());
+  const ObjectControlStiffness st = object_control_stiffness(scene, pose, contacts, o);
+  ASSERT_TRUE(st.evaluable);
+  EXPECT_LT((K_fd - st.K).norm(), 1e-5 * st.K.norm()) << "finite differences\n" << K_fd << "\nw_o^2 Lambda\n" << st.K;
+  EXPECT_GT(st.min_eigenvalue, 0.0);
+  // The same grasp under joint PD: unstable at 40 rad/s, stable at the baton's 100.
+  EXPECT_LT(grasp_stiffness(scene, pose, contacts, forces, 40.0).min_eigenvalue, 0.0);
+  EXPECT_GT(grasp_stiffness(scene, pose, contacts, forces, 100.0).min_eigenvalue, 0.0);
 }
