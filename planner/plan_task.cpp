@@ -516,7 +516,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
   // whole call's; the first that plans is taken, its elbows written into the plan's task.
   const std::vector<std::vector<int>> assignments = elbow_assignments(task);
   PlanTaskResult first;
-  bool budget_ran_out = false;
+  int budget_ran_out = 0;  // assignments that ended on a work budget
   const auto names = [&](const std::vector<int>& elbows) {
     std::string s;
     for (std::size_t i = 0; i < elbows.size(); ++i)
@@ -541,7 +541,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
       if (r.plan.summary.planner) (*r.plan.summary.planner)["elbow_assignments_tried"] = r.elbow_assignments;
       return r;
     }
-    budget_ran_out = budget_ran_out || r.status == SequenceStatus::BudgetExhausted;
+    if (r.status == SequenceStatus::BudgetExhausted) ++budget_ran_out;
     const bool stop = r.status == SequenceStatus::TimeLimit;
     if (k == 0) first = std::move(r);
     if (stop) {
@@ -553,12 +553,18 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
       return first;
     }
   }
-  // None planned: the first (preferred) assignment's reason, and how many were tried.
+  // None planned: the first (preferred) assignment's reason, and how many were tried; infeasible
+  // only when every one was.
   first.elbow_assignments = static_cast<int>(assignments.size());
-  if (budget_ran_out && first.status == SequenceStatus::Infeasible) first.status = SequenceStatus::BudgetExhausted;
-  first.error += " (elbows " + names(assignments.front()) + "; the same with each of the " +
-                 std::to_string(assignments.size()) + " assignments of the \"auto\" elbows" +
-                 (budget_ran_out ? ", some of them ending on a work budget" : "") + ")";
+  const std::string all = std::to_string(assignments.size()) + " assignments of the \"auto\" elbows";
+  if (budget_ran_out == 0) {
+    first.error += " (elbows " + names(assignments.front()) + "; the same with each of the " + all + ")";
+  } else {
+    const std::string why = first.error.rfind("plan: ", 0) == 0 ? first.error.substr(6) : first.error;
+    first.status = SequenceStatus::BudgetExhausted;
+    first.error = "plan: none of the " + all + " planned, " + std::to_string(budget_ran_out) +
+                  " of them ending on a work budget; the first (elbows " + names(assignments.front()) + "): " + why;
+  }
   return first;
 }
 

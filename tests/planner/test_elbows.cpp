@@ -2,7 +2,8 @@
 // planner tries, against forward kinematics and counting; and a suite task whose written elbows
 // admit no sequence, planned with them left to the planner. The plan is checked against the
 // task with the chosen elbows written out (the same plan), against every assignment tried before
-// it (each planned alone: none plans), and by the verifier through the plan's own task.
+// it (each planned alone: none plans), and by the verifier through the plan's own task; and a
+// task infeasible with every assignment, checked by exhaustive enumeration of each.
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
@@ -150,6 +151,38 @@ TEST(ElbowAuto, PlansWhereTheWrittenElbowsDoNot) {
   EXPECT_EQ(io::plan_to_json(same.plan)["samples"], io::plan_to_json(r.plan)["samples"]);
   EXPECT_EQ(io::plan_to_json(same.plan)["events"], io::plan_to_json(r.plan)["events"]);
   EXPECT_EQ(same.plan.task, r.plan.task);
+}
+
+}  // namespace regrasp::planner
+
+namespace regrasp::planner {
+
+// tasks/suite/circle_ccw_180_row3 with its elbows left open: no assignment plans, the status is
+// infeasible and the line says how many were tried; exhaustive enumeration on both lattices,
+// with each assignment written out here, finds no sequence either.
+TEST(ElbowAuto, InfeasibleOnlyWhenEveryAssignmentIs) {
+  Json doc = suite_json("circle_ccw_180_row3");
+  for (auto& f : doc["hand"]["fingers"]) f["elbow"] = "auto";
+  const Task task = io::parse_task(doc);
+  const PlanTaskResult r = plan_task(task, doc);
+  ASSERT_FALSE(r.ok);
+  EXPECT_EQ(r.status, SequenceStatus::Infeasible) << r.error;
+  EXPECT_EQ(r.error.rfind("plan: infeasible", 0), 0u) << r.error;
+  EXPECT_NE(r.error.find("the same with each of the 8 assignments of the \"auto\" elbows"), std::string::npos) << r.error;
+  EXPECT_EQ(r.error.find("might widen it: \"elbow\""), std::string::npos) << "no hint to do what was done: " << r.error;
+  EXPECT_EQ(r.elbow_assignments, 8);
+  for (unsigned mask = 0; mask < 8; ++mask) {
+    Task t = task;
+    for (std::size_t i = 0; i < 3; ++i) {
+      t.scene.fingers[i].elbow = (mask >> i) & 1U ? -1 : 1;
+      t.scene.fingers[i].elbow_auto = false;
+    }
+    for (const int cells : {task.planner.cells_per_face, 2 * task.planner.cells_per_face}) {
+      t.planner.cells_per_face = cells;
+      auto model = std::make_shared<SequenceModel>(t, sequence_options(t), place_at_cell_centres);
+      EXPECT_EQ(enumerate_sequences(model).status, SequenceStatus::Infeasible) << "assignment " << mask << ", " << cells;
+    }
+  }
 }
 
 }  // namespace regrasp::planner
