@@ -90,7 +90,7 @@ Finger read_planar_finger(const Node& node, bool elbow_auto_allowed) {
   } else {
     f.elbow = elbow.integer();
     if (f.elbow != 1 && f.elbow != -1)
-      elbow.fail(std::string("expected +1 or -1") + (elbow_auto_allowed ? " or \"auto\"" : "") + ", found " +
+      elbow.fail(std::string(elbow_auto_allowed ? "expected +1, -1 or \"auto\"" : "expected +1 or -1") + ", found " +
                  brief(elbow.value()));
   }
   if (auto jl = node.find("joint_limits")) f.joint_limits = read_joint_limits(*jl, 2);

@@ -99,7 +99,7 @@ write(T, "unknown_objective", mutate(task, lambda d: d.__setitem__("planner", {"
 write(T, "unknown_measure", mutate(task, lambda d: d.__setitem__("planner", {"measure": "normalised"})), 'planner.measure: expected "raw" or "time_normalised"')
 write(T, "normalised_without_gravity", mutate(task, lambda d: (d.__setitem__("gravity", [0, 0]), d.__setitem__("planner", {"measure": "time_normalised"}))), "planner.measure: the time-normalised measure needs gravity")
 write(T, "elbow_word", mutate(task, lambda d: d["hand"]["fingers"][1].__setitem__("elbow", "left")), 'hand.fingers[1].elbow: expected +1, -1 or "auto", found "left"')
-write(T, "elbow_zero", mutate(task, lambda d: d["hand"]["fingers"][1].__setitem__("elbow", 0)), 'hand.fingers[1].elbow: expected +1 or -1 or "auto", found 0')
+write(T, "elbow_zero", mutate(task, lambda d: d["hand"]["fingers"][1].__setitem__("elbow", 0)), 'hand.fingers[1].elbow: expected +1, -1 or "auto", found 0')
 write(T, "missing_motion", mutate(task, lambda d: d.pop("motion")), "motion: missing required field")
 write(T, "zero_duration", mutate(task, lambda d: d["motion"].__setitem__("duration", 0)), "motion.duration: expected a number > 0")
 write(T, "zero_rotation", mutate(task, lambda d: d["motion"].__setitem__("rotate_deg", 0)), "motion.rotate_deg: expected a non-zero rotation")
