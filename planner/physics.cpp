@@ -9,7 +9,6 @@
 #include "planner/physics_internal.hpp"
 
 #include "core/io/json_reader.hpp"
-#include "core/io/scene_io.hpp"
 #include "planner/task_io.hpp"
 
 #include <algorithm>
@@ -23,9 +22,7 @@ namespace detail {
 
 Task parse_plan_task(const Plan& plan) {
   if (plan.dimension != 2) throw PhysicsError("physics replay supports planar plans only");
-  Task task = io::parse_task_at(plan.task, "task");
-  io::require_named_elbows(task.scene, "task");
-  return task;
+  return io::parse_embedded_task(plan.task);
 }
 
 void check_plan_fits_task(const Task& task, const Plan& plan) {

@@ -3,10 +3,10 @@
 
 #include "core/build_info.hpp"
 #include "core/io/plan_io.hpp"
-#include "core/kinematics.hpp"
-#include "core/shape.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/io/scene_writer.hpp"
+#include "core/kinematics.hpp"
+#include "core/shape.hpp"
 #include "core/verify.hpp"
 #include "planner/schedule.hpp"
 #include "planner/transit.hpp"

@@ -64,9 +64,9 @@ struct PlanTaskResult {
   SequenceResult sequence;            // with every contact placed in its cell
   PolishStats polish;
   int transit_repairs = 0;
+  int transit_classes = 0;            // classes of regrasps removed after two failed transits
   int elbow_assignments = 0;          // "elbow": "auto": the assignments tried (0: none is free)
   std::vector<int> elbows;            // every finger's elbow in the plan (with_elbows), when ok
-  int transit_classes = 0;            // classes of regrasps removed after two failed transits
   std::shared_ptr<SequenceModel> model;   // the lattice model (for evaluate_sequence)
   std::shared_ptr<SequenceModel> refine;  // the optimiser model
   // Per phase of the planned sequence: whether its switch was inserted by the planner inside a

@@ -17,9 +17,9 @@
 #include "planner/schedule.hpp"
 
 #include <algorithm>
-#include <stdexcept>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace regrasp::planner {
 

@@ -82,6 +82,12 @@ Task parse_task(const Json& doc) { return parse_task_at(doc, ""); }
 
 Task parse_task_at(const Json& doc, const std::string& root_path) { return read_task(Node(doc, root_path)); }
 
+Task parse_embedded_task(const Json& doc) {
+  Task task = parse_task_at(doc, "task");
+  require_named_elbows(task.scene, "task");
+  return task;
+}
+
 Task read_task_file(const std::string& filename) { return parse_task(read_file_strict(filename)); }
 
 Json task_to_json(const Task& t) {

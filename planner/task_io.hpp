@@ -23,6 +23,9 @@ Task parse_task(const Json& doc);
 // parse_task of a document that sits at `root_path` in an enclosing one (a plan's embedded task:
 // "task"): every error's path starts with it.
 Task parse_task_at(const Json& doc, const std::string& root_path);
+// A plan's embedded task (Plan::task, errors under "task."): parse_task_at with every elbow
+// named (require_named_elbows; the planner writes the branches it chose).
+Task parse_embedded_task(const Json& doc);
 Task read_task_file(const std::string& filename);
 
 // A task file (the manipulation task, then every planner setting written out, so that the

@@ -136,9 +136,7 @@ LoadedPlan load_plan(const std::string& filename) {
 VerifyReport verify(const LoadedPlan& p, std::string& error) {
   try {
     // The whole embedded task file is read (its planner block too), then the plan verified.
-    const Task task = io::parse_task_at(p.plan.task, "task");
-    io::require_named_elbows(task.scene, "task");
-    return verify_plan(task, p.plan);
+    return verify_plan(io::parse_embedded_task(p.plan.task), p.plan);
   } catch (const io::InputError& e) {
     error = std::string("cannot verify: ") + e.what();
   } catch (const std::invalid_argument& e) {
@@ -244,9 +242,7 @@ void write_trials_outputs(const planner::TrialsReport& t, const ReplayOptions& o
 // The band recomputed into the plan (and its document) for the viewer and the figures.
 void add_band(LoadedPlan& p, const planner::BandOptions& options) {
   try {
-    const Task task = io::parse_task_at(p.plan.task, "task");
-    io::require_named_elbows(task.scene, "task");
-    planner::add_plan_band(task, p.plan, options);
+    planner::add_plan_band(io::parse_embedded_task(p.plan.task), p.plan, options);
     p.doc = io::plan_to_json(p.plan);
   } catch (const io::InputError& e) {
     throw Failure(std::string("--band: task.") + e.what());

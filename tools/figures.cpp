@@ -498,8 +498,7 @@ std::vector<std::string> write_trials_figure(const planner::TrialsReport& report
 std::vector<std::string> write_plan_figures(const Plan& plan, const std::string& dir) {
   if (plan.dimension != 2) throw FigureError("the strobe and mu_T(phi) figures are drawn for planar plans only");
   if (plan.samples.empty()) throw FigureError("the plan has no samples");
-  const Task task = io::parse_task_at(plan.task, "task");
-  io::require_named_elbows(task.scene, "task");
+  const Task task = io::parse_embedded_task(plan.task);
   WorkDir w;
   {
     std::ofstream(w.path / "strobe.gp") << strobe_script(plan, task);

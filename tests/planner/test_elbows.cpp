@@ -153,9 +153,6 @@ TEST(ElbowAuto, PlansWhereTheWrittenElbowsDoNot) {
   EXPECT_EQ(same.plan.task, r.plan.task);
 }
 
-}  // namespace regrasp::planner
-
-namespace regrasp::planner {
 
 // tasks/suite/circle_ccw_180_row3 with its elbows left open: no assignment plans, the status is
 // infeasible and the line says how many were tried; exhaustive enumeration on both lattices,

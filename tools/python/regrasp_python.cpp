@@ -191,9 +191,7 @@ py::dict verify(const py::object& plan_in) {
   io::Json out;
   {
     py::gil_scoped_release release;
-    const Task task = io::parse_task_at(p.task, "task");
-    io::require_named_elbows(task.scene, "task");
-    out = report_to_json(verify_plan(task, p));
+    out = report_to_json(verify_plan(io::parse_embedded_task(p.task), p));
   }
   return to_py(out);
 }
