@@ -413,6 +413,11 @@ PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_js
       if (lattices.back() < 48) widen.push_back("more planner.cells_per_face");
       if (task.planner.servo_frequency > 0.0) widen.push_back("stiffer servos (planner.servo_frequency)");
       if (!elbows_chosen && task.scene.dimension == 2) widen.push_back("\"elbow\": \"auto\" on the fingers");
+      // A transit's pieces last at least 3 samples (planner/transit.hpp): a finer sampling or a
+      // slower motion lengthens what the candidates refused as too short can use.
+      if (out.error.find("transit too short") != std::string::npos)
+        widen.push_back("a longer motion.duration or a higher planner.sample_rate (transit pieces last at least " +
+                        std::to_string(kTransitPieceSamples) + " samples)");
       if (!widen.empty()) {
         out.error += "; might widen it: ";
         for (std::size_t i = 0; i < widen.size(); ++i) out.error += (i ? ", " : "") + widen[i];

@@ -214,7 +214,8 @@ bool SequenceModel::in_time(int finger, const Vec3& left, int phase, int sw_in, 
                            half_[static_cast<std::size_t>(phase)];
   const double t_contact = profile.time_at(switch_angles(phase + 1)[static_cast<std::size_t>(sw_out)]) -
                            half_[static_cast<std::size_t>(phase) + 1];
-  const bool ok = transit_in_time(task_.scene, profile, finger, left, t_release, next, t_contact);
+  const bool ok = transit_in_time(task_.scene, profile, finger, left, t_release, next, t_contact,
+                                  transit_min_piece(task_.planner.sample_rate));
   return in_time_cache_.emplace(key, ok).first->second;
 }
 

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -58,7 +59,18 @@ TransitResult plan_transit(const TransitRequest& req) {
     res.error = "empty transit interval";
     return res;
   }
-  const double delta = transit_piece_time(req.t_start, req.t_end);
+  // Both contact ends or not: the span must hold pieces of min_piece_time (transit.hpp).
+  if (!transit_fits(req.t_start, req.t_end, req.min_piece_time)) {
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "finger \"%s\": its transit of %.3g s is shorter than three pieces of %d sample intervals "
+                  "(%.3g s at planner.sample_rate %.4g Hz)",
+                  f.name.c_str(), span, kTransitPieceSamples, 3.0 * req.min_piece_time,
+                  kTransitPieceSamples / req.min_piece_time);
+    res.error = text;
+    return res;
+  }
+  const double delta = transit_piece_time(req.t_start, req.t_end, req.min_piece_time);
   traj->retreat_end = req.from_contact ? req.t_start + delta : req.t_start;
   traj->approach_start = req.to_contact ? req.t_end - delta : req.t_end;
   const Environment env(req);
@@ -236,6 +248,7 @@ TransitPlan plan_transits(const Task& task, const std::vector<GraspPhase>& phase
     req.finger = fi;
     req.min_clearance = min_clearance;
     req.handover_time = task.planner.handover_time;
+    req.min_piece_time = transit_min_piece(task.planner.sample_rate);
     req.parked = &parked;
     return req;
   };

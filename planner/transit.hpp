@@ -7,7 +7,8 @@
 // finger follows its contact (planner/schedule.hpp). The fingers a transit must clear are those
 // holding at t, both grasps' inside a window:
 //   retreat  [t_a, t_a + delta], delta = min(0.1 s, (t_b - t_a) / 6) (transit_piece_time; a sixth, so that the
-//            middle keeps two thirds of a span that the handover windows have shortened)
+//            middle keeps two thirds of a span that the handover windows have shortened), and
+//            at least kTransitPieceSamples sample intervals of the plan (below)
 //            the tip leaves its contact along a fixed direction v of the object frame:
 //            r(t) = p_OC + d(t) v, d = d_off s(u) (quintic), so the relative velocity is zero at
 //            the release. v and d_off are the first of: the outward normal, then the normal
@@ -75,18 +76,42 @@ struct OffsetCandidate {
 [[nodiscard]] std::vector<OffsetCandidate> offset_candidates(const Scene& scene, const RotationProfile& profile,
                                                              int finger, const Vec3& p, double t_at);
 
-// delta: the duration of the retreat and of the approach of a transit over [t_start, t_end].
-[[nodiscard]] double transit_piece_time(double t_start, double t_end);
+// Each piece of a transit (retreat, middle, approach) lasts at least this many sample intervals
+// of the plan (planner.sample_rate). The samples are what a controller follows: the replay
+// interpolates q and qd by cubic Hermite and the feedforward torque linearly between them, and
+// so does a JointTrajectory consumer. A 5 cm retreat squeezed into two samples (a 0.13 s transit
+// at 100 Hz: delta = 22 ms) is not represented by them: its reference misses the planned path by
+// millimetres and its torque peaks fall between samples, and the regrasping finger strikes the
+// object. Found on a generated task (tasks/suite/circle_cw_signed_240_stagger3_quick_regrasps)
+// whose plan verified but failed physics in 50 of 50 trials, while the same plan sampled at
+// 500 Hz passed; with pieces of 3 samples it plans other contacts and passes 100 of 100 (tests
+// BatonPlanFixture.TransitPieces*).
+inline constexpr int kTransitPieceSamples = 3;
+
+// The shortest piece of a plan sampled at sample_rate Hz (0 for a rate that is not positive).
+[[nodiscard]] inline double transit_min_piece(double sample_rate) {
+  return sample_rate > 0.0 ? kTransitPieceSamples / sample_rate : 0.0;
+}
+
+// delta: the duration of the retreat and of the approach of a transit over [t_start, t_end],
+// min(0.1 s, span / 6) and at least min_piece.
+[[nodiscard]] double transit_piece_time(double t_start, double t_end, double min_piece = 0.0);
+
+// Whether [t_start, t_end] holds a transit's pieces of at least min_piece each: the retreat and
+// the approach (delta each) and a middle of at least min_piece, i.e. a span of 3 min_piece.
+[[nodiscard]] bool transit_fits(double t_start, double t_end, double min_piece);
 
 // A necessary condition for a transit from release_point (left at t_start) to regrasp_point
-// (touched at t_end): the middle piece moves each joint at most kTransitJointSpeed, so some pair
-// of a retreat end and an approach start (over offset_candidates, reachability only) must be
-// within kTransitJointSpeed * (t_end - t_start - 2 delta) of each other in every joint. False
-// means no transit can be planned; true says nothing about collisions. The sequence search
-// applies it to a finger that regrasps at the switch after its release (SequenceModel).
+// (touched at t_end), with pieces of at least min_piece: the span holds them (transit_fits), and
+// the middle piece moves each joint at most kTransitJointSpeed, so some pair of a retreat end and
+// an approach start (over offset_candidates, reachability only) must be within
+// kTransitJointSpeed * (t_end - t_start - 2 delta) of each other in every joint. False means no
+// transit can be planned; true says nothing about collisions. The sequence search applies it to
+// a finger that regrasps at the switch after its release (SequenceModel), with the task's
+// transit_min_piece.
 [[nodiscard]] bool transit_in_time(const Scene& scene, const RotationProfile& profile, int finger,
                                    const Vec3& release_point, double t_start, const Vec3& regrasp_point,
-                                   double t_end);
+                                   double t_end, double min_piece = 0.0);
 
 struct TransitRequest {
   const Scene* scene = nullptr;
@@ -102,6 +127,7 @@ struct TransitRequest {
   Vec3 regrasp_point = Vec3::Zero();
   double t_end = 0.0;
   double handover_time = 0.0;        // the task's planner.handover_time (who holds at t)
+  double min_piece_time = 0.0;       // s, each piece at least this (transit_min_piece of the rate)
   double min_clearance = 0.0;
   // Other free fingers to clear: transits already planned (while they last) and parked fingers.
   const std::vector<FreeMotion>* others = nullptr;

@@ -309,13 +309,20 @@ std::vector<OffsetCandidate> offset_candidates(const Scene& scene, const Rotatio
   return out;
 }
 
-double transit_piece_time(double t_start, double t_end) { return std::min(0.1, (t_end - t_start) / 6.0); }
+double transit_piece_time(double t_start, double t_end, double min_piece) {
+  return std::max(min_piece, std::min(0.1, (t_end - t_start) / 6.0));
+}
+
+bool transit_fits(double t_start, double t_end, double min_piece) {
+  const double span = t_end - t_start;
+  return span > 0.0 && span - 2.0 * transit_piece_time(t_start, t_end, min_piece) >= min_piece;
+}
 
 bool transit_in_time(const Scene& scene, const RotationProfile& profile, int finger, const Vec3& release_point,
-                     double t_start, const Vec3& regrasp_point, double t_end) {
+                     double t_start, const Vec3& regrasp_point, double t_end, double min_piece) {
   const double span = t_end - t_start;
-  if (!(span > 0.0)) return false;
-  const double delta = transit_piece_time(t_start, t_end);
+  if (!transit_fits(t_start, t_end, min_piece)) return false;
+  const double delta = transit_piece_time(t_start, t_end, min_piece);
   const double budget = kTransitJointSpeed * (span - 2.0 * delta);
   // The configurations at the retreat's end and at the approach's start, for every candidate.
   const auto ends = [&](const Vec3& p, double t_at, double t) {

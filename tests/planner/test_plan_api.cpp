@@ -76,6 +76,29 @@ TEST(PlanApi, TimeNormalisedMeasureIsPlannedVerifiedAndChangesTheChoice) {
   EXPECT_NE(fa, fb);
 }
 
+// A transit's pieces last at least 3 samples (planner/transit.hpp), so the sample rate bounds how
+// quick a regrasp can be: the small baton task (switches 0.2 s apart, transits of about 0.1 s)
+// plans at its 200 Hz, and at 100 Hz it is infeasible, with candidates refused as "transit too
+// short" and a line that says what would widen it.
+TEST(PlanApi, QuickRegraspsNeedASampleRateThatRepresentsTheirTransits) {
+  Task fine = io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_small.json");
+  ASSERT_EQ(fine.planner.sample_rate, 200.0);
+  Task coarse = fine;
+  coarse.planner.sample_rate = 100.0;
+  (void)seed_ompl(fine.planner.seed);
+  const PlanTaskResult a = plan_task(fine);
+  ASSERT_TRUE(a.ok) << a.error;
+  EXPECT_TRUE(verify_plan(a.plan).ok());
+  const PlanTaskResult b = plan_task(coarse);
+  EXPECT_FALSE(b.ok);
+  EXPECT_EQ(b.status, SequenceStatus::Infeasible) << b.error;
+  EXPECT_NE(b.error.find("transit too short"), std::string::npos) << b.error;
+  EXPECT_NE(b.error.find("a longer motion.duration or a higher planner.sample_rate (transit pieces last at least 3 samples)"),
+            std::string::npos)
+      << b.error;
+  EXPECT_EQ(b.error.find('\n'), std::string::npos);
+}
+
 // A task the lattice admits no sequence for says so in its status as well as its message (the
 // suite's box with no inserted regrasps; tests/planner/test_suite.cpp confirms it by enumeration).
 TEST(PlanApi, AnInfeasibleTaskHasTheInfeasibleStatus) {

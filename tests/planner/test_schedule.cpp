@@ -17,6 +17,7 @@
 #include <Eigen/Dense>
 
 #include <cmath>
+#include <iostream>
 
 namespace regrasp::planner {
 namespace {
@@ -314,7 +315,8 @@ std::vector<TransitRequest> contact_transits(const Task& task, const RotationPro
 // The search's time check (transit_in_time) is a necessary condition of plan_transit: on the
 // baton's transits between two contacts, it holds at the planned times, and wherever it says no
 // on a shortened interval, plan_transit, given the same ends, finds no transit either. The
-// shortened intervals include some where it says no, so the comparison is not empty.
+// shortened intervals include some where it says no, so the comparison is not empty. The same
+// with pieces of at least three samples at 100 Hz (transit_min_piece, as the planner asks).
 TEST_F(BatonPlanFixture, TransitTimeCheckIsNecessaryForThePlanner) {
   const Task& task = model_->task();  // the scene the transits were planned in
   const RotationProfile profile(task.motion);
@@ -324,19 +326,21 @@ TEST_F(BatonPlanFixture, TransitTimeCheckIsNecessaryForThePlanner) {
     EXPECT_TRUE(transit_in_time(task.scene, profile, planned.finger, planned.release_point, t0,
                                 planned.regrasp_point, t1))
         << "the planned transit of finger " << planned.finger << " fails the check";
-    for (const double frac : {0.6, 0.4, 0.25, 0.15, 0.1, 0.05}) {
-      TransitRequest req = planned;
-      req.t_end = t0 + frac * (t1 - t0);
-      const bool in_time = transit_in_time(task.scene, profile, req.finger, req.release_point, t0,
-                                           req.regrasp_point, req.t_end);
-      const TransitResult r = plan_transit(req);
-      ++compared;
-      if (!in_time) {
-        ++refused;
-        EXPECT_FALSE(r.ok) << "finger " << req.finger << " planned a transit in " << frac
-                           << " of its interval that the time check refuses";
+    for (const double piece : {0.0, transit_min_piece(100.0)})
+      for (const double frac : {0.6, 0.4, 0.25, 0.15, 0.1, 0.05}) {
+        TransitRequest req = planned;
+        req.t_end = t0 + frac * (t1 - t0);
+        req.min_piece_time = piece;
+        const bool in_time = transit_in_time(task.scene, profile, req.finger, req.release_point, t0,
+                                             req.regrasp_point, req.t_end, piece);
+        const TransitResult r = plan_transit(req);
+        ++compared;
+        if (!in_time) {
+          ++refused;
+          EXPECT_FALSE(r.ok) << "finger " << req.finger << " planned a transit in " << frac
+                             << " of its interval (pieces of at least " << piece << " s) that the time check refuses";
+        }
       }
-    }
   }
   EXPECT_GT(compared, 0);
   EXPECT_GT(refused, 0) << "no shortened interval was refused: the comparison says nothing";
@@ -494,6 +498,86 @@ TEST_F(BatonPlanFixture, FreeEndsTakeAnyClearConfiguration) {
   }
   EXPECT_GT(free_starts + free_ends, 0) << "the baton plan has no free end: the test says nothing";
   EXPECT_GT(grids, 0) << "no free end needed the grid's middle piece: the test says nothing";
+}
+
+// The pieces' lower bound (transit.hpp kTransitPieceSamples): delta is min(0.1 s, span / 6) raised
+// to min_piece, a span holds a transit when its middle keeps min_piece too, and plan_transit
+// refuses a shorter span in one line that names the sample rate.
+TEST_F(BatonPlanFixture, TransitPiecesLastAtLeastThreeSamples) {
+  const double piece = transit_min_piece(100.0);
+  EXPECT_DOUBLE_EQ(piece, 0.03);
+  EXPECT_DOUBLE_EQ(transit_min_piece(0.0), 0.0);
+  EXPECT_DOUBLE_EQ(transit_piece_time(0.0, 1.0, piece), 0.1);
+  EXPECT_DOUBLE_EQ(transit_piece_time(0.0, 0.12, 0.0), 0.02);
+  EXPECT_DOUBLE_EQ(transit_piece_time(0.0, 0.12, piece), piece);
+  EXPECT_DOUBLE_EQ(transit_piece_time(1.0, 1.3, piece), 0.05);
+  EXPECT_TRUE(transit_fits(0.0, 0.0901, piece));
+  EXPECT_FALSE(transit_fits(0.0, 0.0899, piece));
+  EXPECT_TRUE(transit_fits(0.0, 0.0899, 0.0));
+  EXPECT_FALSE(transit_fits(0.0, 0.0, 0.0));
+
+  const Task& task = model_->task();
+  const RotationProfile profile(task.motion);
+  const std::vector<TransitRequest> transits = contact_transits(task, profile, phases_);
+  ASSERT_FALSE(transits.empty());
+  TransitRequest req = transits.front();
+  req.min_piece_time = piece;
+  req.t_end = req.t_start + 0.085;
+  const TransitResult r = plan_transit(req);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("shorter than three pieces of 3 sample intervals (0.09 s at planner.sample_rate 100 Hz)"),
+            std::string::npos)
+      << r.error;
+  EXPECT_FALSE(transit_in_time(task.scene, profile, req.finger, req.release_point, req.t_start, req.regrasp_point,
+                               req.t_end, piece));
+}
+
+// Why the pieces last three samples: the plan's samples are what the replay and a
+// JointTrajectory consumer follow, interpolating q between them by cubic Hermite of the samples'
+// q and qd, and the feedforward (effort, an affine function of qdd for a free finger) linearly.
+// The baton's transits squeezed into 0.13 s (delta = span / 6 = 22 ms: two samples at 100 Hz)
+// and so interpolated miss the planned joint path and, far more, its acceleration at mid-sample;
+// the same transits with a retreat and an approach of three samples each miss both by less. A
+// transit that only one of the two plans is not compared.
+TEST_F(BatonPlanFixture, TransitPiecesOfThreeSamplesAreRepresentedBySamples) {
+  const Task& task = model_->task();
+  const RotationProfile profile(task.motion);
+  const double h = 0.01;  // 100 Hz, the samples on the plan's grid t = k h
+  struct Miss {
+    double q = 0.0;    // rad, cubic Hermite of q, qd against q
+    double qdd = 0.0;  // rad/s^2, linear interpolation of qdd against qdd
+  };
+  // The largest misses at the midpoints of the sample intervals inside [t0, t1].
+  const auto miss = [&](const FreeMotion& m, double t0, double t1) {
+    Miss worst;
+    for (double k = std::ceil(t0 / h); (k + 1.0) * h <= t1; k += 1.0) {
+      const JointState a = m.state(k * h), b = m.state((k + 1.0) * h), mid = m.state((k + 0.5) * h);
+      // Cubic Hermite at the midpoint: (q_a + q_b) / 2 + h (qd_a - qd_b) / 8.
+      const FingerVec q = 0.5 * (a.q + b.q) + (h / 8.0) * (a.qd - b.qd);
+      worst.q = std::max(worst.q, (q - mid.q).cwiseAbs().maxCoeff());
+      worst.qdd = std::max(worst.qdd, (0.5 * (a.qdd + b.qdd) - mid.qdd).cwiseAbs().maxCoeff());
+    }
+    return worst;
+  };
+  int compared = 0;
+  Miss plain_worst, pieces_worst;
+  for (TransitRequest req : contact_transits(task, profile, phases_)) {
+    req.t_end = req.t_start + 0.13;
+    req.min_piece_time = 0.0;
+    const TransitResult plain = plan_transit(req);
+    req.min_piece_time = transit_min_piece(1.0 / h);
+    const TransitResult pieces = plan_transit(req);
+    if (!plain.ok || !pieces.ok) continue;
+    ++compared;
+    const Miss a = miss(plain.motion, req.t_start, req.t_end), b = miss(pieces.motion, req.t_start, req.t_end);
+    std::cout << "finger " << req.finger << ": mid-sample miss " << a.q << " rad, " << a.qdd
+              << " rad/s^2 (pieces of span / 6); " << b.q << " rad, " << b.qdd << " rad/s^2 (3 samples)\n";
+    plain_worst = {std::max(plain_worst.q, a.q), std::max(plain_worst.qdd, a.qdd)};
+    pieces_worst = {std::max(pieces_worst.q, b.q), std::max(pieces_worst.qdd, b.qdd)};
+  }
+  ASSERT_GT(compared, 0) << "no squeezed transit planned both ways: the test says nothing";
+  EXPECT_LT(pieces_worst.q, 0.5 * plain_worst.q);
+  EXPECT_LT(pieces_worst.qdd, 0.5 * plain_worst.qdd);
 }
 
 }  // namespace
