@@ -3,17 +3,19 @@
 //
 // A task that plans must give a plan the verifier (core/verify.hpp) passes without a violation,
 // and that plan must survive the plan writer and reader unchanged (core/io/plan_io.hpp); the
-// re-read plan is what gets verified. A task that does not plan must say why in one line; it is
-// reported as skipped with that line (ctest lists it), not failed: which of these tasks the
-// planner solves is the planner's business, not the suite's. But a task it calls infeasible is
-// checked by exhaustive enumeration on both lattices it searched (the task's switches; the
-// inserted regrasps would multiply the work by the ways to insert them), and for a task whose
-// elbows are "auto", with every assignment of them.
+// re-read plan is what gets verified, and then replayed in MuJoCo (planner/physics.hpp), where
+// it must pass the physics check with the default controller. A task that does not plan must
+// say why in one line; it is reported as skipped with that line (ctest lists it), not failed:
+// which of these tasks the planner solves is the planner's business, not the suite's. But a task
+// it calls infeasible is checked by exhaustive enumeration on both lattices it searched (the
+// task's switches; the inserted regrasps would multiply the work by the ways to insert them),
+// and for a task whose elbows are "auto", with every assignment of them.
 //
 // Label `long` (tests/CMakeLists.txt): `tools/test` runs it, `tools/test --sanitize` does not.
 #include "core/io/plan_io.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/verify.hpp"
+#include "planner/physics.hpp"
 #include "planner/plan_task.hpp"
 #include "planner/sequence_planner.hpp"
 #include "planner/task_io.hpp"
@@ -120,6 +122,12 @@ TEST_P(SuiteTask, PlansVerifiesAndRoundTrips) {
   const VerifyReport report = verify_plan(reread);
   EXPECT_TRUE(report.ok()) << format_report(report);
   EXPECT_EQ(verify_plan(r.plan).violations(), report.violations());
+
+  // And it holds the object in physics (MuJoCo, the default object controller, the nominal
+  // world): what the plan is for, and what the verifier's model alone does not show (a transit
+  // too quick for the plan's sample rate verified but struck the object; planner/transit.hpp).
+  const PhysicsReport physics = simulate_plan(reread);
+  EXPECT_TRUE(physics.ok()) << format_physics_report(physics);
   std::cout << GetParam() << ": " << r.plan.events.size() << " regrasps, min mu_T " << r.plan.summary.min_mu_T
             << ", " << r.plan.samples.size() << " samples\n";
 }
