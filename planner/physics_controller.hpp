@@ -144,8 +144,14 @@
 // rad/s (the joint-pd default) square_grasp3's regrasping fingertip lags its fast approach (0.8
 // m/s) by 5.5 mm normal and 7 mm tangential at t_contact and counts as a 7.2 mm slip; at 40 or
 // 100 rad/s the slip is under 0.8 mm. 100 rad/s (w dt = 0.05) is what the baton's servos are
-// planned for. Fewer than two fingers in the grasp, or a singular J_i or W W^T, is no grasp:
-// every finger then keeps joint-pd for that step.
+// planned for. Their reference is the quintic Hermite of the samples' q, qd, qdd with the
+// finger's inverse dynamics as feedforward (computed torque; ObjectControlOptions::
+// free_computed_torque): on a generated disc task whose regrasping finger has a 30 ms approach,
+// joint-pd's cubic reference with linear torques misses the approach's acceleration between the
+// 100 Hz samples, the fingertip strikes the object and another finger loses its contact (4 of
+// 20 trials pass), and the quintic one passes 20 of 20 (tests/planner/
+// test_physics_free_reference.cpp). Fewer than two fingers in the grasp, or a singular J_i or
+// W W^T, is no grasp: every finger then keeps joint-pd for that step.
 #pragma once
 
 #include "core/model.hpp"
@@ -178,6 +184,10 @@ struct ObjectControlOptions {
   // Joint PD of the fingers out of the grasp, unless PhysicsOptions::tracking_frequency is set
   // (see the file comment).
   double free_frequency = kDefaultFreeFrequency;  // rad/s
+  // Their reference: true, the quintic Hermite of the samples' q, qd, qdd with the finger's
+  // inverse dynamics as feedforward (computed torque, planner/physics_run.cpp
+  // free_finger_reference); false, joint PD's (cubic Hermite of q, qd, tau linear between samples).
+  bool free_computed_torque = true;
   // Squeeze guard: the largest factor by which the internal force may be raised to keep each
   // contact's cone margin at the plan's (1: never raised).
   double max_squeeze = 3.0;

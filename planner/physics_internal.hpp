@@ -18,6 +18,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -170,6 +171,19 @@ void judge(PhysicsReport& r);
 // MuJoCo's name of warning i (mjtWarning) and whether it makes the run untrustworthy.
 const char* warning_name(int i);
 bool warning_fatal(int i);
+
+// ---- the free fingers' reference under the object controller (physics_run.cpp) -----------------
+
+// A finger that touches nothing follows the plan's samples by computed torque: q, qd, qdd from the
+// quintic Hermite of the samples' q, qd, qdd over [t_a, t_b] (u in [0, 1], h = t_b - t_a; what a
+// JointTrajectory consumer interpolates when the points carry accelerations), and the feedforward
+// from the finger's inverse dynamics there, M_H(q) qdd + h_H(q, qd) + g_H(q) (core/kinematics.hpp;
+// a free finger has no contact force). At the samples this is the plan's tau; between them it
+// follows the transit, where the linear interpolation of tau misses a short retreat's or
+// approach's acceleration peak (planner/transit.hpp kTransitPieceSamples).
+void free_finger_reference(const Finger& finger, const Vec3& gravity, const PlanSample& sa, const PlanSample& sb,
+                           double h, double u, const std::array<int, 2>& joints, Eigen::VectorXd& qref,
+                           Eigen::VectorXd& qdref, Eigen::VectorXd& ff);
 
 // ---- report text (physics_report.cpp) -----------------------------------------------------------
 

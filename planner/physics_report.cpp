@@ -56,6 +56,7 @@ nlohmann::json physics_report_to_json(const PhysicsReport& r) {
     j["gains"]["object"] = {{"frequency", c.gains.frequency},
                             {"damping", c.gains.damping},
                             {"force_gain", c.gains.force_gain},
+                            {"free_reference", c.gains.free_computed_torque ? "quintic" : "cubic"},
                             {"steps", c.steps},
                             {"no_grasp_steps", c.no_grasp_steps},
                             {"max_squeeze", c.gains.max_squeeze},
@@ -166,7 +167,8 @@ std::string format_physics_report(const PhysicsReport& r) {
       << fmt("%.3g", c.lambda_max[0]) << " kg, " << fmt("%.3g", c.lambda_min[2]) << "-" << fmt("%.3g", c.lambda_max[2])
       << " kg m^2; " << c.steps << " steps with a grasp, " << c.no_grasp_steps << " without, " << c.squeezed_steps
       << " squeezed by > 1 % (up to x" << fmt("%.3g", c.max_squeeze) << ")"
-      << "; fingers out of the grasp on joint PD\n";
+      << (c.gains.free_computed_torque ? "; free fingers on joint PD, quintic reference and computed torque\n"
+                                       : "; free fingers on joint PD, cubic reference and linear torques\n");
   } else {
     o << ": every joint on PD\n";
   }

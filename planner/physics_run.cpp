@@ -2,7 +2,9 @@
 // the plan's first sample, the perturbed world (PhysicsPerturbation: contact offsets, start pose,
 // torque noise), the joint-pd gains Kp = w^2 M_ii, Kd = 2 zeta w M_ii, and every step's
 // references (cubic Hermite q_plan, qd_plan; feedforward tau_ff linear within a phase, held
-// across an instantaneous event), the controller's torques (joint PD
+// across an instantaneous event; under the object controller a finger that touches nothing has
+// the quintic Hermite of the samples' q, qd, qdd and its inverse dynamics instead,
+// free_finger_reference), the controller's torques (joint PD
 // tau = tau_ff + Kp (q_plan - q) + Kd (qd_plan - qd), or the object controller of
 // planner/physics_controller.hpp for the holding fingers), the torque limits and MuJoCo's step;
 // physics_measure.cpp measures each step. Conventions: core/MODEL.md (planar poses [x, y, phi],
@@ -91,6 +93,44 @@ double torque_noise_unit(std::uint64_t seed, int k, int a) {
 }
 
 }  // namespace
+
+void free_finger_reference(const Finger& finger, const Vec3& gravity, const PlanSample& sa, const PlanSample& sb,
+                           double h, double u, const std::array<int, 2>& joints, Eigen::VectorXd& qref,
+                           Eigen::VectorXd& qdref, Eigen::VectorXd& ff) {
+  const double u2 = u * u, u3 = u2 * u, u4 = u3 * u, u5 = u4 * u;
+  // Basis of q0, h v0, h^2 a0, h^2 a1, h v1, q1 and its first and second derivatives in u.
+  const double b[6] = {1 - 10 * u3 + 15 * u4 - 6 * u5, u - 6 * u3 + 8 * u4 - 3 * u5,
+                       0.5 * (u2 - 3 * u3 + 3 * u4 - u5), 0.5 * (u3 - 2 * u4 + u5),
+                       -4 * u3 + 7 * u4 - 3 * u5,        10 * u3 - 15 * u4 + 6 * u5};
+  const double d1[6] = {-30 * u2 + 60 * u3 - 30 * u4, 1 - 18 * u2 + 32 * u3 - 15 * u4,
+                        0.5 * (2 * u - 9 * u2 + 12 * u3 - 5 * u4), 0.5 * (3 * u2 - 8 * u3 + 5 * u4),
+                        -12 * u2 + 28 * u3 - 15 * u4,  30 * u2 - 60 * u3 + 30 * u4};
+  const double d2[6] = {-60 * u + 180 * u2 - 120 * u3, -36 * u + 96 * u2 - 60 * u3,
+                        0.5 * (2 - 18 * u + 36 * u2 - 20 * u3), 0.5 * (6 * u - 24 * u2 + 20 * u3),
+                        -24 * u + 84 * u2 - 60 * u3,   60 * u - 180 * u2 + 120 * u3};
+  FingerVec q = FingerVec::Zero(), qd = FingerVec::Zero(), qdd = FingerVec::Zero();
+  for (int i = 0; i < 2; ++i) {
+    const int a = joints[static_cast<std::size_t>(i)];
+    const double c[6] = {sa.q[a], h * sa.qd[a], h * h * sa.qdd[a], h * h * sb.qdd[a], h * sb.qd[a], sb.q[a]};
+    for (int k = 0; k < 6; ++k) {
+      q[i] += b[k] * c[k];
+      qd[i] += d1[k] * c[k] / h;
+      qdd[i] += d2[k] * c[k] / (h * h);
+    }
+  }
+  FingerKinematics fk;
+  forward_kinematics(finger, q, fk);
+  FingerDynamics dyn;
+  finger_dynamics(finger, fk, gravity, nullptr, dyn);
+  const FingerVec tau = dyn.M_H * qdd + finger_coriolis(finger, q, qd) + dyn.g_H;
+  for (int i = 0; i < 2; ++i) {
+    const int a = joints[static_cast<std::size_t>(i)];
+    qref[a] = q[i];
+    qdref[a] = qd[i];
+    ff[a] = tau[i];
+  }
+}
+
 }  // namespace detail
 
 PhysicsReport simulate_plan(const Task& task, const Plan& plan, const PhysicsOptions& o) {
@@ -292,6 +332,15 @@ PhysicsReport simulate_plan(const Task& task, const Plan& plan, const PhysicsOpt
       // keeps the torque of its own sample.
       if (!ff_steps) ff[a] = (1.0 - u) * sa.tau[a] + u * sb.tau[a];
       else ff[a] = ff_left ? sa.tau[a] : sb.tau[a];
+    }
+    // Under the object controller a finger that touches nothing tracks by computed torque on the
+    // quintic reference (free_finger_reference); joint PD keeps the references above throughout.
+    if (object_hook && o.object_control.free_computed_torque)
+      for (int j = 0; j < nf; ++j)
+        if (!holding[static_cast<std::size_t>(j)])
+          free_finger_reference(scene.fingers[static_cast<std::size_t>(j)], scene.gravity, sa, sb, h, u,
+                                finger_joints[static_cast<std::size_t>(j)], qref, qdref, ff);
+    for (int a = 0; a < nj; ++a) {
       const double e = qref[a] - d->qpos[qadr[a]];
       if (std::abs(e) > r.max_tracking_error) {
         r.max_tracking_error = std::abs(e);

@@ -31,7 +31,7 @@ endfunction()
 # spatial grasp checks each, 3-4 s in Release), the extreme-number fuzz regression (146 s under
 # the sanitizers) and the task suite (tasks/suite/, one case per file).
 regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
-regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:PlanApi.TimeNormalised*:PlanApi.QuickRegrasps*:ContactOptimizer.Spatial*:Lattice.*:MuBand.BatonPlanBand:ElbowAuto.*:PhysicsControllerBaton.*")
+regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:PlanApi.TimeNormalised*:PlanApi.QuickRegrasps*:ContactOptimizer.Spatial*:Lattice.*:MuBand.BatonPlanBand:ElbowAuto.*:PhysicsControllerBaton.*:DiscQuickApproach.*")
 # OMPL's headers for the nearest-neighbour structure's comparison with OMPL's own.
 target_include_directories(test_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
 target_link_libraries(test_planner PRIVATE ${OMPL_LIBRARIES})

@@ -102,6 +102,7 @@ struct ReplayOptions {
   bool physics = false;
   std::string mjcf;  // --mjcf: model output, empty = none
   std::string controller = "object";  // --controller
+  std::string free_reference = "quintic";  // --free-reference
   planner::PhysicsOptions physics_options;
   // --trials
   int trials = 0;  // 0: none
@@ -350,6 +351,11 @@ void setup_replay(CLI::App& sub) {
   sub.add_option("--seek-speed", po.object_control.seek_speed,
                  "physics: the object controller's guarded approach: speed along the plan's inward normal of a holding finger that has not touched (m/s; 0: none)")
       ->capture_default_str()->check(CLI::NonNegativeNumber)->needs(ph);
+  sub.add_option("--free-reference", o->free_reference,
+                 "physics: the object controller's fingers that touch nothing: quintic (the quintic Hermite of the samples' "
+                 "q, qd, qdd with the finger's inverse dynamics as feedforward) or cubic (joint PD's: cubic Hermite of q, qd, "
+                 "torque linear between samples)")
+      ->capture_default_str()->check(CLI::IsMember({"quintic", "cubic"}))->needs(ph);
   auto* tr = sub.add_option("--trials", o->trials, "physics: also replay in N perturbed worlds (Monte Carlo; see --perturb)")
                  ->check(CLI::PositiveNumber)->needs(ph);
   sub.add_option("--seed", o->seed, "physics trials: seed of the draws (trial i's from (seed, i))")->capture_default_str()->needs(tr);
@@ -372,6 +378,7 @@ void setup_replay(CLI::App& sub) {
     const auto controller = planner::parse_controller(o->controller);
     if (!controller) throw Failure("--controller: expected joint-pd or object, found '" + o->controller + "'");
     o->physics_options.controller = *controller;
+    o->physics_options.object_control.free_computed_torque = o->free_reference == "quintic";
     if (o->trials > 0) {
       try {
         (void)planner::parse_perturbation_ranges(o->perturb);
