@@ -56,7 +56,10 @@
 // The object controller (PhysicsOptions::controller, planner/physics_controller.hpp has the
 // derivation, the gains and the measurements behind them): for the fingers that hold the object
 // and touch it, at the measured object pose x, velocity xd (MuJoCo's object qpos / qvel) and
-// joint state q, qd, and for every other finger joint-pd as above (default 100 rad/s),
+// joint state q, qd, and for every other finger joint-pd as above (default 100 rad/s; a finger
+// that holds nothing at t on the quintic Hermite of the samples' q, qd, qdd with its own inverse
+// dynamics as tau_ff, planner/physics_internal.hpp free_finger_reference, unless
+// ObjectControlOptions::free_computed_torque is false),
 //   w_c   = Lambda w_o^2 (x_ref - x) + M_O 2 zeta w_o (xd_ref - xd)
 //   f_d   = W# (w_plan + w_c) + s P R_d f_ref
 //   tau_i = tau_ff,i - J_i(q_ref,i)^T f_ref,i + J_i(q_i)^T (f_d,i + k_f [s P R_d f_ref - P f_meas]_i)
