@@ -146,11 +146,11 @@
 // 100 rad/s the slip is under 0.8 mm. 100 rad/s (w dt = 0.05) is what the baton's servos are
 // planned for. Their reference is the quintic Hermite of the samples' q, qd, qdd with the
 // finger's inverse dynamics as feedforward (computed torque; ObjectControlOptions::
-// free_computed_torque): on a generated disc task whose regrasping finger has a 30 ms approach,
-// joint-pd's cubic reference with linear torques misses the approach's acceleration between the
-// 100 Hz samples, the fingertip strikes the object and another finger loses its contact (4 of
-// 20 trials pass), and the quintic one passes 20 of 20 (tests/planner/
-// test_physics_free_reference.cpp). Fewer than two fingers in the grasp, or a singular J_i or
+// free_computed_torque): on random task 16 of tools/random_tasks (a disc, tests/data/tasks/
+// disc_quick_approach.json), whose regrasping finger has a 30 ms approach, joint-pd's cubic
+// reference with linear torques misses the approach's acceleration between the 100 Hz samples,
+// the fingertip strikes the object and another finger loses its contact (4 of 20 trials pass),
+// and the quintic one passes 20 of 20 (tests/planner/test_physics_free_reference.cpp). Fewer than two fingers in the grasp, or a singular J_i or
 // W W^T, is no grasp: every finger then keeps joint-pd for that step.
 #pragma once
 

@@ -82,10 +82,10 @@ struct OffsetCandidate {
 // so does a JointTrajectory consumer. A 5 cm retreat squeezed into two samples (a 0.13 s transit
 // at 100 Hz: delta = 22 ms) is not represented by them: its reference misses the planned path by
 // millimetres and its torque peaks fall between samples, and the regrasping finger strikes the
-// object. Found on a generated task (tasks/suite/circle_cw_signed_240_stagger3_quick_regrasps)
-// whose plan verified but failed physics in 50 of 50 trials, while the same plan sampled at
-// 500 Hz passed; with pieces of 3 samples it plans other contacts and passes 100 of 100 (tests
-// BatonPlanFixture.TransitPieces*).
+// object. Found on random task 3 of tools/random_tasks (now tasks/suite/
+// circle_cw_signed_240_stagger3_quick_regrasps), whose plan verified but failed physics in 50 of
+// 50 trials, while the same plan sampled at 500 Hz passed; with pieces of 3 samples it plans
+// other contacts and passes 100 of 100 (tests BatonPlanFixture.TransitPieces*).
 inline constexpr int kTransitPieceSamples = 3;
 
 // The shortest piece of a plan sampled at sample_rate Hz (0 for a rate that is not positive).
