@@ -13,6 +13,7 @@
 #include "planner/physics_internal.hpp"
 #include "planner/physics_handover.hpp"
 #include "planner/physics_random.hpp"
+#include "planner/transit_internal.hpp"
 
 #include <mujoco/mujoco.h>
 
@@ -97,36 +98,24 @@ double torque_noise_unit(std::uint64_t seed, int k, int a) {
 void free_finger_reference(const Finger& finger, const Vec3& gravity, const PlanSample& sa, const PlanSample& sb,
                            double h, double u, const std::array<int, 2>& joints, Eigen::VectorXd& qref,
                            Eigen::VectorXd& qdref, Eigen::VectorXd& ff) {
-  const double u2 = u * u, u3 = u2 * u, u4 = u3 * u, u5 = u4 * u;
-  // Basis of q0, h v0, h^2 a0, h^2 a1, h v1, q1 and its first and second derivatives in u.
-  const double b[6] = {1 - 10 * u3 + 15 * u4 - 6 * u5, u - 6 * u3 + 8 * u4 - 3 * u5,
-                       0.5 * (u2 - 3 * u3 + 3 * u4 - u5), 0.5 * (u3 - 2 * u4 + u5),
-                       -4 * u3 + 7 * u4 - 3 * u5,        10 * u3 - 15 * u4 + 6 * u5};
-  const double d1[6] = {-30 * u2 + 60 * u3 - 30 * u4, 1 - 18 * u2 + 32 * u3 - 15 * u4,
-                        0.5 * (2 * u - 9 * u2 + 12 * u3 - 5 * u4), 0.5 * (3 * u2 - 8 * u3 + 5 * u4),
-                        -12 * u2 + 28 * u3 - 15 * u4,  30 * u2 - 60 * u3 + 30 * u4};
-  const double d2[6] = {-60 * u + 180 * u2 - 120 * u3, -36 * u + 96 * u2 - 60 * u3,
-                        0.5 * (2 - 18 * u + 36 * u2 - 20 * u3), 0.5 * (6 * u - 24 * u2 + 20 * u3),
-                        -24 * u + 84 * u2 - 60 * u3,   60 * u - 180 * u2 + 120 * u3};
-  FingerVec q = FingerVec::Zero(), qd = FingerVec::Zero(), qdd = FingerVec::Zero();
+  // The quintic Hermite from (q, qd, qdd) at both samples: the transit's segment with both ends'
+  // velocities and accelerations given (transit_internal::segment_state).
+  FingerVec qa = FingerVec::Zero(), qb = qa, va = qa, vb = qa, aa = qa, ab = qa;
   for (int i = 0; i < 2; ++i) {
     const int a = joints[static_cast<std::size_t>(i)];
-    const double c[6] = {sa.q[a], h * sa.qd[a], h * h * sa.qdd[a], h * h * sb.qdd[a], h * sb.qd[a], sb.q[a]};
-    for (int k = 0; k < 6; ++k) {
-      q[i] += b[k] * c[k];
-      qd[i] += d1[k] * c[k] / h;
-      qdd[i] += d2[k] * c[k] / (h * h);
-    }
+    qa[i] = sa.q[a], qb[i] = sb.q[a], va[i] = sa.qd[a], vb[i] = sb.qd[a], aa[i] = sa.qdd[a], ab[i] = sb.qdd[a];
   }
+  JointState js;
+  transit_internal::segment_state(qa, 0.0, qb, h, &va, &aa, &vb, &ab, u * h, js);
   FingerKinematics fk;
-  forward_kinematics(finger, q, fk);
+  forward_kinematics(finger, js.q, fk);
   FingerDynamics dyn;
   finger_dynamics(finger, fk, gravity, nullptr, dyn);
-  const FingerVec tau = dyn.M_H * qdd + finger_coriolis(finger, q, qd) + dyn.g_H;
+  const FingerVec tau = dyn.M_H * js.qdd + finger_coriolis(finger, js.q, js.qd) + dyn.g_H;
   for (int i = 0; i < 2; ++i) {
     const int a = joints[static_cast<std::size_t>(i)];
-    qref[a] = q[i];
-    qdref[a] = qd[i];
+    qref[a] = js.q[i];
+    qdref[a] = js.qd[i];
     ff[a] = tau[i];
   }
 }

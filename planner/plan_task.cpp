@@ -415,7 +415,7 @@ PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_js
       if (!elbows_chosen && task.scene.dimension == 2) widen.push_back("\"elbow\": \"auto\" on the fingers");
       // A transit's pieces last at least 3 samples (planner/transit.hpp): a finer sampling or a
       // slower motion lengthens what the candidates refused as too short can use.
-      if (out.error.find("transit too short") != std::string::npos)
+      if (out.error.find(kRejectTransitTooShort) != std::string::npos)
         widen.push_back("a longer motion.duration or a higher planner.sample_rate (transit pieces last at least " +
                         std::to_string(kTransitPieceSamples) + " samples)");
       if (!widen.empty()) {

@@ -66,6 +66,11 @@ class WorkerPool;  // planner/worker_pool_internal.hpp
 // At most this many threads compute a batch of placements (SequenceOptions::threads).
 inline constexpr int kMaxPlacementThreads = 8;
 
+// The rejection cause of a regrasp whose finger cannot reach its new contact in time, or whose
+// transit ends are out of reach (transit_in_time), as rejection_summary lists it; plan_task's
+// "might widen it" looks for it.
+inline constexpr const char* kRejectTransitTooShort = "transit too short";
+
 struct SequenceOptions {
   SequenceObjectiveKind objective = SequenceObjectiveKind::Paper;
   // Spacing of the feasibility samples across a phase (rad): 5 deg resolves the baton's 30 to

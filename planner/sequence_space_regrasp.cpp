@@ -74,7 +74,7 @@ bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, G
   const std::vector<Contact>& releasing = a.releasing;
   if (!place(a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, {regrasp}, {a.cell}, out, releasing)) return false;
   if (!regrasp_in_time(from, out)) {
-    reject(out.phase, "transit too short (or its ends out of reach)",
+    reject(out.phase, kRejectTransitTooShort,
            "finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
                "\" cannot travel from the contact it left at the last switch to the new one in time");
     return false;

@@ -59,7 +59,7 @@ TransitResult plan_transit(const TransitRequest& req) {
     res.error = "empty transit interval";
     return res;
   }
-  // Both contact ends or not: the span must hold pieces of min_piece_time (transit.hpp).
+  // Whichever ends are contacts, the span must hold three pieces of min_piece_time (transit_fits).
   if (!transit_fits(req.t_start, req.t_end, req.min_piece_time)) {
     char text[200];
     std::snprintf(text, sizeof text,

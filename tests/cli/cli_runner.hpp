@@ -33,6 +33,12 @@ struct ScratchDir {
   std::string file(const std::string& name) const { return (path / name).string(); }
 };
 
+// Runs `cmd` in a shell; its exit code, or -1 when it did not exit normally.
+inline int run_shell(const std::string& cmd) {
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 struct CommandResult {
   int code = -1;
   std::string out, err;
@@ -42,9 +48,8 @@ struct CommandResult {
 inline CommandResult run_regrasp(const std::string& args) {
   ScratchDir dir;
   const std::string out = dir.file("stdout"), err = dir.file("stderr");
-  const int status = std::system((kRegraspExe + " " + args + " > '" + out + "' 2> '" + err + "' < /dev/null").c_str());
   CommandResult r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.code = run_shell(kRegraspExe + " " + args + " > '" + out + "' 2> '" + err + "' < /dev/null");
   r.out = read_text(out);
   r.err = read_text(err);
   return r;

@@ -7,30 +7,24 @@
 
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <cstdlib>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 
 namespace fs = std::filesystem;
 using regrasp::test::read_text;
+using regrasp::test::run_shell;
 using regrasp::test::ScratchDir;
 
 namespace {
-
-int sh(const std::string& cmd) {
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 const std::string kTool = std::string(REGRASP_SOURCE_DIR) + "/tools/random_tasks";
 
 TEST(RandomTasks, AreValidTasksAndTheSameForTheSameSeeds) {
   ScratchDir dir;
   const std::string a = dir.file("a"), b = dir.file("b");
-  ASSERT_EQ(sh("'" + kTool + "' '" + a + "' --first 5 --count 12 > /dev/null"), 0);
-  ASSERT_EQ(sh("'" + kTool + "' '" + b + "' --first 11 --count 6 --time-limit 30 > /dev/null"), 0);
+  ASSERT_EQ(run_shell("'" + kTool + "' '" + a + "' --first 5 --count 12 > /dev/null"), 0);
+  ASSERT_EQ(run_shell("'" + kTool + "' '" + b + "' --first 11 --count 6 --time-limit 30 > /dev/null"), 0);
   int files = 0;
   for (int i = 5; i < 17; ++i) {
     char name[32];
@@ -60,9 +54,9 @@ TEST(RandomTasks, AreValidTasksAndTheSameForTheSameSeeds) {
 TEST(RandomTasks, BadArgumentsFailAndWriteNothing) {
   ScratchDir dir;
   const std::string out = dir.file("none");
-  EXPECT_NE(sh("'" + kTool + "' '" + out + "' --count 0 2> /dev/null"), 0);
-  EXPECT_NE(sh("'" + kTool + "' '" + out + "' --time-limit -1 2> /dev/null"), 0);
-  EXPECT_NE(sh("'" + kTool + "' '" + out + "' --count x 2> /dev/null"), 0);
+  EXPECT_NE(run_shell("'" + kTool + "' '" + out + "' --count 0 2> /dev/null"), 0);
+  EXPECT_NE(run_shell("'" + kTool + "' '" + out + "' --time-limit -1 2> /dev/null"), 0);
+  EXPECT_NE(run_shell("'" + kTool + "' '" + out + "' --count x 2> /dev/null"), 0);
   EXPECT_FALSE(fs::exists(out));
 }
 

@@ -8,24 +8,17 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
-
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 
 namespace fs = std::filesystem;
 using regrasp::test::read_text;
+using regrasp::test::run_shell;
 using regrasp::test::ScratchDir;
 
 namespace {
 
 const std::string kSource = REGRASP_SOURCE_DIR;
-
-int sh(const std::string& cmd) {
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 std::string q(const std::string& s) { return "'" + s + "'"; }
 
@@ -46,7 +39,7 @@ TEST(Study, GnuParallelRecipeOnTwoSuiteTasks) {
   const std::string tasks = q(kSource + "/tasks/suite/box_heavy_ccw_120.json") + " " +
                             q(kSource + "/tasks/suite/box_thick_ccw_90_one_switch.json");
   const std::string env = "REGRASP=" + q(regrasp::test::kRegraspExe) + " ";
-  ASSERT_EQ(sh(env + q(kSource + "/tools/study") + " -j 2 --trials 4 --seeds '1 2' --out " + q(out) + " " + tasks + " > " +
+  ASSERT_EQ(run_shell(env + q(kSource + "/tools/study") + " -j 2 --trials 4 --seeds '1 2' --out " + q(out) + " " + tasks + " > " +
                q(dir.file("table.txt")) + " 2>&1"),
             0)
       << read_text(dir.file("table.txt"));
@@ -62,7 +55,7 @@ TEST(Study, GnuParallelRecipeOnTwoSuiteTasks) {
       EXPECT_NE(table.find(" / 4 |", at), std::string::npos) << job;
     }
     // Rerun alone: the same plan, byte for byte, and the same trials.
-    ASSERT_EQ(sh(env + q(kSource + "/tools/study_job") + " " +
+    ASSERT_EQ(run_shell(env + q(kSource + "/tools/study_job") + " " +
                  q(kSource + "/tasks/suite/" + std::string(job).substr(0, std::string(job).rfind('.')) + ".json") + " " +
                  std::string(job).substr(std::string(job).rfind(".s") + 2) + " " + q(alone) + " 4 > /dev/null"),
               0);
@@ -77,12 +70,12 @@ TEST(Study, GnuParallelRecipeOnTwoSuiteTasks) {
   fs::create_directories(copy);
   for (const auto& e : fs::directory_iterator(out))
     if (e.path().filename() != "study.md") fs::copy_file(e.path(), copy + "/" + e.path().filename().string());
-  ASSERT_EQ(sh(q(kSource + "/tools/study_merge") + " " + q(copy) + " > /dev/null"), 0);
+  ASSERT_EQ(run_shell(q(kSource + "/tools/study_merge") + " " + q(copy) + " > /dev/null"), 0);
   EXPECT_EQ(read_text(copy + "/study.md"), table);
   // Usage errors.
-  EXPECT_EQ(sh(q(kSource + "/tools/study_job") + " only-one-arg 2> /dev/null"), 2);
-  EXPECT_EQ(sh(env + q(kSource + "/tools/study_job") + " " + q(kSource + "/tasks/suite/box_heavy_ccw_120.json") +
+  EXPECT_EQ(run_shell(q(kSource + "/tools/study_job") + " only-one-arg 2> /dev/null"), 2);
+  EXPECT_EQ(run_shell(env + q(kSource + "/tools/study_job") + " " + q(kSource + "/tasks/suite/box_heavy_ccw_120.json") +
                " x " + q(alone) + " 2> /dev/null"),
             2);
-  EXPECT_EQ(sh(q(kSource + "/tools/study_merge") + " " + q(dir.file("none")) + " 2> /dev/null"), 2);
+  EXPECT_EQ(run_shell(q(kSource + "/tools/study_merge") + " " + q(dir.file("none")) + " 2> /dev/null"), 2);
 }

@@ -26,14 +26,10 @@ using regrasp::io::Json;
 
 namespace {
 
+using regrasp::test::run_shell;
 using TempDir = regrasp::test::ScratchDir;
 const std::string& kRegrasp = regrasp::test::kRegraspExe;
 const std::string kFixture = std::string(REGRASP_SOURCE_DIR) + "/tests/data/plans/peg_regrasp.plan.json";
-
-int sh(const std::string& cmd) {
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 std::string quote(const std::string& s) { return "'" + s + "'"; }
 
@@ -53,14 +49,14 @@ int run_chromium(const std::string& url, const std::string& action, const std::s
                           " --disable-extensions --user-data-dir=" + quote(profile) +
                           " --window-size=1200,800 --virtual-time-budget=20000 " + action + " " +
                           quote(url) + " > " + quote(out) + " 2> " + quote(dir.file("chromium.log"));
-  return sh(cmd);
+  return run_shell(cmd);
 }
 
 // `extra`: further replay options (e.g. --no-verify for a drawing-only plan).
 std::string render(const std::string& plan, const TempDir& dir, const std::string& name = "view.html",
                    const std::string& extra = "") {
   const std::string out = dir.file(name);
-  EXPECT_EQ(sh(kRegrasp + " replay " + quote(plan) + " --html " + quote(out) + extra), 0);
+  EXPECT_EQ(run_shell(kRegrasp + " replay " + quote(plan) + " --html " + quote(out) + extra), 0);
   return out;
 }
 
@@ -113,7 +109,7 @@ TEST(Viewer, BadPlanWritesNoPage) {
   doc["samples"][7]["t"] = doc["samples"][6]["t"];
   { std::ofstream(dir.file("bad.json")) << doc.dump(); }
   const std::string err = dir.file("err.txt");
-  EXPECT_NE(sh(kRegrasp + " replay " + quote(dir.file("bad.json")) + " --html " + quote(dir.file("v.html")) +
+  EXPECT_NE(run_shell(kRegrasp + " replay " + quote(dir.file("bad.json")) + " --html " + quote(dir.file("v.html")) +
                " 2> " + quote(err)),
             0);
   EXPECT_FALSE(fs::exists(dir.file("v.html")));
@@ -253,7 +249,7 @@ TEST(Viewer, SpatialPlanDrawsWithoutErrors) {
 TEST(Viewer, HandoverWindowsDrawEveryContactForce) {
   TempDir dir;
   const std::string plan = dir.file("baton.plan.json");
-  ASSERT_EQ(sh(kRegrasp + " plan " + quote(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json") + " -o " +
+  ASSERT_EQ(run_shell(kRegrasp + " plan " + quote(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json") + " -o " +
                quote(plan) + " > /dev/null"),
             0);
   const regrasp::Plan p = regrasp::io::read_plan_file(plan);

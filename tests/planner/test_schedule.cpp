@@ -537,8 +537,10 @@ TEST_F(BatonPlanFixture, TransitPiecesLastAtLeastThreeSamples) {
 // q and qd, and the feedforward (effort, an affine function of qdd for a free finger) linearly.
 // The baton's transits squeezed into 0.13 s (delta = span / 6 = 22 ms: two samples at 100 Hz)
 // and so interpolated miss the planned joint path and, far more, its acceleration at mid-sample;
-// the same transits with a retreat and an approach of three samples each miss both by less. A
-// transit that only one of the two plans is not compared.
+// the same transits with a retreat and an approach of three samples each miss both by at most
+// half as much (the interpolation error of a piece of duration delta falls as (h / delta)^2 or
+// faster: 22 -> 30 ms alone gives 0.54; measured 0.37 on the one transit both plan). A transit
+// that only one of the two plans is not compared.
 TEST_F(BatonPlanFixture, TransitPiecesOfThreeSamplesAreRepresentedBySamples) {
   const Task& task = model_->task();
   const RotationProfile profile(task.motion);
