@@ -125,12 +125,14 @@ std::string failed_transit_class(const SequenceModel& model, const std::vector<G
 using Clock = std::chrono::steady_clock;
 
 void search_attempt(Attempt& at, int placement_budget, Clock::time_point deadline, const nlohmann::json& task_json,
-                    const PlanProgress& progress, const std::string& stage) {
+                    const PlanProgress& progress, const std::string& stage,
+                    const std::shared_ptr<SharedPlacements>& shared) {
   PlanTaskResult& out = at.result;
   const Task& task = at.task;
   SequenceOptions opt = sequence_options(task);
   opt.max_placements = std::max(0, placement_budget);
   out.model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+  out.model->share(shared);
   out.refine = std::make_shared<SequenceModel>(task, opt, PlaceContacts());
   SearchSettings settings;
   settings.iterations = static_cast<unsigned>(task.planner.iterations);
@@ -340,7 +342,7 @@ PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_js
   // One placement budget for the whole call, shared by the attempts in turn, and one wall-clock
   // safeguard (planner.time_limit): reaching it ends the call with TimeLimit, whatever stage it is in.
   std::unique_ptr<Attempt> best_ptr;
-  int failing = 0, tried = 0;
+  int failing = 0, tried = 0, searched = 0;
   std::size_t tried_lattices = 0;
   const auto settled = [](const Attempt& at) {
     return at.result.sequence.ok() || at.status == SequenceStatus::TimeLimit ||
@@ -352,7 +354,11 @@ PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_js
     own->task = at_lattice(task, lattices[li]);
     own->inserted.assign(task.phases.size(), false);
     const std::string lattice = std::to_string(lattices[li]) + " cells per face";
-    search_attempt(*own, budget, deadline, task_json, progress, lattice);
+    // The attempts on one lattice share their placements (SequenceModel::share): an insertion
+    // changes one or two phases, and the others are placed once for all the attempts.
+    const std::shared_ptr<SharedPlacements> shared = make_shared_placements();
+    search_attempt(*own, budget, deadline, task_json, progress, lattice, shared);
+    ++searched;
     budget -= own->result.model ? own->result.model->placements() : 0;
     if (li == 0)
       failing = std::clamp(own->result.model ? own->result.model->deepest_phase() : 0, 0,
@@ -379,7 +385,9 @@ PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_js
           at->task = at_lattice(with_inserted(task, splits, at->inserted), lattices[li]);
           search_attempt(*at, budget, deadline, task_json, progress,
                          lattice + ", " + std::to_string(extra) + " inserted, way " + std::to_string(attempts) + " of " +
-                             std::to_string(kMaxInsertionAttempts));
+                             std::to_string(kMaxInsertionAttempts),
+                         shared);
+          ++searched;
           budget -= at->result.model ? at->result.model->placements() : 0;
           if (settled(*at)) {
             best_ptr = std::move(at);
@@ -396,6 +404,10 @@ PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_js
   const Task& planned = best.task;
   if (!out.sequence.ok() || best.status != SequenceStatus::Solved || out.plan.samples.empty()) {
     if (out.error.empty()) out.error = "plan: " + out.sequence.message;
+    // The placement count in the message is the last attempt's; the budget is the call's.
+    if (best.status == SequenceStatus::BudgetExhausted && budget <= 0 && searched > 1)
+      out.error += " (the call's budget of " + std::to_string(kPlacementBudget) + " placements spent over " +
+                   std::to_string(searched) + " attempts)";
     out.plan = Plan();
     out.status = best.status == SequenceStatus::Solved ? SequenceStatus::InvalidTask : best.status;
     if (best.status == SequenceStatus::Infeasible) {
@@ -585,6 +597,7 @@ nlohmann::json planner_statistics(const Task& task, const PlanTaskResult& r) {
                         {"iterations", r.sequence.iterations},
                         {"tree_states", r.sequence.tree_states},
                         {"placements", r.sequence.placements},
+                        {"placements_shared", r.model ? r.model->shared_hits() : 0},
                         {"grasp_checks", r.sequence.checks},
                         {"time_capped", r.sequence.time_capped},
                         {"cells_per_face", task.planner.cells_per_face},

@@ -12,6 +12,7 @@
 #include "planner/sequence_space_internal.hpp"
 
 #include "core/constants.hpp"
+#include "core/io/scene_writer.hpp"
 #include "core/measure.hpp"
 #include "planner/handover.hpp"
 #include "planner/schedule.hpp"
@@ -80,6 +81,7 @@ SequenceModel::SequenceModel(const Task& task, SequenceOptions options, PlaceCon
   if (task_.scene.dimension == 2) {
     face_names_ = face_names(task_.scene.object.shape, 2);
     face_count_ = std::max<int>(1, static_cast<int>(face_names_.size()));
+    build_cell_points();
   }
   // Switch angles: the start, every switch (its grid when movable), the end.
   const int P = phase_count();
@@ -137,12 +139,73 @@ const PhaseSamples& SequenceModel::samples(int phase, int sw_in, int sw_out) {
       ps.accels.push_back(profile.acceleration_vector(profile.time_at(ang)));
     }
   };
+  ps.lead = std::min(lead, ps.from);
+  ps.tail = std::max(tail, ps.to);
   if (lead < ps.from) add(lead, ps.from, true);
   ps.i_start = static_cast<int>(ps.poses.size()) - (ps.poses.empty() ? 0 : 1);
   add(ps.from, ps.to, ps.poses.empty());
   ps.i_end = static_cast<int>(ps.poses.size()) - 1;
   if (tail > ps.to) add(ps.to, tail, false);
   return samples_.emplace(key, std::move(ps)).first->second;
+}
+
+std::shared_ptr<SharedPlacements> make_shared_placements() { return std::make_shared<SharedPlacements>(); }
+
+const std::string& SequenceModel::samples_signature(int phase, int sw_in, int sw_out) {
+  auto& entry = signatures_[{phase, sw_in, sw_out}];
+  if (entry.first.empty()) {
+    const PhaseSamples& ps = samples(phase, sw_in, sw_out);
+    KeyBytes key;
+    append_bits(key, ps.lead);
+    append_bits(key, ps.from);
+    append_bits(key, ps.to);
+    append_bits(key, ps.tail);
+    entry.first = key.str();
+    const Eigen::VectorXd& T = task_.phases[static_cast<std::size_t>(phase)].weights;
+    KeyBytes t;
+    append_int(t, static_cast<int>(T.size()));
+    for (Eigen::Index i = 0; i < T.size(); ++i) append_bits(t, T[i]);
+    entry.second = t.str() + entry.first;
+  }
+  return entry.first;
+}
+
+const std::string& SequenceModel::phase_signature(int phase, int sw_in, int sw_out) {
+  (void)samples_signature(phase, sw_in, sw_out);
+  return signatures_[{phase, sw_in, sw_out}].second;
+}
+
+std::string SequenceModel::shared_context() const {
+  // The scene as its file says it, then the motion, the lattice and the feasibility options
+  // (everything a placement reads besides its phase).
+  std::string c = io::scene_to_json(task_.scene).dump();
+  const Motion& m = task_.motion;
+  const FeasibilityOptions& f = options_.feasibility;
+  for (const double v : {m.start.position.x(), m.start.position.y(), m.start.position.z(), m.start.phi, m.rotate,
+                         m.duration, m.axis.x(), m.axis.y(), m.axis.z(), options_.check_step,
+                         options_.placement_holding_margin, f.f_min, f.holding_margin, f.min_epsilon, f.min_clearance,
+                         f.obstacle_clearance, f.servo_frequency, f.min_stiffness_ratio, f.squeeze_margin,
+                         f.friction_margin, f.mass_margin})
+    sequence_internal::append_bits(c, v);
+  for (const int v : {options_.face_windows, options_.optimizer_starts, options_.optimizer_samples,
+                      static_cast<int>(options_.dynamic_holding), static_cast<int>(f.check_collisions),
+                      static_cast<int>(f.check_force_closure), static_cast<int>(f.measure),
+                      static_cast<int>(f.obstacles.size()), static_cast<int>(lattice_)})
+    append_int(c, v);
+  return c;
+}
+
+void SequenceModel::share(std::shared_ptr<SharedPlacements> store) {
+  if (!store) {
+    shared_.reset();
+    return;
+  }
+  if (!lattice_) throw std::logic_error("SequenceModel::share: only lattice models share placements");
+  const std::string context = shared_context();
+  if (store->context.empty() && store->placements.empty()) store->context = context;
+  if (store->context != context)
+    throw std::logic_error("SequenceModel::share: the store holds placements of another scene, motion or options");
+  shared_ = std::move(store);
 }
 
 std::string SequenceModel::node_key(const GraspNode& n) const {

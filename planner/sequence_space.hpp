@@ -147,7 +147,13 @@ struct PhaseSamples {
   int i_start = 0;  // the pose at the phase's own start (the switch into it)
   int i_end = 0;    // the pose at its end (the switch out of it)
   double from = 0.0, to = 0.0;  // the switch angles (unsigned, rad)
+  double lead = 0.0, tail = 0.0;  // the angles of the first and the last sample (unsigned, rad)
 };
+
+// Placements shared by sequence models of one scene, motion and options whose phases differ
+// (SequenceModel::share; defined in sequence_space_internal.hpp).
+struct SharedPlacements;
+std::shared_ptr<SharedPlacements> make_shared_placements();
 
 // Everything known about the task that the OMPL pieces share: phases, switch angles, sample
 // poses, the placer and the caches of placements and checks (each placement and each grasp is
@@ -296,6 +302,19 @@ class SequenceModel {
   double edge_cost(const GraspNode& b);
   double combine(double a, double b) const;
 
+  // Placements shared with the other models of `store` (lattice models only): plan_task's
+  // attempts on one lattice, whose tasks differ only in the regrasps inserted inside phases, so
+  // that most of their phases are the same. A shared placement is keyed by its phase's content
+  // (the phase's T and the angles of its samples: what the placer and the checks across the phase
+  // read) instead of the phase's index, and so is the prefilter's verdict on a cell or a pair of
+  // cells (the angles only). One found there enters this model's caches and
+  // rejections as if computed here (the search and its result are those without sharing), but
+  // not placements(), checks() or the placement budget, since nothing was computed again;
+  // shared_hits() counts them. Throws std::logic_error when the store was made for another
+  // scene, motion, lattice or feasibility options, or the model is not a lattice model.
+  void share(std::shared_ptr<SharedPlacements> store);
+  int shared_hits() const { return shared_hits_; }
+
   // Statistics.
   int placements() const { return placements_; }
   int checks() const { return checks_; }
@@ -327,6 +346,11 @@ class SequenceModel {
   std::string node_key(const GraspNode& n) const;   // the grasp
   std::string state_key(const GraspNode& n) const;  // the grasp and its released contact
   std::string pair_key(const GraspNode& a, const GraspNode& b) const;  // a regrasp a -> b
+  // The content of a phase that a placement depends on (share()): its T and its samples' angles
+  // (samples_signature, all that the prefilter's cell_ok and pair_ok read).
+  const std::string& phase_signature(int phase, int sw_in, int sw_out);
+  const std::string& samples_signature(int phase, int sw_in, int sw_out);
+  std::string shared_context() const;  // what the models sharing a store must have in common
   // transit_in_time for `finger`, released from `left` at the window into `phase` (its switch
   // choices sw_in, sw_out) and regrasping at `next` at the window out of it.
   bool in_time(int finger, const Vec3& left, int phase, int sw_in, int sw_out, const Vec3& next);
@@ -341,6 +365,7 @@ class SequenceModel {
   // several run at once) and commit (statistics, rejections, caches; serial, when place() asks).
   struct Placement {
     std::string key;
+    std::string shared_key;  // the key in shared_ (phase_signature() for the phase), when sharing
     int phase = 0, sw_in = 0, sw_out = 0;
     std::vector<Contact> fixed;
     std::vector<int> fixed_cells, free, free_cells;
@@ -392,7 +417,8 @@ class SequenceModel {
   // The arguments of initial()'s placement; false when the candidate has none.
   bool initial_placement(const std::vector<int>& fingers, int candidate, std::vector<int>& f, std::vector<int>& cells,
                          int& choice) const;
-  Vec3 cell_point(int cell) const;
+  Vec3 cell_point(int cell) const { return cell_points_.at(static_cast<std::size_t>(cell)); }
+  void build_cell_points();  // cell_points_, once the faces are known
   int region_of(const Vec3& p) const;  // the face of a body point; on a one-face shape its window
   bool cell_ok(int phase, int sw_in, int sw_out, int finger, int cell);
   bool pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb);
@@ -405,6 +431,8 @@ class SequenceModel {
   std::vector<std::vector<double>> switch_angles_;
   std::vector<double> half_;
   std::map<std::array<int, 3>, PhaseSamples> samples_;
+  // (samples_signature, phase_signature) of each (phase, sw_in, sw_out), made once.
+  std::map<std::array<int, 3>, std::pair<std::string, std::string>> signatures_;
   std::unordered_map<std::string, std::pair<bool, GraspNode>> placement_cache_;
   std::unordered_map<std::string, NodeInfo> info_cache_;
   // The validity checks' workspace and the object's shape (also for switch_clear), built at the
@@ -437,9 +465,12 @@ class SequenceModel {
   std::vector<std::vector<GraspNode>> continuable_;
   bool analysed_ = false;
   int face_count_ = 1;
+  std::vector<Vec3> cell_points_;  // the centre of each cell (body frame)
   std::vector<std::string> face_names_;
   int placements_ = 0;
   int checks_ = 0;
+  std::shared_ptr<SharedPlacements> shared_;
+  int shared_hits_ = 0;
   bool budget_exhausted_ = false;
   std::optional<std::chrono::steady_clock::time_point> deadline_;
   bool time_capped_ = false;

@@ -7,9 +7,32 @@
 #include "planner/sequence_space.hpp"
 
 #include <cstring>
+#include <optional>
+#include <unordered_map>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+namespace regrasp::planner {
+
+// The store of SequenceModel::share: placements by phase content (phase_signature) and the rest
+// of their cache key, each with its verdict, the rejection cause it recorded (empty when it
+// passed) and the grasp's checks across the phase.
+struct SharedPlacements {
+  struct Entry {
+    bool ok = false;
+    GraspNode node;
+    std::string why;
+    std::optional<SequenceModel::NodeInfo> info;
+  };
+  std::string context;  // SequenceModel::shared_context() of the first model that shared it
+  std::unordered_map<std::string, Entry> placements;
+  // The lattice prefilter's verdicts (cell_ok, pair_ok) by samples_signature and cells, each
+  // with the cause it recorded (empty when it passed).
+  std::unordered_map<std::string, std::string> prefilter;
+};
+
+}  // namespace regrasp::planner
 
 namespace regrasp::planner::sequence_internal {
 

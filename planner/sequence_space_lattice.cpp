@@ -36,23 +36,41 @@ Vec3 window_centre(const PlanarShape& shape, const std::string& face, double win
 
 }  // namespace
 
-Vec3 SequenceModel::cell_point(int cell) const {
+void SequenceModel::build_cell_points() {
+  cell_points_.clear();
+  if (task_.scene.dimension != 2) return;
   const PlanarShape shape(task_.scene.object.shape);
   const int w = options_.face_windows;
-  return window_centre(shape, face_names_[static_cast<std::size_t>(cell / w)], static_cast<double>(cell % w) / w,
-                       static_cast<double>(cell % w + 1) / w);
+  for (int cell = 0; cell < cell_count(); ++cell)
+    cell_points_.push_back(window_centre(shape, face_names_[static_cast<std::size_t>(cell / w)],
+                                         static_cast<double>(cell % w) / w, static_cast<double>(cell % w + 1) / w));
 }
 
 bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int cell) {
   const std::array<int, 5> key{phase, sw_in, sw_out, finger, cell};
   auto it = cell_cache_.find(key);
   if (it != cell_cache_.end()) return it->second;
+  const Finger& f = task_.scene.fingers[static_cast<std::size_t>(finger)];
+  const auto record = [&](const std::string& cause) {
+    if (!cause.empty()) reject(phase, cause, "finger \"" + f.name + "\" at cell " + std::to_string(cell) + ": " + cause);
+    return cell_cache_.emplace(key, cause.empty()).first->second;
+  };
+  std::string shared_key;
+  if (shared_) {
+    KeyBytes k;
+    append_int(k, -1);
+    append_int(k, finger);
+    append_int(k, cell);
+    shared_key = k.str() + samples_signature(phase, sw_in, sw_out);
+    if (auto sh = shared_->prefilter.find(shared_key); sh != shared_->prefilter.end()) return record(sh->second);
+  }
   // What check_grasp asks of this one contact alone, at every sample: reachable on the finger's
   // branch, within its joint limits, its links clear of the object.
-  const Finger& f = task_.scene.fingers[static_cast<std::size_t>(finger)];
+  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
   const Vec3 p = cell_point(cell);
   CollisionOptions alone;
   alone.finger_finger = false;
+  alone.planar_shape = checker_->planar_shape();
   bool ok = true;
   std::string cause;
   for (const Pose& pose : samples(phase, sw_in, sw_out).poses) {
@@ -76,8 +94,9 @@ bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int ce
       break;
     }
   }
-  if (!ok) reject(phase, cause, "finger \"" + f.name + "\" at cell " + std::to_string(cell) + ": " + cause);
-  return cell_cache_.emplace(key, ok).first->second;
+  if (ok) cause.clear();
+  if (shared_) shared_->prefilter.emplace(shared_key, cause);
+  return record(cause);
 }
 
 bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb) {
@@ -89,9 +108,22 @@ bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, in
   const std::array<int, 7> key{phase, sw_in, sw_out, fa, ca, fb, cb};
   auto it = pair_cache_.find(key);
   if (it != pair_cache_.end()) return it->second;
+  const auto record = [&](bool ok) {
+    if (!ok) reject(phase, "links collide", "two fingers' links collide");
+    return pair_cache_.emplace(key, ok).first->second;
+  };
+  std::string shared_key;
+  if (shared_) {
+    KeyBytes k;
+    for (const int v : {-2, fa, ca, fb, cb}) append_int(k, v);
+    shared_key = k.str() + samples_signature(phase, sw_in, sw_out);
+    if (auto sh = shared_->prefilter.find(shared_key); sh != shared_->prefilter.end()) return record(sh->second.empty());
+  }
   // The two fingers' links clear each other at every sample (both reachable: cell_ok).
+  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
   CollisionOptions pair_only;
   pair_only.with_object = false;
+  pair_only.planar_shape = checker_->planar_shape();
   const Vec3 pa = cell_point(ca), pb = cell_point(cb);
   bool ok = true;
   for (const Pose& pose : samples(phase, sw_in, sw_out).poses) {
@@ -107,8 +139,8 @@ bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, in
       break;
     }
   }
-  if (!ok) reject(phase, "links collide", "two fingers' links collide");
-  return pair_cache_.emplace(key, ok).first->second;
+  if (shared_) shared_->prefilter.emplace(shared_key, ok ? std::string() : std::string("links collide"));
+  return record(ok);
 }
 
 int SequenceModel::initial_candidate_count() const {
@@ -227,24 +259,47 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   // grasp the regrasp can come from.
   const std::vector<Contact> no_obstacles;
   const std::vector<Contact>& obstacles = lattice_ ? no_obstacles : releasing;
-  KeyBytes bytes;
-  append_int(bytes, phase);
-  append_int(bytes, sw_in);
-  append_int(bytes, sw_out);
-  append_contacts(bytes, fixed);
-  append_int(bytes, -1);
+  KeyBytes head, rest;
+  append_int(head, phase);
+  append_int(head, sw_in);
+  append_int(head, sw_out);
+  append_contacts(rest, fixed);
+  append_int(rest, -1);
   for (std::size_t i = 0; i < free.size(); ++i) {
-    append_int(bytes, free[i]);
-    append_int(bytes, free_cells[i]);
+    append_int(rest, free[i]);
+    append_int(rest, free_cells[i]);
   }
-  append_int(bytes, -2);
-  append_contacts(bytes, obstacles);
-  p.key = bytes.str();
+  append_int(rest, -2);
+  append_contacts(rest, obstacles);
+  const std::string tail = rest.str();
+  p.key = head.str() + tail;
   auto it = placement_cache_.find(p.key);
   if (it != placement_cache_.end()) {
     out = it->second.second;
     ok = it->second.first;
     return true;
+  }
+  // Computed by another model of the store (share()): taken over as if computed here, when
+  // place() asks (placing ahead only learns that it need not be computed).
+  if (shared_) {
+    p.shared_key = phase_signature(phase, sw_in, sw_out) + tail;
+    auto sh = shared_->placements.find(p.shared_key);
+    if (sh != shared_->placements.end()) {
+      const SharedPlacements::Entry& e = sh->second;
+      ok = e.ok;
+      if (ahead) return true;
+      out = e.node;
+      if (out.phase >= 0) {
+        out.phase = phase;
+        out.sw_in = sw_in;
+        out.sw_out = sw_out;
+      }
+      if (e.info && out.phase >= 0) info_cache_.emplace(node_key(out), *e.info);
+      if (!e.why.empty()) reject(phase, e.why, e.why);
+      placement_cache_.emplace(p.key, std::make_pair(ok, out));
+      ++shared_hits_;
+      return true;
+    }
   }
   const bool late = deadline_ && std::chrono::steady_clock::now() > *deadline_;
   if (late || placements_ >= options_.max_placements) {
@@ -381,8 +436,12 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
     const NodeInfo& ni = info(p.node);
     ok = ni.valid;
     if (!ok) reject(p.phase, ni.why, ni.why);
+    if (shared_ && !p.shared_key.empty())
+      shared_->placements.emplace(p.shared_key, SharedPlacements::Entry{ok, p.node, ok ? std::string() : ni.why, ni});
   } else {
     reject(p.phase, p.result.message, p.result.message);
+    if (shared_ && !p.shared_key.empty())
+      shared_->placements.emplace(p.shared_key, SharedPlacements::Entry{false, p.node, p.result.message, std::nullopt});
   }
   placement_cache_.emplace(p.key, std::make_pair(ok, p.node));
   out = p.node;

@@ -370,38 +370,47 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
 // committed when the search asks for them: the search's result, its statistics, the grasps the
 // analysis lists and the rejection counts are those of placing one by one, for any number of
 // threads, and with a placement budget that ends the analysis half-way too.
+// What a lattice search found: its result, the grasps its analysis listed per phase and the
+// rejection counts per phase.
+struct SearchRun {
+  SequenceResult result;
+  std::vector<std::vector<std::string>> listed;
+  std::vector<std::string> rejections;
+  bool exhausted = false;
+  int shared_hits = 0;
+};
+
+SearchRun run_search(const std::shared_ptr<SequenceModel>& model, unsigned seed) {
+  SearchSettings s;
+  s.informed = true;
+  (void)seed_ompl(seed);
+  SearchRun r;
+  r.result = plan_sequence(model, s);
+  r.exhausted = model->budget_exhausted();
+  r.shared_hits = model->shared_hits();
+  for (int p = 0; p < model->phase_count(); ++p) {
+    r.listed.emplace_back();
+    for (const GraspNode& n : model->continuable_nodes(p)) {
+      std::ostringstream key;
+      key.precision(17);
+      key << n.phase << ' ' << n.sw_in << ' ' << n.sw_out << ' ' << n.released;
+      for (int i = 0; i < n.count; ++i) key << ' ' << n.finger[i] << ' ' << n.point[i].transpose();
+      r.listed.back().push_back(key.str());
+    }
+    r.rejections.push_back(model->rejection_summary(p, 100));
+  }
+  return r;
+}
+
 TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
   const Task task = io::parse_task(small_json());
-  struct Run {
-    SequenceResult result;
-    std::vector<std::vector<std::string>> listed;
-    std::vector<std::string> rejections;
-    bool exhausted = false;
-  };
+  using Run = SearchRun;
   const auto run = [&](int threads, int budget = 400000) {
     SequenceOptions opt = small_options();
     opt.place_ahead = threads > 0;
     opt.threads = threads;
     opt.max_placements = budget;
-    auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
-    SearchSettings s;
-    s.informed = true;
-    (void)seed_ompl(5);
-    Run r;
-    r.result = plan_sequence(model, s);
-    r.exhausted = model->budget_exhausted();
-    for (int p = 0; p < model->phase_count(); ++p) {
-      r.listed.emplace_back();
-      for (const GraspNode& n : model->continuable_nodes(p)) {
-        std::ostringstream key;
-        key.precision(17);
-        key << n.phase << ' ' << n.sw_in << ' ' << n.sw_out << ' ' << n.released;
-        for (int i = 0; i < n.count; ++i) key << ' ' << n.finger[i] << ' ' << n.point[i].transpose();
-        r.listed.back().push_back(key.str());
-      }
-      r.rejections.push_back(model->rejection_summary(p, 100));
-    }
-    return r;
+    return run_search(std::make_shared<SequenceModel>(task, opt, place_at_cell_centres), 5);
   };
   const Run one = run(0);  // one by one
   ASSERT_EQ(one.result.status, SequenceStatus::Solved) << one.result.message;
@@ -427,6 +436,70 @@ TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
     ASSERT_EQ(r.result.grasps.size(), one.result.grasps.size());
     for (std::size_t i = 0; i < r.result.grasps.size(); ++i) EXPECT_TRUE(r.result.grasps[i].same_as(one.result.grasps[i]));
   }
+}
+
+// Placements shared between models (SequenceModel::share, what plan_task's attempts on one
+// lattice do): a task with a regrasp inserted inside a phase, searched after the task without
+// it on the same store, finds exactly what it finds alone (result, listed grasps, rejection
+// counts), with every placement either computed or taken from the store, and fewer computed.
+// Without the insertion its other phases are the same, so the store holds most of them; a
+// second insertion elsewhere reuses both. A store is refused by a model of another scene and by
+// a model that is not on the lattice.
+TEST(SharedPlacements, AnAttemptFindsWhatItFindsAloneWithFewerPlacements) {
+  Json j = baton_json();
+  j["phases"] = Json::array({j["phases"][0], j["phases"][1], j["phases"][3]});  // 0, 30, 145 deg
+  const Task base = io::parse_task(j);
+  Json split = j;
+  Json mid = j["phases"][1];
+  mid["from_deg"] = 87.5;
+  split["phases"] = Json::array({j["phases"][0], j["phases"][1], mid, j["phases"][2]});
+  const Task inserted = io::parse_task(split);
+  Json reweighted = split;  // the same switches, the last phase's T changed: the same samples
+  reweighted["phases"][3]["weights"] = Json::array({20, 20, 5});
+  const Task inserted_reweighted = io::parse_task(reweighted);
+  Json early = j;
+  Json first = j["phases"][0];
+  first["from_deg"] = 15;
+  early["phases"] = Json::array({j["phases"][0], first, j["phases"][1], j["phases"][2]});
+  const Task inserted_early = io::parse_task(early);
+  SequenceOptions opt = sequence_options(base);
+  opt.check_step = 15.0 * kDeg;
+  const auto model = [&](const Task& t) { return std::make_shared<SequenceModel>(t, opt, place_at_cell_centres); };
+
+  const std::shared_ptr<SharedPlacements> store = make_shared_placements();
+  const auto shared_model = [&](const Task& t) {
+    auto m = model(t);
+    m->share(store);
+    return m;
+  };
+  const SearchRun first_run = run_search(shared_model(base), 3);
+  EXPECT_EQ(first_run.shared_hits, 0);  // an empty store
+  EXPECT_EQ(run_search(model(inserted), 3).result.status, SequenceStatus::Solved);  // the insertion plans
+  for (const Task* t : {&inserted, &inserted_reweighted, &inserted_early}) {
+    const SearchRun alone = run_search(model(*t), 3);
+    const SearchRun with = run_search(shared_model(*t), 3);
+    const std::string which = t == &inserted              ? "inserted at 87.5 deg"
+                              : t == &inserted_reweighted ? "inserted at 87.5 deg, last T changed"
+                                                          : "inserted at 15 deg";
+    EXPECT_EQ(with.result.status, alone.result.status) << which;
+    EXPECT_EQ(with.result.message, alone.result.message) << which;
+    EXPECT_EQ(with.result.cost, alone.result.cost) << which;
+    EXPECT_EQ(with.listed, alone.listed) << which;
+    EXPECT_EQ(with.rejections, alone.rejections) << which;
+    ASSERT_EQ(with.result.grasps.size(), alone.result.grasps.size()) << which;
+    for (std::size_t i = 0; i < with.result.grasps.size(); ++i)
+      EXPECT_TRUE(with.result.grasps[i].same_as(alone.result.grasps[i])) << which << ", phase " << i;
+    EXPECT_EQ(with.result.placements + with.shared_hits, alone.result.placements) << which;
+    EXPECT_GT(with.shared_hits, 0) << which;
+    EXPECT_LT(with.result.placements, alone.result.placements) << which;
+    EXPECT_LE(with.result.checks, alone.result.checks) << which;
+  }
+
+  Json other = j;
+  other["object"]["friction"] = 1.0;
+  EXPECT_THROW(shared_model(io::parse_task(other)), std::logic_error);
+  auto optimiser = std::make_shared<SequenceModel>(base, opt, PlaceContacts());
+  EXPECT_THROW(optimiser->share(store), std::logic_error);
 }
 
 // A caller's deadline (SearchSettings::deadline, what plan_task passes so that planner.time_limit
