@@ -324,8 +324,11 @@ namespace {
 
 // plan_task with every elbow named: `budget` (placements) and `deadline` are the whole call's.
 // elbows_chosen: the elbows are an assignment of plan_task's (no hint to set them "auto").
+// `stores`: the placements shared on each lattice (SequenceModel::share), by the attempts of this
+// call and of the calls for the other elbow assignments (a placement names its fingers' elbows).
 PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_json, const PlanProgress& progress,
-                                 int& budget, Clock::time_point deadline, bool elbows_chosen) {
+                                 int& budget, Clock::time_point deadline, bool elbows_chosen,
+                                 const std::vector<std::shared_ptr<SharedPlacements>>& stores) {
   (void)seed_ompl(task.planner.seed);  // every call from its own seed, whatever ran before
   // On the task's lattice, then (when that admits no sequence) on one twice as fine, since a grasp
   // that only holds near a corner or an edge may have no cell centre there: the task's own
@@ -356,7 +359,7 @@ PlanTaskResult plan_named_elbows(const Task& task, const nlohmann::json& task_js
     const std::string lattice = std::to_string(lattices[li]) + " cells per face";
     // The attempts on one lattice share their placements (SequenceModel::share): an insertion
     // changes one or two phases, and the others are placed once for all the attempts.
-    const std::shared_ptr<SharedPlacements> shared = make_shared_placements();
+    const std::shared_ptr<SharedPlacements>& shared = stores.at(li);
     search_attempt(*own, budget, deadline, task_json, progress, lattice, shared);
     ++searched;
     budget -= own->result.model ? own->result.model->placements() : 0;
@@ -516,13 +519,15 @@ Task with_elbows(Task task, const std::vector<int>& elbows) {
 
 PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, const PlanProgress& progress) {
   int budget = kPlacementBudget;
+  // One store of shared placements per lattice plan_named_elbows searches (the task's, the finer).
+  const std::vector<std::shared_ptr<SharedPlacements>> stores{make_shared_placements(), make_shared_placements()};
   const Clock::time_point deadline =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(
                          std::chrono::duration<double>(task.planner.time_limit * kWallClockScale));
   bool any_auto = false;
   for (const Finger& f : task.scene.fingers) any_auto = any_auto || f.elbow_auto;
   if (!any_auto) {
-    PlanTaskResult r = plan_named_elbows(task, task_json, progress, budget, deadline, false);
+    PlanTaskResult r = plan_named_elbows(task, task_json, progress, budget, deadline, false, stores);
     if (r.ok)
       for (const Finger& f : task.scene.fingers) r.elbows.push_back(f.elbow);
     return r;
@@ -551,7 +556,7 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
                               std::to_string(assignments.size()) + ")";
     PlanProgress inner;
     if (progress) inner = [&](const std::string& stage) { progress(label + ": " + stage); };
-    PlanTaskResult r = plan_named_elbows(t, j, inner, budget, deadline, true);
+    PlanTaskResult r = plan_named_elbows(t, j, inner, budget, deadline, true, stores);
     r.elbow_assignments = static_cast<int>(k + 1);
     if (r.ok) {
       r.elbows = assignments[k];

@@ -44,8 +44,9 @@ inline constexpr int kMaxTransitRepairs = 12;
 inline constexpr int kMaxInsertionAttempts = 64;
 // Work budget of one plan_task call: lattice placements (each a full grasp check across a phase)
 // computed over all its attempts, on the task's lattice and on the finer one. The attempts on one
-// lattice share their placements (SequenceModel::share): a placement an earlier attempt computed
-// for the same phase content is taken over and not counted again. The baton takes about 1,000;
+// lattice share their placements (SequenceModel::share), across the assignments of "auto" elbows
+// too: a placement an earlier attempt computed for the same phase content and the same elbows
+// of its fingers is taken over and not counted again. The baton takes about 1,000;
 // proving a 3-finger box task infeasible on both lattices with its insertions takes tens of
 // thousands.
 inline constexpr int kPlacementBudget = 160000;

@@ -176,9 +176,13 @@ const std::string& SequenceModel::phase_signature(int phase, int sw_in, int sw_o
 }
 
 std::string SequenceModel::shared_context() const {
-  // The scene as its file says it, then the motion, the lattice and the feasibility options
-  // (everything a placement reads besides its phase).
-  std::string c = io::scene_to_json(task_.scene).dump();
+  // The scene as its file says it but for the elbows (a placement reads only its own fingers',
+  // which its key names), then the motion, the lattice and the feasibility options (everything a
+  // placement reads besides its phase).
+  io::Json scene = io::scene_to_json(task_.scene);
+  if (scene.contains("hand") && scene["hand"].contains("fingers"))
+    for (io::Json& f : scene["hand"]["fingers"]) f.erase("elbow");
+  std::string c = scene.dump();
   const Motion& m = task_.motion;
   const FeasibilityOptions& f = options_.feasibility;
   for (const double v : {m.start.position.x(), m.start.position.y(), m.start.position.z(), m.start.phi, m.rotate,

@@ -30,6 +30,8 @@ struct SharedPlacements {
   // The lattice prefilter's verdicts (cell_ok, pair_ok) by samples_signature and cells, each
   // with the cause it recorded (empty when it passed).
   std::unordered_map<std::string, std::string> prefilter;
+  // switch_clear's verdicts, by its three poses and both grasps' contacts with their elbows.
+  std::unordered_map<std::string, bool> switches;
 };
 
 }  // namespace regrasp::planner

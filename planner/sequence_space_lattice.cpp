@@ -60,6 +60,7 @@ bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int ce
     KeyBytes k;
     append_int(k, -1);
     append_int(k, finger);
+    append_int(k, f.elbow);
     append_int(k, cell);
     shared_key = k.str() + samples_signature(phase, sw_in, sw_out);
     if (auto sh = shared_->prefilter.find(shared_key); sh != shared_->prefilter.end()) return record(sh->second);
@@ -115,7 +116,8 @@ bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, in
   std::string shared_key;
   if (shared_) {
     KeyBytes k;
-    for (const int v : {-2, fa, ca, fb, cb}) append_int(k, v);
+    const auto elbow = [&](int finger) { return task_.scene.fingers[static_cast<std::size_t>(finger)].elbow; };
+    for (const int v : {-2, fa, elbow(fa), ca, fb, elbow(fb), cb}) append_int(k, v);
     shared_key = k.str() + samples_signature(phase, sw_in, sw_out);
     if (auto sh = shared_->prefilter.find(shared_key); sh != shared_->prefilter.end()) return record(sh->second.empty());
   }
@@ -282,7 +284,12 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   // Computed by another model of the store (share()): taken over as if computed here, when
   // place() asks (placing ahead only learns that it need not be computed).
   if (shared_) {
-    p.shared_key = phase_signature(phase, sw_in, sw_out) + tail;
+    // The elbows of the grasp's fingers: the placement reads no other finger.
+    KeyBytes elbows;
+    for (const Contact& c : fixed) append_int(elbows, task_.scene.fingers[static_cast<std::size_t>(c.finger)].elbow);
+    append_int(elbows, -3);
+    for (const int f : free) append_int(elbows, task_.scene.fingers[static_cast<std::size_t>(f)].elbow);
+    p.shared_key = phase_signature(phase, sw_in, sw_out) + tail + elbows.str();
     auto sh = shared_->placements.find(p.shared_key);
     if (sh != shared_->placements.end()) {
       const SharedPlacements::Entry& e = sh->second;

@@ -17,6 +17,7 @@
 
 namespace regrasp::planner {
 
+using sequence_internal::KeyBytes;
 using sequence_internal::append_bits;
 using sequence_internal::append_int;
 
@@ -158,6 +159,27 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
     for (const Contact& d : all) seen = seen || d.finger == c.finger;
     if (!seen) all.push_back(c);
   }
+  // Shared (share()) by what it reads: the three poses, both grasps' contacts and their fingers'
+  // elbows.
+  std::string shared_key;
+  if (shared_) {
+    KeyBytes k;
+    for (const Pose& pose : window) {
+      for (int d = 0; d < 3; ++d) append_bits(k, pose.position[d]);
+      append_bits(k, pose.phi);
+    }
+    for (const GraspNode* n : {&a, &b}) {
+      append_int(k, -1);
+      for (int i = 0; i < n->count; ++i) {
+        append_int(k, n->finger[i]);
+        append_int(k, task_.scene.fingers[static_cast<std::size_t>(n->finger[i])].elbow);
+        for (int d = 0; d < 3; ++d) append_bits(k, n->point[i][d]);
+      }
+    }
+    shared_key = k.str();
+    if (auto sh = shared_->switches.find(shared_key); sh != shared_->switches.end())
+      return switch_cache_.emplace(key, sh->second).first->second;
+  }
   bool ok = true;
   if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
   for (std::size_t w = 0; w < window.size() && ok; ++w) {
@@ -192,6 +214,7 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
                options_.feasibility.obstacle_clearance;
     }
   }
+  if (shared_) shared_->switches.emplace(shared_key, ok);
   return switch_cache_.emplace(key, ok).first->second;
 }
 

@@ -442,9 +442,10 @@ TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
 // lattice do): a task with a regrasp inserted inside a phase, searched after the task without
 // it on the same store, finds exactly what it finds alone (result, listed grasps, rejection
 // counts), with every placement either computed or taken from the store, and fewer computed.
-// Without the insertion its other phases are the same, so the store holds most of them; a
-// second insertion elsewhere reuses both. A store is refused by a model of another scene and by
-// a model that is not on the lattice.
+// Without the insertion its other phases are the same, so the store holds most of them; later
+// variants (another T on the same samples, another insertion, a moved switch, another elbow of
+// one finger, as the "auto" elbows' assignments are) reuse what is theirs and nothing else. A
+// store is refused by a model of another scene and by a model that is not on the lattice.
 TEST(SharedPlacements, AnAttemptFindsWhatItFindsAloneWithFewerPlacements) {
   Json j = baton_json();
   j["phases"] = Json::array({j["phases"][0], j["phases"][1], j["phases"][3]});  // 0, 30, 145 deg
@@ -462,6 +463,12 @@ TEST(SharedPlacements, AnAttemptFindsWhatItFindsAloneWithFewerPlacements) {
   first["from_deg"] = 15;
   early["phases"] = Json::array({j["phases"][0], first, j["phases"][1], j["phases"][2]});
   const Task inserted_early = io::parse_task(early);
+  Json moved = j;  // the first switch at 35 deg: the same grasps meet at other switch poses
+  moved["phases"][1]["from_deg"] = 35;
+  const Task switch_moved = io::parse_task(moved);
+  Json flipped = split;  // another elbow of finger 1: its placements differ, the others' do not
+  flipped["hand"]["fingers"][1]["elbow"] = -flipped["hand"]["fingers"][1]["elbow"].get<int>();
+  const Task elbow_flipped = io::parse_task(flipped);
   SequenceOptions opt = sequence_options(base);
   opt.check_step = 15.0 * kDeg;
   const auto model = [&](const Task& t) { return std::make_shared<SequenceModel>(t, opt, place_at_cell_centres); };
@@ -475,12 +482,15 @@ TEST(SharedPlacements, AnAttemptFindsWhatItFindsAloneWithFewerPlacements) {
   const SearchRun first_run = run_search(shared_model(base), 3);
   EXPECT_EQ(first_run.shared_hits, 0);  // an empty store
   EXPECT_EQ(run_search(model(inserted), 3).result.status, SequenceStatus::Solved);  // the insertion plans
-  for (const Task* t : {&inserted, &inserted_reweighted, &inserted_early}) {
+  const std::vector<std::pair<const Task*, std::string>> variants{
+      {&inserted, "inserted at 87.5 deg"},
+      {&inserted_reweighted, "inserted at 87.5 deg, last T changed"},
+      {&inserted_early, "inserted at 15 deg"},
+      {&switch_moved, "first switch at 35 deg"},
+      {&elbow_flipped, "inserted at 87.5 deg, finger 1's elbow flipped"}};
+  for (const auto& [t, which] : variants) {
     const SearchRun alone = run_search(model(*t), 3);
     const SearchRun with = run_search(shared_model(*t), 3);
-    const std::string which = t == &inserted              ? "inserted at 87.5 deg"
-                              : t == &inserted_reweighted ? "inserted at 87.5 deg, last T changed"
-                                                          : "inserted at 15 deg";
     EXPECT_EQ(with.result.status, alone.result.status) << which;
     EXPECT_EQ(with.result.message, alone.result.message) << which;
     EXPECT_EQ(with.result.cost, alone.result.cost) << which;
