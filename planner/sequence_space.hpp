@@ -305,15 +305,15 @@ class SequenceModel {
   // Placements shared with the other models of `store` (lattice models only): plan_task's
   // attempts on one lattice, whose tasks differ only in the regrasps inserted inside phases (so
   // that most of their phases are the same) and in the elbows of "auto" fingers (a placement
-  // reads only its own fingers' elbows, and its key names them). A shared placement is keyed by its phase's content
-  // (the phase's T and the angles of its samples: what the placer and the checks across the phase
-  // read) instead of the phase's index, and so is the prefilter's verdict on a cell or a pair of
-  // cells (the angles only). One found there enters this model's caches and
-  // rejections as if computed here (the search and its result are those without sharing), but
-  // not placements(), checks() or the placement budget, since nothing was computed again;
-  // shared_hits() counts them. Throws std::logic_error when the store was made for another
-  // scene (elbows aside), motion, lattice or feasibility options, or the model is not a lattice
-  // model.
+  // reads only its own fingers' elbows, and its key names them). A shared placement is keyed by
+  // its phase's content (the phase's T and the angles of its samples: what the placer and the
+  // checks across the phase read) instead of the phase's index, and so is the prefilter's verdict
+  // on a cell or a pair of cells (the angles only) and switch_clear's (its poses). One found there
+  // enters this model's caches and rejections as if computed here (the search and its result are
+  // those without sharing), but not placements(), checks() or the placement budget, since
+  // nothing was computed again; shared_hits() counts the placements taken over. Throws
+  // std::logic_error when the store was made for another scene (elbows aside), motion, lattice or
+  // feasibility options, or the model is not a lattice model.
   void share(std::shared_ptr<SharedPlacements> store);
   int shared_hits() const { return shared_hits_; }
 

@@ -281,9 +281,12 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
     ok = it->second.first;
     return true;
   }
+  // The clock first: a placement taken over from the store is not computed, but the search it
+  // feeds goes on (its other checks are), so it stops at the deadline all the same.
+  const bool late = deadline_ && std::chrono::steady_clock::now() > *deadline_;
   // Computed by another model of the store (share()): taken over as if computed here, when
   // place() asks (placing ahead only learns that it need not be computed).
-  if (shared_) {
+  if (shared_ && !late) {
     // The elbows of the grasp's fingers: the placement reads no other finger.
     KeyBytes elbows;
     for (const Contact& c : fixed) append_int(elbows, task_.scene.fingers[static_cast<std::size_t>(c.finger)].elbow);
@@ -308,7 +311,6 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
       return true;
     }
   }
-  const bool late = deadline_ && std::chrono::steady_clock::now() > *deadline_;
   if (late || placements_ >= options_.max_placements) {
     ok = false;
     if (ahead) return true;  // placing ahead leaves the refusal, and its flag, to place()

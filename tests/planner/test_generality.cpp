@@ -505,6 +505,15 @@ TEST(SharedPlacements, AnAttemptFindsWhatItFindsAloneWithFewerPlacements) {
     EXPECT_LE(with.result.checks, alone.result.checks) << which;
   }
 
+  // The clock stops an analysis whose placements are all in the store: the same task again,
+  // with a deadline already past, is cut short at once instead of running on stored placements.
+  const auto again = shared_model(inserted);
+  again->set_deadline(std::chrono::steady_clock::now() - std::chrono::seconds(1));
+  again->analyse();
+  EXPECT_TRUE(again->time_capped());
+  EXPECT_FALSE(again->analysed());
+  EXPECT_EQ(again->shared_hits(), 0);
+
   Json other = j;
   other["object"]["friction"] = 1.0;
   EXPECT_THROW(shared_model(io::parse_task(other)), std::logic_error);
