@@ -168,9 +168,10 @@ std::shared_ptr<SharedPlacements> make_shared_placements();
 // at every sample of the phase, or a pair of cells whose fingers collide, is never placed; every
 // grasp it would give fails check_grasp for the same reason (see successor_candidates()).
 //
-// Work budget: at most options.max_placements placements (each a full check across a phase);
-// beyond it every placement fails and budget_exhausted() says so, so that a task too large for
-// the budget is reported as such, never as infeasible.
+// Work budget: at most options.max_placements placements computed (each a full check across a
+// phase; one taken from a shared store, share(), is not counted); beyond it every placement
+// that would have to be computed fails and budget_exhausted() says so, so that a task too large
+// for the budget is reported as such, never as infeasible.
 class SequenceModel {
  public:
   SequenceModel(const Task& task, SequenceOptions options, PlaceContacts place);
