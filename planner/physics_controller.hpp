@@ -150,8 +150,9 @@
 // disc_quick_approach.json), whose regrasping finger has a 30 ms approach, joint-pd's cubic
 // reference with linear torques misses the approach's acceleration between the 100 Hz samples,
 // the fingertip strikes the object and another finger loses its contact (4 of 20 trials pass),
-// and the quintic one passes 20 of 20 (tests/planner/test_physics_free_reference.cpp). Fewer than two fingers in the grasp, or a singular J_i or
-// W W^T, is no grasp: every finger then keeps joint-pd for that step.
+// and the quintic one passes 20 of 20 (tests/planner/test_physics_free_reference.cpp). Fewer
+// than two fingers in the grasp, or a singular J_i or W W^T, is no grasp: every finger then
+// keeps joint-pd for that step.
 #pragma once
 
 #include "core/model.hpp"

@@ -146,33 +146,25 @@ const PhaseSamples& SequenceModel::samples(int phase, int sw_in, int sw_out) {
   add(ps.from, ps.to, ps.poses.empty());
   ps.i_end = static_cast<int>(ps.poses.size()) - 1;
   if (tail > ps.to) add(ps.to, tail, false);
+  // What a shared placement's key says of its phase (share()): the angles, and T with them.
+  KeyBytes angles, weights;
+  for (const double v : {ps.lead, ps.from, ps.to, ps.tail}) append_bits(angles, v);
+  const Eigen::VectorXd& T = task_.phases[static_cast<std::size_t>(phase)].weights;
+  append_int(weights, static_cast<int>(T.size()));
+  for (Eigen::Index i = 0; i < T.size(); ++i) append_bits(weights, T[i]);
+  ps.angles_key = angles.str();
+  ps.phase_key = weights.str() + ps.angles_key;
   return samples_.emplace(key, std::move(ps)).first->second;
 }
 
 std::shared_ptr<SharedPlacements> make_shared_placements() { return std::make_shared<SharedPlacements>(); }
 
 const std::string& SequenceModel::samples_signature(int phase, int sw_in, int sw_out) {
-  auto& entry = signatures_[{phase, sw_in, sw_out}];
-  if (entry.first.empty()) {
-    const PhaseSamples& ps = samples(phase, sw_in, sw_out);
-    KeyBytes key;
-    append_bits(key, ps.lead);
-    append_bits(key, ps.from);
-    append_bits(key, ps.to);
-    append_bits(key, ps.tail);
-    entry.first = key.str();
-    const Eigen::VectorXd& T = task_.phases[static_cast<std::size_t>(phase)].weights;
-    KeyBytes t;
-    append_int(t, static_cast<int>(T.size()));
-    for (Eigen::Index i = 0; i < T.size(); ++i) append_bits(t, T[i]);
-    entry.second = t.str() + entry.first;
-  }
-  return entry.first;
+  return samples(phase, sw_in, sw_out).angles_key;
 }
 
 const std::string& SequenceModel::phase_signature(int phase, int sw_in, int sw_out) {
-  (void)samples_signature(phase, sw_in, sw_out);
-  return signatures_[{phase, sw_in, sw_out}].second;
+  return samples(phase, sw_in, sw_out).phase_key;
 }
 
 std::string SequenceModel::shared_context() const {
@@ -206,7 +198,7 @@ void SequenceModel::share(std::shared_ptr<SharedPlacements> store) {
   }
   if (!lattice_) throw std::logic_error("SequenceModel::share: only lattice models share placements");
   const std::string context = shared_context();
-  if (store->context.empty() && store->placements.empty()) store->context = context;
+  if (store->context.empty()) store->context = context;  // the first model to share it
   if (store->context != context)
     throw std::logic_error("SequenceModel::share: the store holds placements of another scene, motion or options");
   shared_ = std::move(store);

@@ -148,6 +148,9 @@ struct PhaseSamples {
   int i_end = 0;    // the pose at its end (the switch out of it)
   double from = 0.0, to = 0.0;  // the switch angles (unsigned, rad)
   double lead = 0.0, tail = 0.0;  // the angles of the first and the last sample (unsigned, rad)
+  // Keys of the phase's content (SequenceModel::share): the bits of lead, from, to and tail, and
+  // the phase's T followed by them.
+  std::string angles_key, phase_key;
 };
 
 // Placements shared by sequence models of one scene, motion and options whose phases differ
@@ -350,9 +353,10 @@ class SequenceModel {
   std::string state_key(const GraspNode& n) const;  // the grasp and its released contact
   std::string pair_key(const GraspNode& a, const GraspNode& b) const;  // a regrasp a -> b
   // The content of a phase that a placement depends on (share()): its T and its samples' angles
-  // (samples_signature, all that the prefilter's cell_ok and pair_ok read).
+  // (samples_signature, all that the prefilter's cell_ok and pair_ok read); PhaseSamples keys.
   const std::string& phase_signature(int phase, int sw_in, int sw_out);
   const std::string& samples_signature(int phase, int sw_in, int sw_out);
+  int elbow_of(int finger) const { return task_.scene.fingers[static_cast<std::size_t>(finger)].elbow; }
   std::string shared_context() const;  // what the models sharing a store must have in common
   // transit_in_time for `finger`, released from `left` at the window into `phase` (its switch
   // choices sw_in, sw_out) and regrasping at `next` at the window out of it.
@@ -434,8 +438,6 @@ class SequenceModel {
   std::vector<std::vector<double>> switch_angles_;
   std::vector<double> half_;
   std::map<std::array<int, 3>, PhaseSamples> samples_;
-  // (samples_signature, phase_signature) of each (phase, sw_in, sw_out), made once.
-  std::map<std::array<int, 3>, std::pair<std::string, std::string>> signatures_;
   std::unordered_map<std::string, std::pair<bool, GraspNode>> placement_cache_;
   std::unordered_map<std::string, NodeInfo> info_cache_;
   // The validity checks' workspace and the object's shape (also for switch_clear), built at the

@@ -60,7 +60,7 @@ bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int ce
     KeyBytes k;
     append_int(k, -1);
     append_int(k, finger);
-    append_int(k, f.elbow);
+    append_int(k, elbow_of(finger));
     append_int(k, cell);
     shared_key = k.str() + samples_signature(phase, sw_in, sw_out);
     if (auto sh = shared_->prefilter.find(shared_key); sh != shared_->prefilter.end()) return record(sh->second);
@@ -116,8 +116,7 @@ bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, in
   std::string shared_key;
   if (shared_) {
     KeyBytes k;
-    const auto elbow = [&](int finger) { return task_.scene.fingers[static_cast<std::size_t>(finger)].elbow; };
-    for (const int v : {-2, fa, elbow(fa), ca, fb, elbow(fb), cb}) append_int(k, v);
+    for (const int v : {-2, fa, elbow_of(fa), ca, fb, elbow_of(fb), cb}) append_int(k, v);
     shared_key = k.str() + samples_signature(phase, sw_in, sw_out);
     if (auto sh = shared_->prefilter.find(shared_key); sh != shared_->prefilter.end()) return record(sh->second.empty());
   }
@@ -289,9 +288,9 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   if (shared_ && !late) {
     // The elbows of the grasp's fingers: the placement reads no other finger.
     KeyBytes elbows;
-    for (const Contact& c : fixed) append_int(elbows, task_.scene.fingers[static_cast<std::size_t>(c.finger)].elbow);
+    for (const Contact& c : fixed) append_int(elbows, elbow_of(c.finger));
     append_int(elbows, -3);
-    for (const int f : free) append_int(elbows, task_.scene.fingers[static_cast<std::size_t>(f)].elbow);
+    for (const int f : free) append_int(elbows, elbow_of(f));
     p.shared_key = phase_signature(phase, sw_in, sw_out) + tail + elbows.str();
     auto sh = shared_->placements.find(p.shared_key);
     if (sh != shared_->placements.end()) {

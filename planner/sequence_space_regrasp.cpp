@@ -172,7 +172,7 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
       append_int(k, -1);
       for (int i = 0; i < n->count; ++i) {
         append_int(k, n->finger[i]);
-        append_int(k, task_.scene.fingers[static_cast<std::size_t>(n->finger[i])].elbow);
+        append_int(k, elbow_of(n->finger[i]));
         for (int d = 0; d < 3; ++d) append_bits(k, n->point[i][d]);
       }
     }
