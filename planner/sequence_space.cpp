@@ -204,43 +204,35 @@ void SequenceModel::share(std::shared_ptr<SharedPlacements> store) {
   shared_ = std::move(store);
 }
 
-std::string SequenceModel::node_key(const GraspNode& n) const {
-  KeyBytes key;
-  append_node(key, n);
-  return key.str();
-}
+void SequenceModel::node_key(const GraspNode& n, KeyBytes& key) const { append_node(key, n); }
 
-std::string SequenceModel::state_key(const GraspNode& n) const {
-  KeyBytes key;
+void SequenceModel::state_key(const GraspNode& n, KeyBytes& key) const {
   append_node(key, n);
   if (n.released >= 0) {
     append_int(key, -3);
     append_int(key, n.released);
     for (int d = 0; d < 3; ++d) append_bits(key, n.released_point[d]);
   }
-  return key.str();
 }
 
-std::string SequenceModel::pair_key(const GraspNode& a, const GraspNode& b) const {
-  KeyBytes key;
+void SequenceModel::pair_key(const GraspNode& a, const GraspNode& b, KeyBytes& key) const {
   append_node(key, a);
   append_int(key, -4);
   append_node(key, b);
-  return key.str();
 }
 
 const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
-  const std::string key = node_key(node);
-  auto it = info_cache_.find(key);
-  if (it != info_cache_.end()) return it->second;
+  KeyBytes key;
+  node_key(node, key);
+  if (const NodeInfo* known = info_cache_.find(key.view())) return *known;
   NodeInfo ni;
   if (node.phase < 0 || node.phase >= phase_count() || node.count != grasp_size() || node.sw_in < 0 ||
       node.sw_in >= switch_choices(node.phase) || node.sw_out < 0 || node.sw_out >= exit_choices(node.phase)) {
     ni.why = "not a grasp of the task";
-    return info_cache_.emplace(key, ni).first->second;
+    return *info_cache_.try_emplace(key.view(), ni).first;
   }
   if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
-  return info_cache_.emplace(key, evaluate_info(node, samples(node), *checker_, checks_)).first->second;
+  return *info_cache_.try_emplace(key.view(), evaluate_info(node, samples(node), *checker_, checks_)).first;
 }
 
 SequenceModel::NodeInfo SequenceModel::evaluate_info(const GraspNode& node, const PhaseSamples& ps,

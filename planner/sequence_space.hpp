@@ -36,6 +36,7 @@
 #include "planner/task.hpp"
 #include "core/constants.hpp"
 #include "core/model.hpp"
+#include "planner/byte_map.hpp"
 #include "planner/contact_optimizer.hpp"
 #include "planner/grasp_check.hpp"
 
@@ -51,6 +52,10 @@
 #include <unordered_map>
 #include <unordered_set>
 #include <vector>
+
+namespace regrasp {
+class PlanarShape;  // core/shape.hpp
+}  // namespace regrasp
 
 namespace regrasp::planner {
 
@@ -156,6 +161,9 @@ struct PhaseSamples {
 // Placements shared by sequence models of one scene, motion and options whose phases differ
 // (SequenceModel::share; defined in sequence_space_internal.hpp).
 struct SharedPlacements;
+namespace sequence_internal {
+class KeyBytes;  // a cache key under construction (sequence_space_internal.hpp)
+}
 std::shared_ptr<SharedPlacements> make_shared_placements();
 
 // Everything known about the task that the OMPL pieces share: phases, switch angles, sample
@@ -213,9 +221,9 @@ class SequenceModel {
   int candidate_count(int phase) const { return cell_count() * exit_choices(phase); }
   int initial_candidate_count() const;
   // The candidates worth placing (every candidate off the lattice; the prefiltered ones on it),
-  // ascending.
+  // ascending. The successors' list is the model's own (cached), valid while the model lives.
   std::vector<int> initial_candidates(const std::vector<int>& fingers);
-  std::vector<int> successor_candidates(const GraspNode& from, int release, int regrasp);
+  const std::vector<int>& successor_candidates(const GraspNode& from, int release, int regrasp);
 
   // The grasp reached from `from` by releasing `release` and regrasping `regrasp` at successor
   // candidate `candidate` (>= 0; -1: the optimiser places the contact anywhere, exit choice 0).
@@ -272,9 +280,7 @@ class SequenceModel {
   // Removes the regrasp a -> b from the search (lazy validation: a later stage, the transit
   // planner, found it unusable).
   void forbid(const GraspNode& a, const GraspNode& b);
-  bool forbidden(const GraspNode& a, const GraspNode& b) const {
-    return !forbidden_.empty() && forbidden_.count(pair_key(a, b)) > 0;
-  }
+  bool forbidden(const GraspNode& a, const GraspNode& b) const;
   // Generalised repair (a heuristic, never a proof; plan_task uses it). A failed transit rules out
   // its own regrasp (forbid above), but the search then offers the same regrasp a few centimetres
   // away, where the transit fails for the same reason: planar fingers cannot pass through each
@@ -349,9 +355,10 @@ class SequenceModel {
     for (const auto& a : switch_angles_) m = std::max(m, static_cast<int>(a.size()));
     return m;
   }
-  std::string node_key(const GraspNode& n) const;   // the grasp
-  std::string state_key(const GraspNode& n) const;  // the grasp and its released contact
-  std::string pair_key(const GraspNode& a, const GraspNode& b) const;  // a regrasp a -> b
+  // The cache keys (planner/byte_map.hpp), written into `key`.
+  void node_key(const GraspNode& n, sequence_internal::KeyBytes& key) const;   // the grasp
+  void state_key(const GraspNode& n, sequence_internal::KeyBytes& key) const;  // and its released contact
+  void pair_key(const GraspNode& a, const GraspNode& b, sequence_internal::KeyBytes& key) const;  // a regrasp a -> b
   // The content of a phase that a placement depends on (share()): its T and its samples' angles
   // (samples_signature, all that the prefilter's cell_ok and pair_ok read); PhaseSamples keys.
   const std::string& phase_signature(int phase, int sw_in, int sw_out);
@@ -397,10 +404,12 @@ class SequenceModel {
   bool commit_placement(Placement& p, GraspNode& out);
   NodeInfo evaluate_info(const GraspNode& node, const PhaseSamples& ps, GraspChecker& checker, int& checks) const;
   // The arguments of successor()'s placement; false when it has none.
+  // (Refilled in place: successor() keeps one, successor_scratch_, so that the continuation
+  // analysis's tens of millions of calls allocate nothing.)
   struct SuccessorPlacement {
     int phase = 0, sw_in = 0, choice = 0;
     std::vector<Contact> fixed, releasing;
-    std::vector<int> fixed_cells;
+    std::vector<int> fixed_cells, free, free_cells;  // free: the regrasping finger, at `cell`
     int cell = -1;
   };
   bool successor_placement(const GraspNode& from, int release, int regrasp, int candidate, SuccessorPlacement& a) const;
@@ -438,8 +447,8 @@ class SequenceModel {
   std::vector<std::vector<double>> switch_angles_;
   std::vector<double> half_;
   std::map<std::array<int, 3>, PhaseSamples> samples_;
-  std::unordered_map<std::string, std::pair<bool, GraspNode>> placement_cache_;
-  std::unordered_map<std::string, NodeInfo> info_cache_;
+  detail::ByteMap<std::pair<bool, GraspNode>> placement_cache_;
+  detail::ByteMap<NodeInfo> info_cache_;
   // The validity checks' workspace and the object's shape (also for switch_clear), built at the
   // first check; it refers to task_.scene, hence the model is neither copied nor moved.
   std::unique_ptr<GraspChecker> checker_;
@@ -455,22 +464,27 @@ class SequenceModel {
   // placement that reaches the same grasp is committed; not read by info() itself.
   std::unordered_map<std::string, std::pair<NodeInfo, int>> ahead_info_;
   bool analysing_ = false;  // inside analyse(), the only place placements are made ahead
-  std::unordered_map<std::string, bool> switch_cache_;
-  std::unordered_map<std::string, bool> in_time_cache_;
-  std::unordered_map<std::string, bool> release_binds_cache_;
+  // The successors' placements queued ahead in this analysis: place_successors_ahead's key of
+  // the phase, entry, regrasping finger and kept contacts.
+  detail::ByteMap<bool> ahead_asked_;
+  detail::ByteMap<bool> switch_cache_;
+  detail::ByteMap<bool> in_time_cache_;
+  detail::ByteMap<bool> release_binds_cache_;
   std::map<std::array<int, 5>, bool> cell_cache_;
   std::map<std::array<int, 7>, bool> pair_cache_;
   std::map<std::vector<int>, std::vector<int>> candidates_cache_;
-  std::unordered_set<std::string> forbidden_;
+  detail::ByteMap<bool> forbidden_;  // the regrasps forbid() removed (by pair_key)
   std::unordered_set<std::string> forbidden_classes_;
   // (switch, finger) of the forbidden classes of kind 'C': a finger released at the switch before
   // keeps its released contact in the state (remember_release), so that class_forbidden sees it.
   std::set<std::pair<int, int>> release_kept_;
-  std::unordered_map<std::string, bool> continuation_;
+  detail::ByteMap<bool> continuation_;
   std::vector<std::vector<GraspNode>> continuable_;
   bool analysed_ = false;
   int face_count_ = 1;
   std::vector<Vec3> cell_points_;  // the centre of each cell (body frame)
+  SuccessorPlacement successor_scratch_;  // successor()'s (not reentrant: nothing it calls calls it)
+  std::shared_ptr<const PlanarShape> shape_;  // the object's planar shape (region_of), with them
   std::vector<std::string> face_names_;
   int placements_ = 0;
   int checks_ = 0;

@@ -14,21 +14,33 @@
 #include <cstring>
 #include <functional>
 #include <iterator>
+#include <stdexcept>
 
 namespace regrasp::planner {
 
+using sequence_internal::KeyBytes;
 using sequence_internal::append_int;
 
 void SequenceModel::forbid(const GraspNode& a, const GraspNode& b) {
-  forbidden_.insert(pair_key(a, b));
+  KeyBytes key;
+  pair_key(a, b, key);
+  forbidden_.try_emplace(key.view(), true);
   // Forbidding only removes regrasps: a grasp that no chain continued from still has none, so
   // only the positive answers of the analysis can change.
-  for (auto it = continuation_.begin(); it != continuation_.end();) it = it->second ? continuation_.erase(it) : std::next(it);
+  continuation_.erase_values_if([](bool continues) { return continues; });
   analysed_ = false;
 }
 
+bool SequenceModel::forbidden(const GraspNode& a, const GraspNode& b) const {
+  if (forbidden_.empty()) return false;
+  KeyBytes key;
+  pair_key(a, b, key);
+  return forbidden_.contains(key.view());
+}
+
 int SequenceModel::region_of(const Vec3& p) const {
-  const PlanarShape shape(task_.scene.object.shape);
+  if (!shape_) throw std::logic_error("SequenceModel::region_of: transit classes need a planar object");
+  const PlanarShape& shape = *shape_;
   const double s = shape.project(p.head<2>());
   if (face_count_ > 1) return shape.face_index_at(s);
   const double u = s / shape.perimeter();
@@ -120,16 +132,16 @@ void SequenceModel::forbid_class(const std::string& key) {
     };
     release_kept_.emplace(int_at(0), int_at(3));
   }
-  for (auto it = continuation_.begin(); it != continuation_.end();) it = it->second ? continuation_.erase(it) : std::next(it);
+  continuation_.erase_values_if([](bool continues) { return continues; });
   analysed_ = false;
 }
 
 bool SequenceModel::continuable(const GraspNode& node) {
   if (node.phase < 0 || node.phase >= phase_count() || !info(node).valid) return false;
   if (node.phase == phase_count() - 1) return true;
-  const std::string key = state_key(node);
-  auto it = continuation_.find(key);
-  if (it != continuation_.end()) return it->second;
+  KeyBytes key;
+  state_key(node, key);
+  if (const bool* known = continuation_.find(key.view())) return *known;
   place_successors_ahead(node);
   bool ok = false;
   for (int i = 0; i < node.count && !ok; ++i)
@@ -143,7 +155,7 @@ bool SequenceModel::continuable(const GraspNode& node) {
     }
   // A negative answer that the budget or the clock cut short is not cached: it is not known.
   if (!ok && (budget_exhausted_ || time_capped_)) return false;
-  return continuation_.emplace(key, ok).first->second;
+  return *continuation_.try_emplace(key.view(), ok).first;
 }
 
 std::vector<std::vector<int>> SequenceModel::initial_finger_sets() const {
@@ -181,7 +193,13 @@ void SequenceModel::analyse() {
     }
   } ahead{*this};
   continuable_.assign(static_cast<std::size_t>(phase_count()), {});
-  std::set<std::string> seen;
+  // The states listed so far.
+  detail::ByteMap<bool> seen;
+  const auto first_time = [&](const GraspNode& n) {
+    KeyBytes key;
+    state_key(n, key);
+    return seen.try_emplace(key.view(), true).second;
+  };
   std::vector<GraspNode> frontier;
   for (const auto& fingers : initial_finger_sets()) {
     const std::vector<int> candidates = initial_candidates(fingers);
@@ -193,7 +211,7 @@ void SequenceModel::analyse() {
                                                     candidates.begin() + static_cast<std::ptrdiff_t>(c1)));
       for (std::size_t ci = c0; ci < c1; ++ci) {
         GraspNode first;
-        if (initial(fingers, first, candidates[ci]) && continuable(first) && seen.insert(state_key(first)).second)
+        if (initial(fingers, first, candidates[ci]) && continuable(first) && first_time(first))
           frontier.push_back(first);
       }
     }
@@ -211,8 +229,7 @@ void SequenceModel::analyse() {
             if (n.holds(g)) continue;
             for (int cand : successor_candidates(n, n.finger[i], g)) {
               GraspNode next;
-              if (successor(n, n.finger[i], g, next, cand) && continuable(next) &&
-                  seen.insert(state_key(next)).second)
+              if (successor(n, n.finger[i], g, next, cand) && continuable(next) && first_time(next))
                 next_frontier.push_back(next);
             }
           }

@@ -11,6 +11,7 @@
 #include <unordered_map>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace regrasp::planner {
@@ -26,21 +27,22 @@ struct SharedPlacements {
     std::optional<SequenceModel::NodeInfo> info;
   };
   std::string context;  // SequenceModel::shared_context() of the first model that shared it
-  std::unordered_map<std::string, Entry> placements;
+  detail::ByteMap<Entry> placements;
   // The lattice prefilter's verdicts (cell_ok, pair_ok) by samples_signature and cells, each
   // with the cause it recorded (empty when it passed).
-  std::unordered_map<std::string, std::string> prefilter;
+  detail::ByteMap<std::string> prefilter;
   // switch_clear's verdicts, by its three poses and both grasps' contacts with their elbows.
-  std::unordered_map<std::string, bool> switches;
+  detail::ByteMap<bool> switches;
 };
 
 }  // namespace regrasp::planner
 
 namespace regrasp::planner::sequence_internal {
 
-// A cache key under construction: its bytes on the stack, turned into one exactly sized string
-// at the end (appending to a std::string a few bytes at a time reallocated it several times per
-// key, a fifth of the continuation analysis). The longest key (a placement with six fixed
+// A cache key under construction: its bytes on the stack, looked up as a view (view(), in the
+// caches of planner/byte_map.hpp) or turned into one exactly sized string (appending to a
+// std::string a few bytes at a time reallocated it several times per key, a fifth of the
+// continuation analysis). The longest key (a placement with six fixed
 // contacts, six free cells and six obstacles) is about 400 bytes.
 class KeyBytes {
  public:
@@ -49,7 +51,9 @@ class KeyBytes {
     std::memcpy(b_ + n_, p, k);
     n_ += k;
   }
+  void put(std::string_view bytes) { put(bytes.data(), bytes.size()); }
   std::string str() const { return std::string(b_, n_); }
+  std::string_view view() const { return {b_, n_}; }
 
  private:
   char b_[1024];

@@ -22,6 +22,7 @@
 namespace regrasp::planner {
 
 using sequence_internal::KeyBytes;
+using sequence_internal::append_bits;
 using sequence_internal::append_contacts;
 using sequence_internal::append_int;
 
@@ -38,8 +39,10 @@ Vec3 window_centre(const PlanarShape& shape, const std::string& face, double win
 
 void SequenceModel::build_cell_points() {
   cell_points_.clear();
+  shape_.reset();
   if (task_.scene.dimension != 2) return;
-  const PlanarShape shape(task_.scene.object.shape);
+  shape_ = std::make_shared<const PlanarShape>(task_.scene.object.shape);
+  const PlanarShape& shape = *shape_;
   const int w = options_.face_windows;
   for (int cell = 0; cell < cell_count(); ++cell)
     cell_points_.push_back(window_centre(shape, face_names_[static_cast<std::size_t>(cell / w)],
@@ -55,15 +58,14 @@ bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int ce
     if (!cause.empty()) reject(phase, cause, "finger \"" + f.name + "\" at cell " + std::to_string(cell) + ": " + cause);
     return cell_cache_.emplace(key, cause.empty()).first->second;
   };
-  std::string shared_key;
+  KeyBytes shared_key;
   if (shared_) {
-    KeyBytes k;
-    append_int(k, -1);
-    append_int(k, finger);
-    append_int(k, elbow_of(finger));
-    append_int(k, cell);
-    shared_key = k.str() + samples_signature(phase, sw_in, sw_out);
-    if (auto sh = shared_->prefilter.find(shared_key); sh != shared_->prefilter.end()) return record(sh->second);
+    append_int(shared_key, -1);
+    append_int(shared_key, finger);
+    append_int(shared_key, elbow_of(finger));
+    append_int(shared_key, cell);
+    shared_key.put(samples_signature(phase, sw_in, sw_out));
+    if (const std::string* known = shared_->prefilter.find(shared_key.view())) return record(*known);
   }
   // What check_grasp asks of this one contact alone, at every sample: reachable on the finger's
   // branch, within its joint limits, its links clear of the object.
@@ -96,7 +98,7 @@ bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int ce
     }
   }
   if (ok) cause.clear();
-  if (shared_) shared_->prefilter.emplace(shared_key, cause);
+  if (shared_) shared_->prefilter.try_emplace(shared_key.view(), cause);
   return record(cause);
 }
 
@@ -113,12 +115,11 @@ bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, in
     if (!ok) reject(phase, "links collide", "two fingers' links collide");
     return pair_cache_.emplace(key, ok).first->second;
   };
-  std::string shared_key;
+  KeyBytes shared_key;
   if (shared_) {
-    KeyBytes k;
-    for (const int v : {-2, fa, elbow_of(fa), ca, fb, elbow_of(fb), cb}) append_int(k, v);
-    shared_key = k.str() + samples_signature(phase, sw_in, sw_out);
-    if (auto sh = shared_->prefilter.find(shared_key); sh != shared_->prefilter.end()) return record(sh->second.empty());
+    for (const int v : {-2, fa, elbow_of(fa), ca, fb, elbow_of(fb), cb}) append_int(shared_key, v);
+    shared_key.put(samples_signature(phase, sw_in, sw_out));
+    if (const std::string* known = shared_->prefilter.find(shared_key.view())) return record(known->empty());
   }
   // The two fingers' links clear each other at every sample (both reachable: cell_ok).
   if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
@@ -140,7 +141,7 @@ bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, in
       break;
     }
   }
-  if (shared_) shared_->prefilter.emplace(shared_key, ok ? std::string() : std::string("links collide"));
+  if (shared_) shared_->prefilter.try_emplace(shared_key.view(), ok ? std::string() : std::string("links collide"));
   return record(ok);
 }
 
@@ -199,10 +200,10 @@ std::vector<int> SequenceModel::initial_candidates(const std::vector<int>& finge
   return out;
 }
 
-std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int release, int regrasp) {
-  std::vector<int> out;
+const std::vector<int>& SequenceModel::successor_candidates(const GraspNode& from, int release, int regrasp) {
+  static const std::vector<int> none;
   const int phase = from.phase + 1;
-  if (from.phase < 0 || phase >= phase_count()) return out;
+  if (from.phase < 0 || phase >= phase_count()) return none;
   // Cached by what the list depends on: the phase, its entry choice, the regrasping finger and
   // the kept fingers' cells.
   std::vector<int> key{phase, from.sw_out, regrasp};
@@ -211,10 +212,9 @@ std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int 
       key.push_back(from.finger[i]);
       key.push_back(from.cell[i]);
     }
-  if (lattice_) {
-    auto it = candidates_cache_.find(key);
-    if (it != candidates_cache_.end()) return it->second;
-  }
+  auto it = candidates_cache_.find(key);
+  if (it != candidates_cache_.end()) return it->second;
+  std::vector<int> out;
   const int cells = cell_count();
   for (int choice = 0; choice < exit_choices(phase); ++choice)
     for (int c = 0; c < cells; ++c) {
@@ -228,8 +228,7 @@ std::vector<int> SequenceModel::successor_candidates(const GraspNode& from, int 
       }
       out.push_back(c + cells * choice);
     }
-  if (lattice_) candidates_cache_.emplace(std::move(key), out);
-  return out;
+  return candidates_cache_.emplace(std::move(key), std::move(out)).first->second;
 }
 
 bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
@@ -260,10 +259,10 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   // grasp the regrasp can come from.
   const std::vector<Contact> no_obstacles;
   const std::vector<Contact>& obstacles = lattice_ ? no_obstacles : releasing;
-  KeyBytes head, rest;
-  append_int(head, phase);
-  append_int(head, sw_in);
-  append_int(head, sw_out);
+  KeyBytes key, rest;
+  append_int(key, phase);
+  append_int(key, sw_in);
+  append_int(key, sw_out);
   append_contacts(rest, fixed);
   append_int(rest, -1);
   for (std::size_t i = 0; i < free.size(); ++i) {
@@ -272,12 +271,10 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   }
   append_int(rest, -2);
   append_contacts(rest, obstacles);
-  const std::string tail = rest.str();
-  p.key = head.str() + tail;
-  auto it = placement_cache_.find(p.key);
-  if (it != placement_cache_.end()) {
-    out = it->second.second;
-    ok = it->second.first;
+  key.put(rest.view());
+  if (const auto* known = placement_cache_.find(key.view())) {
+    out = known->second;
+    ok = known->first;
     return true;
   }
   // The clock first: a placement taken over from the store is not computed, but the search it
@@ -285,27 +282,30 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   const bool late = deadline_ && std::chrono::steady_clock::now() > *deadline_;
   // Computed by another model of the store (share()): taken over as if computed here, when
   // place() asks (placing ahead only learns that it need not be computed).
+  KeyBytes shared_key;
   if (shared_ && !late) {
     // The elbows of the grasp's fingers: the placement reads no other finger.
-    KeyBytes elbows;
-    for (const Contact& c : fixed) append_int(elbows, elbow_of(c.finger));
-    append_int(elbows, -3);
-    for (const int f : free) append_int(elbows, elbow_of(f));
-    p.shared_key = phase_signature(phase, sw_in, sw_out) + tail + elbows.str();
-    auto sh = shared_->placements.find(p.shared_key);
-    if (sh != shared_->placements.end()) {
-      const SharedPlacements::Entry& e = sh->second;
-      ok = e.ok;
+    shared_key.put(phase_signature(phase, sw_in, sw_out));
+    shared_key.put(rest.view());
+    for (const Contact& c : fixed) append_int(shared_key, elbow_of(c.finger));
+    append_int(shared_key, -3);
+    for (const int f : free) append_int(shared_key, elbow_of(f));
+    if (const SharedPlacements::Entry* e = shared_->placements.find(shared_key.view())) {
+      ok = e->ok;
       if (ahead) return true;
-      out = e.node;
+      out = e->node;
       if (out.phase >= 0) {
         out.phase = phase;
         out.sw_in = sw_in;
         out.sw_out = sw_out;
       }
-      if (e.info && out.phase >= 0) info_cache_.emplace(node_key(out), *e.info);
-      if (!e.why.empty()) reject(phase, e.why, e.why);
-      placement_cache_.emplace(p.key, std::make_pair(ok, out));
+      if (e->info && out.phase >= 0) {
+        KeyBytes node;
+        node_key(out, node);
+        info_cache_.try_emplace(node.view(), *e->info);
+      }
+      if (!e->why.empty()) reject(phase, e->why, e->why);
+      placement_cache_.try_emplace(key.view(), ok, out);
       ++shared_hits_;
       return true;
     }
@@ -335,9 +335,11 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
     if (ahead) return true;  // cached by place() itself, after its budget check
     out = GraspNode();
     out.phase = -2;
-    placement_cache_.emplace(p.key, std::make_pair(false, out));
+    placement_cache_.try_emplace(key.view(), false, out);
     return true;
   }
+  p.key = key.str();
+  if (shared_ && !late) p.shared_key = shared_key.str();
   p.phase = phase;
   p.sw_in = sw_in;
   p.sw_out = sw_out;
@@ -416,8 +418,9 @@ void SequenceModel::compute_placement(Placement& p, GraspChecker* checker) const
   // The grasp's checks across its phase, unless known; with a checker of the caller's thread
   // when placed ahead (info() then finds them).
   if (!checker) return;
-  const std::string key = node_key(node);
-  if (info_cache_.find(key) == info_cache_.end() && ahead_info_.find(key) == ahead_info_.end()) {
+  KeyBytes key;
+  node_key(node, key);
+  if (!info_cache_.contains(key.view()) && ahead_info_.find(key.str()) == ahead_info_.end()) {
     p.checks = 0;
     p.info = evaluate_info(node, *p.samples, *checker, p.checks);
   }
@@ -430,13 +433,14 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
     // The grasp's checks as computed ahead (by this placement or another that found the same
     // grasp), counted when they first enter the cache, as info() counts them.
     if (p.info || !ahead_info_.empty()) {
-      const std::string key = node_key(p.node);
-      if (info_cache_.find(key) == info_cache_.end()) {
+      KeyBytes key;
+      node_key(p.node, key);
+      if (!info_cache_.contains(key.view())) {
         if (p.info) {
-          info_cache_.emplace(key, *p.info);
+          info_cache_.try_emplace(key.view(), *p.info);
           checks_ += p.checks;
-        } else if (auto it = ahead_info_.find(key); it != ahead_info_.end()) {
-          info_cache_.emplace(key, it->second.first);
+        } else if (auto it = ahead_info_.find(key.str()); it != ahead_info_.end()) {
+          info_cache_.try_emplace(key.view(), it->second.first);
           checks_ += it->second.second;
         }
       }
@@ -445,13 +449,13 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
     ok = ni.valid;
     if (!ok) reject(p.phase, ni.why, ni.why);
     if (shared_ && !p.shared_key.empty())
-      shared_->placements.emplace(p.shared_key, SharedPlacements::Entry{ok, p.node, ok ? std::string() : ni.why, ni});
+      shared_->placements.try_emplace(p.shared_key, SharedPlacements::Entry{ok, p.node, ok ? std::string() : ni.why, ni});
   } else {
     reject(p.phase, p.result.message, p.result.message);
     if (shared_ && !p.shared_key.empty())
-      shared_->placements.emplace(p.shared_key, SharedPlacements::Entry{false, p.node, p.result.message, std::nullopt});
+      shared_->placements.try_emplace(p.shared_key, SharedPlacements::Entry{false, p.node, p.result.message, std::nullopt});
   }
-  placement_cache_.emplace(p.key, std::make_pair(ok, p.node));
+  placement_cache_.try_emplace(p.key, ok, p.node);
   out = p.node;
   return ok;
 }
@@ -476,15 +480,33 @@ void SequenceModel::place_successors_ahead(const GraspNode& from) {
   // The placements successor() will ask for, in its order, that are not settled yet.
   std::vector<Placement> batch;
   std::unordered_set<std::string> keys;
+  SuccessorPlacement a;
   for (int i = 0; i < from.count; ++i)
     for (int g = 0; g < finger_count(); ++g) {
       if (from.holds(g)) continue;
+      // What these placements depend on: the phase, its entry, the regrasping finger and the
+      // kept contacts. Once all of them are queued or settled, another grasp with the same kept
+      // contacts (the analysis meets each many times, with different released contacts) has
+      // nothing to add.
+      KeyBytes asked;
+      for (const int v : {from.phase, from.sw_out, g}) append_int(asked, v);
+      for (int k = 0; k < from.count; ++k)
+        if (k != i) {
+          append_int(asked, from.finger[k]);
+          append_int(asked, from.cell[k]);
+          for (int d = 0; d < 3; ++d) append_bits(asked, from.point[k][d]);
+        }
+      if (ahead_asked_.contains(asked.view())) continue;
+      bool all = true;
       for (int cand : successor_candidates(from, from.finger[i], g)) {
-        SuccessorPlacement a;
         if (successor_placement(from, from.finger[i], g, cand, a) &&
-            !queue_ahead(batch, keys, a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, {g}, {a.cell}, a.releasing))
+            !queue_ahead(batch, keys, a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, a.free, a.free_cells,
+                         a.releasing)) {
+          all = false;  // the budget: what is left is placed one by one, or refused, by place()
           break;
+        }
       }
+      if (all) ahead_asked_.try_emplace(asked.view(), true);
     }
   run_ahead(batch);
 }
@@ -507,6 +529,7 @@ void SequenceModel::stop_ahead_threads() {
   ahead_checkers_.clear();
   ahead_.clear();
   ahead_info_.clear();
+  ahead_asked_.clear();
 }
 
 void SequenceModel::run_ahead(std::vector<Placement>& batch) {
@@ -523,7 +546,11 @@ void SequenceModel::run_ahead(std::vector<Placement>& batch) {
   });
   // Kept until place() asks for them: only then do they count, in its order.
   for (Placement& p : batch) {
-    if (p.info) ahead_info_.emplace(node_key(p.node), std::make_pair(*p.info, p.checks));
+    if (p.info) {
+      KeyBytes node;
+      node_key(p.node, node);
+      ahead_info_.emplace(node.str(), std::make_pair(*p.info, p.checks));
+    }
     std::string key = p.key;
     ahead_.emplace(std::move(key), std::move(p));
   }

@@ -57,23 +57,30 @@ bool SequenceModel::successor_placement(const GraspNode& from, int release, int 
   a.cell = candidate >= 0 ? candidate % cell_count() : -1;
   a.choice = candidate >= 0 ? candidate / cell_count() : 0;
   if (a.choice >= exit_choices(a.phase)) return false;
-  const std::vector<Contact> held = from.contacts();
+  a.fixed.clear();
+  a.releasing.clear();
+  a.fixed_cells.clear();
   for (int i = 0; i < from.count; ++i) {
-    if (held[static_cast<std::size_t>(i)].finger == release) {
-      a.releasing.push_back(held[static_cast<std::size_t>(i)]);
+    Contact c;
+    c.finger = from.finger[i];
+    c.p_OC = from.point[i];
+    if (c.finger == release) {
+      a.releasing.push_back(c);
     } else {
-      a.fixed.push_back(held[static_cast<std::size_t>(i)]);
+      a.fixed.push_back(c);
       a.fixed_cells.push_back(from.cell[i]);
     }
   }
+  a.free.assign(1, regrasp);
+  a.free_cells.assign(1, a.cell);
   return true;
 }
 
 bool SequenceModel::successor(const GraspNode& from, int release, int regrasp, GraspNode& out, int candidate) {
-  SuccessorPlacement a;
+  SuccessorPlacement& a = successor_scratch_;
   if (!successor_placement(from, release, regrasp, candidate, a)) return false;
   const std::vector<Contact>& releasing = a.releasing;
-  if (!place(a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, {regrasp}, {a.cell}, out, releasing)) return false;
+  if (!place(a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, a.free, a.free_cells, out, releasing)) return false;
   if (!regrasp_in_time(from, out)) {
     reject(out.phase, kRejectTransitTooShort,
            "finger \"" + task_.scene.fingers[static_cast<std::size_t>(regrasp)].name +
@@ -146,9 +153,9 @@ bool SequenceModel::is_transition(const GraspNode& a, const GraspNode& b) const 
 
 bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
   if (a.phase < 0 || !options_.feasibility.check_collisions) return true;  // no switch / not asked
-  const std::string key = pair_key(a, b);
-  auto it = switch_cache_.find(key);
-  if (it != switch_cache_.end()) return it->second;
+  KeyBytes key;
+  pair_key(a, b, key);
+  if (const bool* known = switch_cache_.find(key.view())) return *known;
   const PhaseSamples& in = samples(b);
   const PhaseSamples& prev = samples(a);
   // The window's start (b's first sample), the switch, and its end (a's last sample).
@@ -161,24 +168,22 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
   }
   // Shared (share()) by what it reads: the three poses, both grasps' contacts and their fingers'
   // elbows.
-  std::string shared_key;
+  KeyBytes shared_key;
   if (shared_) {
-    KeyBytes k;
     for (const Pose& pose : window) {
-      for (int d = 0; d < 3; ++d) append_bits(k, pose.position[d]);
-      append_bits(k, pose.phi);
+      for (int d = 0; d < 3; ++d) append_bits(shared_key, pose.position[d]);
+      append_bits(shared_key, pose.phi);
     }
     for (const GraspNode* n : {&a, &b}) {
-      append_int(k, -1);
+      append_int(shared_key, -1);
       for (int i = 0; i < n->count; ++i) {
-        append_int(k, n->finger[i]);
-        append_int(k, elbow_of(n->finger[i]));
-        for (int d = 0; d < 3; ++d) append_bits(k, n->point[i][d]);
+        append_int(shared_key, n->finger[i]);
+        append_int(shared_key, elbow_of(n->finger[i]));
+        for (int d = 0; d < 3; ++d) append_bits(shared_key, n->point[i][d]);
       }
     }
-    shared_key = k.str();
-    if (auto sh = shared_->switches.find(shared_key); sh != shared_->switches.end())
-      return switch_cache_.emplace(key, sh->second).first->second;
+    if (const bool* known = shared_->switches.find(shared_key.view()))
+      return *switch_cache_.try_emplace(key.view(), *known).first;
   }
   bool ok = true;
   if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
@@ -214,8 +219,8 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
                options_.feasibility.obstacle_clearance;
     }
   }
-  if (shared_) shared_->switches.emplace(shared_key, ok);
-  return switch_cache_.emplace(key, ok).first->second;
+  if (shared_) shared_->switches.try_emplace(shared_key.view(), ok);
+  return *switch_cache_.try_emplace(key.view(), ok).first;
 }
 
 bool SequenceModel::improves(const GraspNode& a, const GraspNode& b) {
@@ -224,12 +229,11 @@ bool SequenceModel::improves(const GraspNode& a, const GraspNode& b) {
 }
 
 bool SequenceModel::in_time(int finger, const Vec3& left, int phase, int sw_in, int sw_out, const Vec3& next) {
-  std::string key;
+  KeyBytes key;
   for (const int v : {phase, sw_in, sw_out, finger}) append_int(key, v);
   for (int d = 0; d < 3; ++d) append_bits(key, left[d]);
   for (int d = 0; d < 3; ++d) append_bits(key, next[d]);
-  auto it = in_time_cache_.find(key);
-  if (it != in_time_cache_.end()) return it->second;
+  if (const bool* known = in_time_cache_.find(key.view())) return *known;
   // Released at the end of the window into the phase, regrasped at the start of the window out
   // of it (planner/handover.hpp).
   const RotationProfile profile(task_.motion);
@@ -239,7 +243,7 @@ bool SequenceModel::in_time(int finger, const Vec3& left, int phase, int sw_in, 
                            half_[static_cast<std::size_t>(phase) + 1];
   const bool ok = transit_in_time(task_.scene, profile, finger, left, t_release, next, t_contact,
                                   transit_min_piece(task_.planner.sample_rate));
-  return in_time_cache_.emplace(key, ok).first->second;
+  return *in_time_cache_.try_emplace(key.view(), ok).first;
 }
 
 bool SequenceModel::regrasp_in_time(const GraspNode& a, const GraspNode& b) {
@@ -257,13 +261,12 @@ void SequenceModel::remember_release(GraspNode& b, int release, const Vec3& poin
     // On the lattice the regrasp lands on a cell centre: when every centre is in time (or out of
     // the finger's reach at the switch) the released contact constrains nothing, and grasps that
     // differ only in it are one state, as without the check.
-    std::string key;
+    KeyBytes key;
     for (const int v : {b.phase, b.sw_in, b.sw_out, release}) append_int(key, v);
     for (int d = 0; d < 3; ++d) append_bits(key, point[d]);
-    auto it = release_binds_cache_.find(key);
     bool binds = false;
-    if (it != release_binds_cache_.end()) {
-      binds = it->second;
+    if (const bool* known = release_binds_cache_.find(key.view())) {
+      binds = *known;
     } else {
       const RotationProfile profile(task_.motion);
       const Pose at_switch = profile.pose_at_angle(switch_angles(b.phase + 1)[static_cast<std::size_t>(b.sw_out)]);
@@ -275,7 +278,7 @@ void SequenceModel::remember_release(GraspNode& b, int release, const Vec3& poin
         if (inverse_kinematics(f, task_.scene.dimension, tip, q) != IkStatus::Ok) continue;
         binds = !in_time(release, point, b.phase, b.sw_in, b.sw_out, next);
       }
-      release_binds_cache_.emplace(key, binds);
+      release_binds_cache_.try_emplace(key.view(), binds);
     }
     // A class of kind 'C' (transit_class) forbidden for this finger at this switch needs the
     // contact it left.
