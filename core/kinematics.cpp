@@ -1,6 +1,8 @@
 // Finger kinematics and per-finger dynamics terms; formulas in kinematics.hpp.
 #include "core/kinematics.hpp"
 
+#include "core/constants.hpp"
+
 #include <Eigen/LU>
 
 #include <algorithm>
@@ -265,6 +267,11 @@ IkStatus inverse_kinematics(const Finger& finger, int dimension, const Vec3& tip
     return st;
   }
   return spatial_ik(finger, tip_U, q, warm, fk);
+}
+
+double nearest_turn(double angle, double reference) {
+  const double turn = 2.0 * kPi;
+  return angle + turn * std::round((reference - angle) / turn);
 }
 
 }  // namespace regrasp

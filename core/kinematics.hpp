@@ -71,6 +71,14 @@ Vec3 fingertip_bias_acceleration(const Finger& finger, const Eigen::Ref<const Fi
 
 enum class IkStatus { Ok, Unreachable };
 
+// Joint angles are defined up to whole turns: q and q + 2 pi k put a finger in the same place.
+// The planar IK below returns q1 in (-2 pi, 2 pi), with a cut where the tip crosses the base
+// frame's -x axis, so that the IK of a moving contact jumps by 2 pi there. A trajectory keeps
+// each joint continuous by taking, of an angle's turns, the one nearest a reference (the previous
+// sample's angle, or the other end of a transit): nearest_turn(angle, reference) is
+// angle + 2 pi k with k the integer that brings it within pi of `reference`.
+[[nodiscard]] double nearest_turn(double angle, double reference);
+
 // Inverse kinematics of the fingertip to tip_U. Planar 2R: analytic on the finger's `elbow`
 // branch; unreachable when |cos q2| exceeds 1 by more than kIkReachTolerance. Spatial: damped
 // Newton from q_seed (or from the given q when warm is true); unreachable when the residual does

@@ -67,11 +67,14 @@ void check_ik_branch(Context& ctx) {
       const Finger& f = ctx.scene.fingers[c.finger];
       const Vec3 target = st.pose.position + st.a[k];
       FingerVec q_ik = st.q[c.finger];
-      if (inverse_kinematics(f, ctx.dim, target, q_ik, /*warm=*/false) == IkStatus::Ok)
+      if (inverse_kinematics(f, ctx.dim, target, q_ik, /*warm=*/false) == IkStatus::Ok) {
+        // Up to whole turns: a plan keeps its joints continuous in time (core/kinematics.hpp).
+        for (int j = 0; j < f.dofs(); ++j) q_ik[j] = nearest_turn(q_ik[j], st.q[c.finger][j]);
         ctx.rec.value(kIkBranch, S, t, max_abs(q_ik - st.q[c.finger], f.dofs()), ctx.tol.joint,
-                      "finger \"" + f.name + "\": |q - IK(contact point)|");
-      else
+                      "finger \"" + f.name + "\": |q - IK(contact point)| (up to whole turns)");
+      } else {
         ctx.rec.condition(kIkBranch, S, t, false, "finger \"" + f.name + "\": contact point unreachable by IK");
+      }
     }
   });
 }

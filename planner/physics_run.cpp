@@ -83,8 +83,8 @@ void close_on_start_pose(const Plan& plan, const ModelSpec& spec, const std::vec
     const Vec3 target = fk.tip + Vec3(move.x(), move.y(), 0.0);
     FingerVec qs = qf;
     if (inverse_kinematics(f, 2, target, qs) != IkStatus::Ok) continue;
-    q[jj[0]] = qs[0];
-    q[jj[1]] = qs[1];
+    q[jj[0]] = nearest_turn(qs[0], qf[0]);  // the planned angles' turns (core/kinematics.hpp)
+    q[jj[1]] = nearest_turn(qs[1], qf[1]);
   }
 }
 

@@ -419,6 +419,17 @@ ScheduleResult build_schedule(const ScheduleInput& in) {
     min_mu = std::min(min_mu, sd.mu_T);
     plan.samples.push_back(std::move(s));
   }
+  // Each sample's q comes from its own IK (or transit piece), which may name a joint's angle a
+  // whole turn away from the previous sample's (nearest_turn, core/kinematics.hpp): every joint is
+  // kept continuous in time, at the turn nearest the previous angle advanced by the trapezoid of
+  // qd, so that a controller tracking q never sees a 2 pi step.
+  for (std::size_t k = 1; k < plan.samples.size(); ++k) {
+    const PlanSample& a = plan.samples[k - 1];
+    PlanSample& b = plan.samples[k];
+    const double dt = b.t - a.t;
+    for (Eigen::Index j = 0; j < b.q.size(); ++j)
+      b.q[j] = nearest_turn(b.q[j], a.q[j] + 0.5 * dt * (a.qd[j] + b.qd[j]));
+  }
   plan.summary.min_mu_T = min_mu;
   plan.summary.mean_mu_T = sum_mu / static_cast<double>(times.size());
   plan.summary.regrasps = static_cast<int>(plan.events.size());

@@ -7,6 +7,9 @@
 #include "planner/transit.hpp"
 #include "planner/transit_internal.hpp"
 
+#include "core/constants.hpp"
+#include "core/kinematics.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -157,6 +160,39 @@ TransitResult plan_transit(const TransitRequest& req) {
         res.error = "finger \"" + f.name + "\": no collision-free " +
                     (starts.empty() ? std::string("start") : std::string("end")) + " configuration";
         return res;
+      }
+      // Each end comes from its own IK, which may name a joint's angle a whole turn away from the
+      // other end's (nearest_turn, core/kinematics.hpp; the planar IK's cut lies where the tip
+      // crosses the base frame's -x axis): the middle would then go the long way round, a whole
+      // turn through the object and the other fingers, or find its end outside the joint box.
+      // So a contact end is taken at its turn nearest zero, and the other ends at their turns
+      // nearest it, each inside the box where a turn is (the schedule then keeps the plan's
+      // joints continuous across the pieces).
+      {
+        FingerVec lo, hi;
+        transit_internal::joint_box(f, lo, hi);
+        const auto turned = [&](FingerVec q, const FingerVec& ref) {
+          for (int j = 0; j < f.dofs(); ++j) {
+            const double near = nearest_turn(q[j], ref[j]);
+            double best = near;
+            bool inside = near >= lo[j] && near <= hi[j];
+            for (const double c : {near - 2.0 * kPi, near + 2.0 * kPi})
+              if (c >= lo[j] && c <= hi[j] && (!inside || std::abs(c - ref[j]) < std::abs(best - ref[j]))) {
+                best = c;
+                inside = true;
+              }
+            q[j] = best;
+          }
+          return q;
+        };
+        const FingerVec zero = FingerVec::Zero();
+        std::vector<FingerVec>& anchored = req.from_contact || !req.to_contact ? starts : goals;
+        std::vector<FingerVec>& others = &anchored == &starts ? goals : starts;
+        if (!anchored.empty()) {
+          anchored.front() = turned(anchored.front(), zero);
+          for (std::size_t i = 1; i < anchored.size(); ++i) anchored[i] = turned(anchored[i], anchored.front());
+          for (FingerVec& q : others) q = turned(q, anchored.front());
+        }
       }
       if (!search_middle(env, req, starts, goals, s0, s1, *traj, res)) return res;
       traj->v0 = s0.qd;

@@ -28,10 +28,10 @@ endfunction()
 # Long: the MuJoCo replays of the planned baton and the Monte Carlo physics trials, the plans of
 # the robust-holding, lattice, mu_T band, elbow-choice and four plan-API tests (tens of seconds under the sanitizers; the band
 # test also compares 500,000 grasps of a dense grid), the spatial optimiser's dense grids (961
-# spatial grasp checks each, 3-4 s in Release), the extreme-number fuzz regression (146 s under
+# spatial grasp checks each, 3-4 s in Release), the plan that crosses the planar IK's cut, the extreme-number fuzz regression (146 s under
 # the sanitizers) and the task suite (tasks/suite/, one case per file).
 regrasp_test_binary(test_core core LONG "FuzzRegression.ExtremeNumbers")
-regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:PlanApi.TimeNormalised*:PlanApi.QuickRegrasps*:ContactOptimizer.Spatial*:Lattice.*:MuBand.BatonPlanBand:ElbowAuto.*:PhysicsControllerBaton.*:DiscQuickApproach.*")
+regrasp_test_binary(test_planner planner LONG "PhysicsBaton.*:PhysicsTrials.*:Suite/SuiteTask.*:RobustHolding.PlanForces*:RobustHolding.DefaultSqueeze*:PlanApi.EveryCall*:PlanApi.AnInfeasible*:PlanApi.TimeNormalised*:PlanApi.QuickRegrasps*:ContactOptimizer.Spatial*:Lattice.*:MuBand.BatonPlanBand:ElbowAuto.*:PhysicsControllerBaton.*:DiscQuickApproach.*:JointTurns.PlanKeeps*")
 # OMPL's headers for the nearest-neighbour structure's comparison with OMPL's own.
 target_include_directories(test_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
 target_link_libraries(test_planner PRIVATE ${OMPL_LIBRARIES})
