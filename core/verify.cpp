@@ -128,6 +128,9 @@ constexpr CheckRow kChecks[] = {
      "neighbouring steps "
      "(core/plan_continuity.hpp; ratio)",
      "", false, nullptr, 1.0, check_continuity},
+    {kJointMotion, "joint_motion",
+     "q moves from sample to sample as the listed qd, qdd say (Hermite rule: no jump, no whole turn)", "rad", false,
+     &T::joint_step, 0.0, check_joint_motion},
 };
 static_assert(sizeof kChecks / sizeof kChecks[0] == kCheckCount, "one row per check");
 

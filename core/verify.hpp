@@ -51,6 +51,11 @@
 // the two samples around the switch within kSwitchStepFactor times the larger neighbouring step,
 // core/plan_continuity.hpp; an instantaneous event is not checked).
 //
+// `joint_motion` (per pair of consecutive samples and joint): |q_{k+1} - q_k - dt/2 (qd_k +
+// qd_{k+1}) - dt^2/12 (qdd_k - qdd_{k+1})|, the Hermite rule (exact when q is a cubic in t over
+// the interval); the listed q must be the integral of the listed qd, without a jump (joint
+// angles are defined up to whole turns, core/kinematics.hpp, and a plan keeps them continuous).
+//
 // Central differences need both neighbours, so the `motion` derivative check skips the first
 // and last sample; their x_O'' still enters (3) through the closure.
 #pragma once
@@ -94,6 +99,9 @@ struct VerifyTolerances {
   double mu_T = 1e-6;               // relative to max(mu_T, 1e-6): the measure's SVD is accurate
                                     // to ~eps / mu_T relative (core/measure.hpp)
   double angle = 1e-9;              // rad: poses on the motion path, event angles (deg: * 180/pi)
+  double joint_step = 0.05;         // rad: joint_motion residual. The rule is exact for cubics;
+                                    // a planned transit's jerk steps leave ~1e-5 rad at 100 Hz,
+                                    // and a whole turn is 6.28 rad
 };
 
 struct VerifyOptions {

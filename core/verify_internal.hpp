@@ -35,7 +35,7 @@ Vec3 log_rotation(const Mat3& R);
 enum Check {
   kTime, kSchedule, kContactSet, kFingertip, kIkBranch, kBoundary, kNormal, kCone, kClosure,
   kMotion, kObjectDynamics, kFingerDynamics, kJointLimits, kTorqueLimits, kCollision, kMuT,
-  kEventMuT, kSummary, kContinuity, kCheckCount
+  kEventMuT, kSummary, kContinuity, kJointMotion, kCheckCount
 };
 
 class Recorder {
@@ -197,5 +197,6 @@ void check_mu_T(Context& ctx);
 void check_event_mu_T(Context& ctx);
 void check_summary(Context& ctx);
 void check_continuity(Context& ctx);
+void check_joint_motion(Context& ctx);
 
 }  // namespace regrasp::verifier

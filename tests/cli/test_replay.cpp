@@ -135,6 +135,12 @@ TEST(Replay, EveryTamperedPlanIsCaughtByItsCheck) {
       {"joint limit exceeded",
        [](Json& d) { d["task"]["hand"]["fingers"][0]["joint_limits"] = {{-3.0, 2.2}, {-3.0, 3.0}}; },  // q1 starts at 2.29
        "joint_limits"},
+      {"a whole turn from sample 50 on (the same configurations: only joint_motion sees the jump)",
+       [](Json& d) {
+         for (std::size_t k = 50; k < d["samples"].size(); ++k)
+           d["samples"][k]["q"][0] = d["samples"][k]["q"][0].get<double>() + 2.0 * 3.14159265358979323846;
+       },
+       "joint_motion"},
       {"torque limit exceeded",
        [](Json& d) { d["task"]["hand"]["fingers"][1]["torque_limits"] = {15.0, 15.0}; },  // tau1 starts at 17.98
        "torque_limits"},
