@@ -339,7 +339,9 @@ bool transit_in_time(const Scene& scene, const RotationProfile& profile, int fin
   for (const FingerVec& a : from)
     for (const FingerVec& b : to) {
       double travel = 0.0;
-      for (int j = 0; j < dofs; ++j) travel = std::max(travel, std::abs(b[j] - a[j]));
+      // Up to whole turns (core/kinematics.hpp): the transit's search takes its ends at the turns
+      // that keep it short (planner/transit.cpp).
+      for (int j = 0; j < dofs; ++j) travel = std::max(travel, std::abs(nearest_turn(b[j], a[j]) - a[j]));
       if (travel <= budget) return true;
     }
   return false;
