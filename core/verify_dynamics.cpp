@@ -205,17 +205,16 @@ void check_joint_motion(Context& ctx) {
     if (!(dt > 0.0)) continue;  // the time check's business
     double worst = 0.0;
     Eigen::Index worst_j = 0;
-    for (Eigen::Index j = 0; j < b.q.size() && j < a.q.size(); ++j) {
+    for (Eigen::Index j = 0; j < b.q.size(); ++j) {  // validate_plan: one entry per joint name
       const double r = b.q[j] - a.q[j] - 0.5 * dt * (a.qd[j] + b.qd[j]) - dt * dt / 12.0 * (a.qdd[j] - b.qdd[j]);
       if (std::abs(r) > worst) {
         worst = std::abs(r);
         worst_j = j;
       }
     }
-    const std::string joint =
-        worst_j < static_cast<Eigen::Index>(plan.joint_names.size()) ? plan.joint_names[static_cast<std::size_t>(worst_j)] : "?";
     ctx.rec.value(kJointMotion, static_cast<int>(k), b.t, worst, ctx.tol.joint_step,
-                  "joint \"" + joint + "\": q from samples[" + std::to_string(k - 1) +
+                  "joint \"" + plan.joint_names[static_cast<std::size_t>(worst_j)] + "\": q from samples[" +
+                      std::to_string(k - 1) +
                       "] does not follow qd, qdd (a jump)");
   }
 }

@@ -449,8 +449,8 @@ class SequenceModel {
   std::map<std::array<int, 3>, PhaseSamples> samples_;
   detail::ByteMap<std::pair<bool, GraspNode>> placement_cache_;
   detail::ByteMap<NodeInfo> info_cache_;
-  // The validity checks' workspace and the object's shape (also for switch_clear), built at the
-  // first check; it refers to task_.scene, hence the model is neither copied nor moved.
+  // The validity checks' workspace, built at the first check; it refers to task_.scene, hence the
+  // model is neither copied nor moved.
   std::unique_ptr<GraspChecker> checker_;
   // The threads of the placements made ahead (started at the first batch) and one checker per
   // thread.
@@ -484,7 +484,9 @@ class SequenceModel {
   int face_count_ = 1;
   std::vector<Vec3> cell_points_;  // the centre of each cell (body frame)
   SuccessorPlacement successor_scratch_;  // successor()'s (not reentrant: nothing it calls calls it)
-  std::shared_ptr<const PlanarShape> shape_;  // the object's planar shape (region_of), with them
+  // The object's planar shape, built with them: region_of() and the clearance of the prefilter
+  // and of switch_clear() (CollisionOptions::planar_shape).
+  std::shared_ptr<const PlanarShape> shape_;
   std::vector<std::string> face_names_;
   int placements_ = 0;
   int checks_ = 0;

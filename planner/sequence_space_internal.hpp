@@ -8,7 +8,6 @@
 
 #include <cstring>
 #include <optional>
-#include <unordered_map>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -42,8 +41,8 @@ namespace regrasp::planner::sequence_internal {
 // A cache key under construction: its bytes on the stack, looked up as a view (view(), in the
 // caches of planner/byte_map.hpp) or turned into one exactly sized string (appending to a
 // std::string a few bytes at a time reallocated it several times per key, a fifth of the
-// continuation analysis). The longest key (a placement with six fixed
-// contacts, six free cells and six obstacles) is about 400 bytes.
+// continuation analysis). The longest key (a placement with six fixed contacts, six free cells
+// and six obstacles) is about 400 bytes.
 class KeyBytes {
  public:
   void put(const void* p, std::size_t k) {

@@ -69,11 +69,10 @@ bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int ce
   }
   // What check_grasp asks of this one contact alone, at every sample: reachable on the finger's
   // branch, within its joint limits, its links clear of the object.
-  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
   const Vec3 p = cell_point(cell);
   CollisionOptions alone;
   alone.finger_finger = false;
-  alone.planar_shape = checker_->planar_shape();
+  alone.planar_shape = shape_.get();
   bool ok = true;
   std::string cause;
   for (const Pose& pose : samples(phase, sw_in, sw_out).poses) {
@@ -122,10 +121,9 @@ bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, in
     if (const std::string* known = shared_->prefilter.find(shared_key.view())) return record(known->empty());
   }
   // The two fingers' links clear each other at every sample (both reachable: cell_ok).
-  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
   CollisionOptions pair_only;
   pair_only.with_object = false;
-  pair_only.planar_shape = checker_->planar_shape();
+  pair_only.planar_shape = shape_.get();
   const Vec3 pa = cell_point(ca), pb = cell_point(cb);
   bool ok = true;
   for (const Pose& pose : samples(phase, sw_in, sw_out).poses) {

@@ -186,7 +186,6 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
       return *switch_cache_.try_emplace(key.view(), *known).first;
   }
   bool ok = true;
-  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
   for (std::size_t w = 0; w < window.size() && ok; ++w) {
     const Pose& pose = window[w];
     std::vector<FingerState> states;
@@ -202,7 +201,7 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
     if (!ok) break;
     CollisionOptions opt;
     opt.finger_finger = true;
-    opt.planar_shape = checker_->planar_shape();
+    opt.planar_shape = shape_.get();
     ok = clearance(task_.scene, pose, states, opt).clearance >= options_.feasibility.min_clearance;
     if (w != 1) continue;
     // At the switch the released finger starts to retreat from there: every finger of b clears

@@ -366,10 +366,6 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
   EXPECT_TRUE(r.plan.samples.empty());
 }
 
-// The lattice's placements are made ahead on several threads (SequenceOptions::threads) and
-// committed when the search asks for them: the search's result, its statistics, the grasps the
-// analysis lists and the rejection counts are those of placing one by one, for any number of
-// threads, and with a placement budget that ends the analysis half-way too.
 // What a lattice search found: its result, the grasps its analysis listed per phase and the
 // rejection counts per phase.
 struct SearchRun {
@@ -402,9 +398,12 @@ SearchRun run_search(const std::shared_ptr<SequenceModel>& model, unsigned seed)
   return r;
 }
 
+// The lattice's placements are made ahead on several threads (SequenceOptions::threads) and
+// committed when the search asks for them: the search's result, its statistics, the grasps the
+// analysis lists and the rejection counts are those of placing one by one, for any number of
+// threads, and with a placement budget that ends the analysis half-way too.
 TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
   const Task task = io::parse_task(small_json());
-  using Run = SearchRun;
   const auto run = [&](int threads, int budget = 400000) {
     SequenceOptions opt = small_options();
     opt.place_ahead = threads > 0;
@@ -412,13 +411,13 @@ TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
     opt.max_placements = budget;
     return run_search(std::make_shared<SequenceModel>(task, opt, place_at_cell_centres), 5);
   };
-  const Run one = run(0);  // one by one
+  const SearchRun one = run(0);  // one by one
   ASSERT_EQ(one.result.status, SequenceStatus::Solved) << one.result.message;
   EXPECT_GT(one.result.placements, 100);
-  const Run cut = run(0, one.result.placements / 2);
+  const SearchRun cut = run(0, one.result.placements / 2);
   EXPECT_TRUE(cut.exhausted) << cut.result.message;
   for (const int threads : {1, 2, 3, 8}) {
-    const Run c = run(threads, one.result.placements / 2);
+    const SearchRun c = run(threads, one.result.placements / 2);
     EXPECT_EQ(c.result.status, cut.result.status) << threads << " threads";
     EXPECT_TRUE(c.exhausted) << threads << " threads";
     EXPECT_EQ(c.result.cost, cut.result.cost) << threads << " threads";
@@ -426,7 +425,7 @@ TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
     EXPECT_EQ(c.result.placements, cut.result.placements) << threads << " threads";
     EXPECT_EQ(c.result.message, cut.result.message) << threads << " threads";
     EXPECT_EQ(c.rejections, cut.rejections) << threads << " threads";
-    const Run r = run(threads);
+    const SearchRun r = run(threads);
     EXPECT_EQ(r.result.status, one.result.status) << threads << " threads";
     EXPECT_EQ(r.result.cost, one.result.cost) << threads << " threads";
     EXPECT_EQ(r.result.placements, one.result.placements) << threads << " threads";
