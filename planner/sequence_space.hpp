@@ -176,8 +176,9 @@ std::shared_ptr<SharedPlacements> make_shared_placements();
 // one cell per finger (base cell_count(), the lowest finger the lowest digit) and then the exit
 // choice of phase 0. On the lattice (place_at_cell_centres) candidates are prefiltered exactly:
 // a cell whose centre the finger cannot reach, within its joint limits and clear of the object,
-// at every sample of the phase, or a pair of cells whose fingers collide, is never placed; every
-// grasp it would give fails check_grasp for the same reason (see successor_candidates()).
+// at every sample of the phase, or a pair of cells whose fingers collide, is never placed, and
+// neither is any successor whose kept contacts fail the same tests in the new phase; every grasp
+// it would give fails check_grasp for the same reason (see successor_candidates()).
 //
 // Work budget: at most options.max_placements placements computed (each a full check across a
 // phase; one taken from a shared store, share(), is not counted); beyond it every placement
@@ -438,6 +439,9 @@ class SequenceModel {
   int region_of(const Vec3& p) const;  // the face of a body point; on a one-face shape its window
   bool cell_ok(int phase, int sw_in, int sw_out, int finger, int cell);
   bool pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb);
+  // The contacts of `from` other than `release`, alone and in pairs, through `phase` entered
+  // from from.sw_out and left at `choice` (cell_ok, pair_ok).
+  bool kept_ok(const GraspNode& from, int release, int phase, int choice);
   void reject(int phase, const std::string& cause, const std::string& detail);
 
   Task task_;

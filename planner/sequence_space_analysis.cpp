@@ -153,8 +153,12 @@ bool SequenceModel::continuable(const GraspNode& node) {
         if (ok) break;
       }
     }
-  // A negative answer that the budget or the clock cut short is not cached: it is not known.
-  if (!ok && (budget_exhausted_ || time_capped_)) return false;
+  // A negative answer that the clock cut short is not cached: it is not known. One that the
+  // budget cut short is: once the budget is spent no placement is computed any more (only those
+  // already made, placed ahead or in the shared store are found), so asking again gives the same
+  // answer, and without the entry every later path to this grasp would search its whole subtree
+  // again. The analysis then reports the budget spent, never infeasibility.
+  if (!ok && time_capped_) return false;
   return *continuation_.try_emplace(key.view(), ok).first;
 }
 

@@ -143,6 +143,18 @@ bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, in
   return record(ok);
 }
 
+bool SequenceModel::kept_ok(const GraspNode& from, int release, int phase, int choice) {
+  for (int i = 0; i < from.count; ++i) {
+    if (from.finger[i] == release || from.cell[i] < 0) continue;
+    if (!cell_ok(phase, from.sw_out, choice, from.finger[i], from.cell[i])) return false;
+    for (int j = 0; j < i; ++j)
+      if (from.finger[j] != release && from.cell[j] >= 0 &&
+          !pair_ok(phase, from.sw_out, choice, from.finger[j], from.cell[j], from.finger[i], from.cell[i]))
+        return false;
+  }
+  return true;
+}
+
 int SequenceModel::initial_candidate_count() const {
   int n = 1;
   for (int i = 0; i < grasp_size(); ++i) n *= cell_count();
@@ -214,7 +226,11 @@ const std::vector<int>& SequenceModel::successor_candidates(const GraspNode& fro
   if (it != candidates_cache_.end()) return it->second;
   std::vector<int> out;
   const int cells = cell_count();
-  for (int choice = 0; choice < exit_choices(phase); ++choice)
+  for (int choice = 0; choice < exit_choices(phase); ++choice) {
+    // The kept contacts must hold through the new phase too: a kept cell its finger cannot hold
+    // alone there, or a kept pair whose links collide there, fails every candidate of this
+    // choice for the same reason (check_grasp checks each kept contact as it checks the new one).
+    if (lattice_ && !kept_ok(from, release, phase, choice)) continue;
     for (int c = 0; c < cells; ++c) {
       if (lattice_) {
         if (!cell_ok(phase, from.sw_out, choice, regrasp, c)) continue;
@@ -226,6 +242,7 @@ const std::vector<int>& SequenceModel::successor_candidates(const GraspNode& fro
       }
       out.push_back(c + cells * choice);
     }
+  }
   return candidates_cache_.emplace(std::move(key), std::move(out)).first->second;
 }
 

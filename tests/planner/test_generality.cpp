@@ -150,6 +150,128 @@ TEST(Prefilter, EnumerationUnchanged) {
     }
 }
 
+// A placer request as bytes (every field the lattice placer reads), for placers that record
+// or replay the placements a model asks for.
+std::string request_key(const OptimizeRequest& r) {
+  std::string k;
+  const auto put = [&k](double v) { k.append(reinterpret_cast<const char*>(&v), sizeof v); };
+  const auto pose = [&](const Pose& p) {
+    for (int i = 0; i < 3; ++i) put(p.position[i]);
+    put(p.phi);
+  };
+  pose(r.pose);
+  for (Eigen::Index i = 0; i < r.weights.size(); ++i) put(r.weights[i]);
+  for (const Contact& c : r.fixed) {
+    put(c.finger);
+    for (int i = 0; i < 3; ++i) put(c.p_OC[i]);
+  }
+  for (const FreeContact& f : r.free) {
+    put(f.finger);
+    for (const std::string& face : f.faces) k += face + '|';
+    put(f.window_lo);
+    put(f.window_hi);
+  }
+  for (const Pose& p : r.also_feasible_at) pose(p);
+  for (const FingerState& o : r.feasibility.obstacles) {
+    put(o.finger);
+    for (Eigen::Index i = 0; i < o.q.size(); ++i) put(o.q[i]);
+  }
+  return k;
+}
+
+// Grasp size 3 with four fingers on a small lattice (GraspSizeThree below).
+Json grasp3_json() {
+  Json j = small_json();
+  Json f4 = j["hand"]["fingers"][1];
+  f4["name"] = "f4";
+  f4["base"] = {0.0, 3.0};  // above the baton
+  j["hand"]["fingers"].push_back(f4);
+  j["grasp_size"] = 3;
+  return j;
+}
+
+// The kept contacts of a regrasp are prefiltered too (SequenceModel::successor_candidates): on a
+// grasp-3 task, where two contacts are kept, every successor that the unfiltered model places
+// from a grasp it lists is among the filtered model's candidates, and the enumeration optimum is
+// the same.
+TEST(Prefilter, KeptContactsAreFilteredExactly) {
+  const Task task = io::parse_task(grasp3_json());
+  SequenceOptions opt = small_options();
+  opt.face_windows = 2;
+  auto filtered = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+  auto plain = std::make_shared<SequenceModel>(task, opt, [](const OptimizeRequest& r) { return place_at_cell_centres(r); });
+  const SequenceResult a = enumerate_sequences(filtered);
+  const SequenceResult b = enumerate_sequences(plain);
+  ASSERT_TRUE(a.ok()) << a.message;
+  ASSERT_TRUE(b.ok()) << b.message;
+  EXPECT_DOUBLE_EQ(a.cost, b.cost);
+  EXPECT_LT(a.placements, b.placements);
+  plain->analyse();
+  ASSERT_TRUE(plain->analysed());
+  int successors = 0, pruned = 0;
+  for (int p = 0; p + 1 < plain->phase_count(); ++p)
+    for (const GraspNode& n : plain->continuable_nodes(p))
+      for (int i = 0; i < n.count; ++i)
+        for (int g = 0; g < plain->finger_count(); ++g) {
+          if (n.holds(g)) continue;
+          const int r = n.finger[static_cast<std::size_t>(i)];
+          const std::vector<int>& listed = filtered->successor_candidates(n, r, g);
+          for (const int c : plain->successor_candidates(n, r, g)) {
+            GraspNode next;
+            const bool in_list = std::find(listed.begin(), listed.end(), c) != listed.end();
+            if (plain->successor(n, r, g, next, c)) {
+              ++successors;
+              EXPECT_TRUE(in_list) << "phase " << p << " release " << r << " regrasp " << g << " candidate " << c;
+            } else if (!in_list) {
+              ++pruned;
+            }
+          }
+        }
+  EXPECT_GT(successors, 0);
+  EXPECT_GT(pruned, 0);
+}
+
+// Once the placement budget is spent, the continuation analysis keeps its negative answers
+// (SequenceModel::continuable): no placement is computed any more, so they are the answers of
+// the placements made so far. A model whose placer replays exactly those placements (and fails
+// every other one), with no budget to spend, lists the same grasps per phase.
+TEST(Budgets, AnswersAfterTheBudgetAreThoseOfThePlacementsMade) {
+  const Task task = io::parse_task(grasp3_json());
+  SequenceOptions opt = small_options();
+  opt.face_windows = 2;
+  opt.place_ahead = false;
+  auto made = std::make_shared<std::map<std::string, OptimizeResult>>();
+  SequenceOptions cut = opt;
+  cut.max_placements = 400;
+  auto recording = std::make_shared<SequenceModel>(task, cut, [made](const OptimizeRequest& r) {
+    OptimizeResult out = place_at_cell_centres(r);
+    made->emplace(request_key(r), out);
+    return out;
+  });
+  recording->analyse();
+  ASSERT_TRUE(recording->budget_exhausted());
+  auto replaying = std::make_shared<SequenceModel>(task, opt, [made](const OptimizeRequest& r) {
+    const auto it = made->find(request_key(r));
+    if (it != made->end()) return it->second;
+    OptimizeResult none;
+    none.status = OptimizeStatus::Infeasible;
+    none.message = "not placed";
+    return none;
+  });
+  replaying->analyse();
+  EXPECT_FALSE(replaying->budget_exhausted());
+  ASSERT_TRUE(replaying->analysed());
+  int listed = 0;
+  for (int p = 0; p < recording->phase_count(); ++p) {
+    const auto& x = recording->continuable_nodes(p);
+    const auto& y = replaying->continuable_nodes(p);
+    ASSERT_EQ(x.size(), y.size()) << "phase " << p;
+    for (std::size_t i = 0; i < x.size(); ++i) EXPECT_TRUE(x[i].same_as(y[i])) << "phase " << p << ", grasp " << i;
+    listed += static_cast<int>(x.size());
+  }
+  EXPECT_GT(listed, 0);
+}
+
 // Transit classes (SequenceModel::transit_classes, the generalised repair of plan_task): of the
 // regrasps out of the optimum's initial grasp, those whose new contact lies on one face share
 // their incoming class ('I': the finger comes from the start), those on another face do not;
@@ -675,13 +797,7 @@ TEST(FreeFingers, FourFingerBatonPlansAndVerifies) {
 // Grasp size 3: the search equals exhaustive enumeration on a small lattice with four fingers.
 TEST(GraspSizeThree, SearchEqualsEnumeration) {
   (void)seed_ompl(7);
-  Json j = small_json();
-  Json f4 = j["hand"]["fingers"][1];
-  f4["name"] = "f4";
-  f4["base"] = {0.0, 3.0};  // above the baton
-  j["hand"]["fingers"].push_back(f4);
-  j["grasp_size"] = 3;
-  const Task task = io::parse_task(j);
+  const Task task = io::parse_task(grasp3_json());
   SequenceOptions opt = small_options();
   opt.face_windows = 2;
   auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
