@@ -205,15 +205,21 @@ void SequenceModel::analyse() {
     return seen.try_emplace(key.view(), true).second;
   };
   std::vector<GraspNode> frontier;
+  // Only the first max_listed grasps of a phase are listed, in this order, so the listing stops
+  // once it has them: the ones after them would be dropped (the search asks for any other grasp
+  // itself, and gets the same answer, since every answer is memoised and none depends on when
+  // it was asked).
+  const std::size_t listed = static_cast<std::size_t>(std::max(0, options_.max_listed));
   for (const auto& fingers : initial_finger_sets()) {
+    if (frontier.size() >= listed) break;
     const std::vector<int> candidates = initial_candidates(fingers);
     // Placed ahead in chunks, each chunk's continuations searched before the next is placed.
     constexpr std::size_t kChunk = 64;
-    for (std::size_t c0 = 0; c0 < candidates.size(); c0 += kChunk) {
+    for (std::size_t c0 = 0; c0 < candidates.size() && frontier.size() < listed; c0 += kChunk) {
       const std::size_t c1 = std::min(candidates.size(), c0 + kChunk);
       place_initial_ahead(fingers, std::vector<int>(candidates.begin() + static_cast<std::ptrdiff_t>(c0),
                                                     candidates.begin() + static_cast<std::ptrdiff_t>(c1)));
-      for (std::size_t ci = c0; ci < c1; ++ci) {
+      for (std::size_t ci = c0; ci < c1 && frontier.size() < listed; ++ci) {
         GraspNode first;
         if (initial(fingers, first, candidates[ci]) && continuable(first) && first_time(first))
           frontier.push_back(first);
@@ -228,10 +234,11 @@ void SequenceModel::analyse() {
     std::vector<GraspNode> next_frontier;
     if (p + 1 < phase_count())
       for (const GraspNode& n : frontier)
-        for (int i = 0; i < n.count; ++i)
-          for (int g = 0; g < finger_count(); ++g) {
+        for (int i = 0; i < n.count && next_frontier.size() < listed; ++i)
+          for (int g = 0; g < finger_count() && next_frontier.size() < listed; ++g) {
             if (n.holds(g)) continue;
             for (int cand : successor_candidates(n, n.finger[i], g)) {
+              if (next_frontier.size() >= listed) break;
               GraspNode next;
               if (successor(n, n.finger[i], g, next, cand) && continuable(next) && first_time(next))
                 next_frontier.push_back(next);
