@@ -149,7 +149,8 @@ bool SequenceModel::continuable(const GraspNode& node) {
       if (node.holds(g)) continue;
       for (int cand : successor_candidates(node, node.finger[i], g)) {
         GraspNode next;
-        ok = successor(node, node.finger[i], g, next, cand) && continuable(next);
+        ok = successor_may_continue(node, node.finger[i], g, cand) && successor(node, node.finger[i], g, next, cand) &&
+             continuable(next);
         if (ok) break;
       }
     }
@@ -221,7 +222,8 @@ void SequenceModel::analyse() {
                                                     candidates.begin() + static_cast<std::ptrdiff_t>(c1)));
       for (std::size_t ci = c0; ci < c1 && frontier.size() < listed; ++ci) {
         GraspNode first;
-        if (initial(fingers, first, candidates[ci]) && continuable(first) && first_time(first))
+        if (initial_may_continue(fingers, candidates[ci]) && initial(fingers, first, candidates[ci]) &&
+            continuable(first) && first_time(first))
           frontier.push_back(first);
       }
     }
@@ -240,7 +242,8 @@ void SequenceModel::analyse() {
             for (int cand : successor_candidates(n, n.finger[i], g)) {
               if (next_frontier.size() >= listed) break;
               GraspNode next;
-              if (successor(n, n.finger[i], g, next, cand) && continuable(next) && first_time(next))
+              if (successor_may_continue(n, n.finger[i], g, cand) && successor(n, n.finger[i], g, next, cand) &&
+                  continuable(next) && first_time(next))
                 next_frontier.push_back(next);
             }
           }

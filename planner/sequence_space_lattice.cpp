@@ -155,6 +155,53 @@ bool SequenceModel::kept_ok(const GraspNode& from, int release, int phase, int c
   return true;
 }
 
+bool SequenceModel::may_continue(int phase, int sw_out, const std::array<int, kMaxContacts>& fingers,
+                                 const std::array<int, kMaxContacts>& cells, int count) {
+  // Only where a valid grasp of `phase` is already known: skipping one then cannot change
+  // deepest_phase(), which the infeasibility message reports.
+  if (!lattice_ || !options_.look_ahead || phase + 1 >= phase_count() || deepest_ < phase) return true;
+  GraspNode b;
+  b.phase = phase;
+  b.sw_out = sw_out;
+  b.count = count;
+  for (int k = 0; k < count; ++k) {
+    b.finger[static_cast<std::size_t>(k)] = fingers[static_cast<std::size_t>(k)];
+    b.cell[static_cast<std::size_t>(k)] = cells[static_cast<std::size_t>(k)];
+    if (b.cell[static_cast<std::size_t>(k)] < 0) return true;
+  }
+  b.sort();
+  for (int i = 0; i < count; ++i)
+    for (int g = 0; g < finger_count(); ++g)
+      if (!b.holds(g) && !successor_candidates(b, b.finger[static_cast<std::size_t>(i)], g).empty()) return true;
+  return false;
+}
+
+bool SequenceModel::successor_may_continue(const GraspNode& from, int release, int regrasp, int candidate) {
+  if (candidate < 0) return true;
+  std::array<int, kMaxContacts> f{}, c{};
+  int n = 0;
+  for (int i = 0; i < from.count; ++i)
+    if (from.finger[static_cast<std::size_t>(i)] != release) {
+      f[static_cast<std::size_t>(n)] = from.finger[static_cast<std::size_t>(i)];
+      c[static_cast<std::size_t>(n++)] = from.cell[static_cast<std::size_t>(i)];
+    }
+  f[static_cast<std::size_t>(n)] = regrasp;
+  c[static_cast<std::size_t>(n++)] = candidate % cell_count();
+  return may_continue(from.phase + 1, candidate / cell_count(), f, c, n);
+}
+
+bool SequenceModel::initial_may_continue(const std::vector<int>& fingers, int candidate) {
+  std::vector<int> f, cells;
+  int choice = 0;
+  if (candidate < 0 || !initial_placement(fingers, candidate, f, cells, choice)) return true;
+  std::array<int, kMaxContacts> fa{}, ca{};
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    fa[k] = f[k];
+    ca[k] = cells[k];
+  }
+  return may_continue(0, choice, fa, ca, static_cast<int>(f.size()));
+}
+
 int SequenceModel::initial_candidate_count() const {
   int n = 1;
   for (int i = 0; i < grasp_size(); ++i) n *= cell_count();
@@ -514,6 +561,7 @@ void SequenceModel::place_successors_ahead(const GraspNode& from) {
       if (ahead_asked_.contains(asked.view())) continue;
       bool all = true;
       for (int cand : successor_candidates(from, from.finger[i], g)) {
+        if (!successor_may_continue(from, from.finger[i], g, cand)) continue;
         if (successor_placement(from, from.finger[i], g, cand, a) &&
             !queue_ahead(batch, keys, a.phase, a.sw_in, a.choice, a.fixed, a.fixed_cells, a.free, a.free_cells,
                          a.releasing)) {
@@ -533,6 +581,7 @@ void SequenceModel::place_initial_ahead(const std::vector<int>& fingers, const s
   for (int cand : candidates) {
     std::vector<int> f, cells;
     int choice = 0;
+    if (!initial_may_continue(fingers, cand)) continue;
     if (initial_placement(fingers, cand, f, cells, choice) && !queue_ahead(batch, keys, 0, 0, choice, {}, {}, f, cells, {}))
       break;
   }

@@ -559,6 +559,40 @@ TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
   }
 }
 
+// The analysis's look-ahead (SequenceOptions::look_ahead) skips only grasps it would find no
+// successor candidate for: with and without it the analysis lists the same grasps and the search
+// ends with the same result, with fewer placements; an infeasible task is reported at the same
+// phase (the rejection counts may differ: the look-ahead asks the prefilter about more cells).
+// Checked on the grasp-3 task and, with the friction lowered until phase 1 has no grasp, on it
+// and on the grasp-2 task.
+TEST(LookAhead, SameAnalysisWithFewerPlacements) {
+  const auto phase_part = [](const std::string& m) { return m.substr(0, m.find(';')); };
+  int fewer = 0, infeasible = 0;
+  for (const auto& [g3, mu] : std::vector<std::pair<bool, double>>{{true, 1.5}, {true, 0.05}, {false, 0.3}}) {
+    Json j = g3 ? grasp3_json() : small_json();
+    j["object"]["friction"] = mu;
+    const Task task = io::parse_task(j);
+    SearchRun runs[2];
+    for (const bool look : {false, true}) {
+      SequenceOptions opt = small_options();
+      opt.look_ahead = look;
+      runs[look] = run_search(std::make_shared<SequenceModel>(task, opt, place_at_cell_centres), 5);
+    }
+    const SearchRun &off = runs[0], &on = runs[1];
+    const std::string which = (g3 ? "grasp 3, mu " : "grasp 2, mu ") + std::to_string(mu);
+    EXPECT_EQ(on.result.status, off.result.status) << which;
+    EXPECT_EQ(phase_part(on.result.message), phase_part(off.result.message)) << which;
+    EXPECT_EQ(on.result.cost, off.result.cost) << which;
+    EXPECT_EQ(on.listed, off.listed) << which;
+    EXPECT_LE(on.result.placements, off.result.placements) << which;
+    fewer += on.result.placements < off.result.placements;
+    infeasible += on.result.status == SequenceStatus::Infeasible &&
+                  on.result.message.find("no valid grasp for phase 1") != std::string::npos;
+  }
+  EXPECT_GT(fewer, 0);
+  EXPECT_EQ(infeasible, 2);
+}
+
 // Placements shared between models (SequenceModel::share, what plan_task's attempts on one
 // lattice do): a task with a regrasp inserted inside a phase, searched after the task without
 // it on the same store, finds exactly what it finds alone (result, listed grasps, rejection
