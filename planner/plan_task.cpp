@@ -304,6 +304,11 @@ SequenceOptions sequence_options(const Task& task) {
   opt.feasibility.friction_margin = task.planner.friction_margin;
   opt.feasibility.mass_margin = task.planner.mass_margin;
   opt.feasibility.measure = task.planner.measure;
+  // The look-ahead pays where a regrasp keeps two or more contacts, which the next phase's
+  // prefilter often refuses together (grasp-3 random tasks: 17.5 -> 8.7 s, 3.3 -> 0.7 s); with
+  // one kept contact it rarely refuses anything and its prefilter calls cost (random grasp-2 task
+  // 13, infeasible: 63 -> 71 s), so grasp size 2 goes without it.
+  opt.look_ahead = task.grasp_size >= 3;
   return opt;
 }
 
@@ -566,12 +571,12 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
     if (r.status == SequenceStatus::BudgetExhausted) ++budget_ran_out;
     const bool stop = r.status == SequenceStatus::TimeLimit;
     if (k == 0) first = std::move(r);
-    if (stop) {
+    if (stop) {  // the clock: which assignment it stopped, the first one included
       if (k > 0) {
         first.status = r.status;
-        first.error = r.error + " (elbow assignment " + std::to_string(k + 1) + " of " +
-                      std::to_string(assignments.size()) + ")";
+        first.error = r.error;
       }
+      first.error += " (elbow assignment " + std::to_string(k + 1) + " of " + std::to_string(assignments.size()) + ")";
       return first;
     }
   }

@@ -115,7 +115,8 @@ struct SequenceOptions {
   int threads = 0;
   // The continuation analysis does not place a grasp that has no successor candidate (its kept
   // contacts or every new cell fail the lattice prefilter in the next phase): continuable() would
-  // find nothing to try from it. It changes no answer of the analysis, only the placements made.
+  // find nothing to try from it. It changes no answer of the analysis, only the placements made
+  // (plan_task turns it on for grasp size 3 and more, planner/plan_task.cpp says why).
   bool look_ahead = true;
 };
 
@@ -488,7 +489,8 @@ class SequenceModel {
   detail::ByteMap<bool> release_binds_cache_;
   std::map<std::array<int, 5>, bool> cell_cache_;
   std::map<std::array<int, 7>, bool> pair_cache_;
-  std::map<std::vector<int>, std::vector<int>> candidates_cache_;
+  detail::ByteMap<std::vector<int>> candidates_cache_;  // successor_candidates()
+  detail::ByteMap<bool> continue_cache_;                // may_continue()
   detail::ByteMap<bool> forbidden_;  // the regrasps forbid() removed (by pair_key)
   std::unordered_set<std::string> forbidden_classes_;
   // (switch, finger) of the forbidden classes of kind 'C': a finger released at the switch before

@@ -170,10 +170,18 @@ bool SequenceModel::may_continue(int phase, int sw_out, const std::array<int, kM
     if (b.cell[static_cast<std::size_t>(k)] < 0) return true;
   }
   b.sort();
-  for (int i = 0; i < count; ++i)
-    for (int g = 0; g < finger_count(); ++g)
-      if (!b.holds(g) && !successor_candidates(b, b.finger[static_cast<std::size_t>(i)], g).empty()) return true;
-  return false;
+  KeyBytes key;
+  for (const int v : {phase, sw_out, count}) append_int(key, v);
+  for (int k = 0; k < count; ++k) {
+    append_int(key, b.finger[static_cast<std::size_t>(k)]);
+    append_int(key, b.cell[static_cast<std::size_t>(k)]);
+  }
+  if (const bool* known = continue_cache_.find(key.view())) return *known;
+  bool any = false;
+  for (int i = 0; i < count && !any; ++i)
+    for (int g = 0; g < finger_count() && !any; ++g)
+      any = !b.holds(g) && !successor_candidates(b, b.finger[static_cast<std::size_t>(i)], g).empty();
+  return *continue_cache_.try_emplace(key.view(), any).first;
 }
 
 bool SequenceModel::successor_may_continue(const GraspNode& from, int release, int regrasp, int candidate) {
@@ -263,14 +271,14 @@ const std::vector<int>& SequenceModel::successor_candidates(const GraspNode& fro
   if (from.phase < 0 || phase >= phase_count()) return none;
   // Cached by what the list depends on: the phase, its entry choice, the regrasping finger and
   // the kept fingers' cells.
-  std::vector<int> key{phase, from.sw_out, regrasp};
+  KeyBytes key;
+  for (const int v : {phase, from.sw_out, regrasp}) append_int(key, v);
   for (int i = 0; i < from.count; ++i)
     if (from.finger[i] != release) {
-      key.push_back(from.finger[i]);
-      key.push_back(from.cell[i]);
+      append_int(key, from.finger[i]);
+      append_int(key, from.cell[i]);
     }
-  auto it = candidates_cache_.find(key);
-  if (it != candidates_cache_.end()) return it->second;
+  if (const std::vector<int>* known = candidates_cache_.find(key.view())) return *known;
   std::vector<int> out;
   const int cells = cell_count();
   for (int choice = 0; choice < exit_choices(phase); ++choice) {
@@ -290,7 +298,7 @@ const std::vector<int>& SequenceModel::successor_candidates(const GraspNode& fro
       out.push_back(c + cells * choice);
     }
   }
-  return candidates_cache_.emplace(std::move(key), std::move(out)).first->second;
+  return *candidates_cache_.try_emplace(key.view(), std::move(out)).first;
 }
 
 bool SequenceModel::place(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,

@@ -488,6 +488,17 @@ TEST(Budgets, WallClockLimitIsAnErrorNotAnotherPlan) {
   EXPECT_TRUE(r.plan.samples.empty());
 }
 
+// With "auto" elbows the limit's error names the assignment it stopped, the first one too.
+TEST(Budgets, WallClockLimitNamesTheElbowAssignment) {
+  Json j = small_json();
+  for (Json& f : j["hand"]["fingers"]) f["elbow"] = "auto";
+  j["planner"]["time_limit"] = 1e-9;
+  const PlanTaskResult r = plan_task(io::parse_task(j), j);
+  ASSERT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("time_limit"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("(elbow assignment 1 of 8)"), std::string::npos) << r.error;
+}
+
 // What a lattice search found: its result, the grasps its analysis listed per phase and the
 // rejection counts per phase.
 struct SearchRun {
