@@ -305,9 +305,10 @@ SequenceOptions sequence_options(const Task& task) {
   opt.feasibility.mass_margin = task.planner.mass_margin;
   opt.feasibility.measure = task.planner.measure;
   // The look-ahead pays where a regrasp keeps two or more contacts, which the next phase's
-  // prefilter often refuses together (grasp-3 random tasks: 17.5 -> 8.7 s, 3.3 -> 0.7 s); with
-  // one kept contact it rarely refuses anything and its prefilter calls cost (random grasp-2 task
-  // 13, infeasible: 63 -> 71 s), so grasp size 2 goes without it.
+  // prefilter often refuses together (random grasp-3 tasks 1 and 9 of tools/random_tasks, two
+  // at a time: 17.5 -> 8.7 s and 3.3 -> 0.7 s); with one kept contact it rarely refuses anything
+  // and its prefilter calls cost (random grasp-2 task 13, infeasible, alone: 63 -> 71 s), so grasp
+  // size 2 goes without it.
   opt.look_ahead = task.grasp_size >= 3;
   return opt;
 }
