@@ -447,12 +447,11 @@ class SequenceModel {
   // The contacts of `from` other than `release`, alone and in pairs, through `phase` entered
   // from from.sw_out and left at `choice` (cell_ok, pair_ok).
   bool kept_ok(const GraspNode& from, int release, int phase, int choice);
-  // Whether a grasp of `phase` (fingers and cells, left at exit choice sw_out) has a successor
-  // candidate at all; false only when continuable() would find none for it to try
+  // Whether grasp b (its phase, sw_out, fingers and cells are read) has a successor candidate
+  // at all; false only when continuable() would find none for it to try
   // (SequenceOptions::look_ahead). The same for the successor of `from` at `candidate`, and for
   // an initial grasp.
-  bool may_continue(int phase, int sw_out, const std::array<int, kMaxContacts>& fingers,
-                    const std::array<int, kMaxContacts>& cells, int count);
+  bool may_continue(GraspNode b);
   bool successor_may_continue(const GraspNode& from, int release, int regrasp, int candidate);
   bool initial_may_continue(const std::vector<int>& fingers, int candidate);
   void reject(int phase, const std::string& cause, const std::string& detail);

@@ -155,30 +155,22 @@ bool SequenceModel::kept_ok(const GraspNode& from, int release, int phase, int c
   return true;
 }
 
-bool SequenceModel::may_continue(int phase, int sw_out, const std::array<int, kMaxContacts>& fingers,
-                                 const std::array<int, kMaxContacts>& cells, int count) {
-  // Only where a valid grasp of `phase` is already known: skipping one then cannot change
+bool SequenceModel::may_continue(GraspNode b) {
+  // Only where a valid grasp of its phase is already known: skipping one then cannot change
   // deepest_phase(), which the infeasibility message reports.
-  if (!lattice_ || !options_.look_ahead || phase + 1 >= phase_count() || deepest_ < phase) return true;
-  GraspNode b;
-  b.phase = phase;
-  b.sw_out = sw_out;
-  b.count = count;
-  for (int k = 0; k < count; ++k) {
-    b.finger[static_cast<std::size_t>(k)] = fingers[static_cast<std::size_t>(k)];
-    b.cell[static_cast<std::size_t>(k)] = cells[static_cast<std::size_t>(k)];
+  if (!lattice_ || !options_.look_ahead || b.phase + 1 >= phase_count() || deepest_ < b.phase) return true;
+  for (int k = 0; k < b.count; ++k)
     if (b.cell[static_cast<std::size_t>(k)] < 0) return true;
-  }
   b.sort();
   KeyBytes key;
-  for (const int v : {phase, sw_out, count}) append_int(key, v);
-  for (int k = 0; k < count; ++k) {
+  for (const int v : {b.phase, b.sw_out, b.count}) append_int(key, v);
+  for (int k = 0; k < b.count; ++k) {
     append_int(key, b.finger[static_cast<std::size_t>(k)]);
     append_int(key, b.cell[static_cast<std::size_t>(k)]);
   }
   if (const bool* known = continue_cache_.find(key.view())) return *known;
   bool any = false;
-  for (int i = 0; i < count && !any; ++i)
+  for (int i = 0; i < b.count && !any; ++i)
     for (int g = 0; g < finger_count() && !any; ++g)
       any = !b.holds(g) && !successor_candidates(b, b.finger[static_cast<std::size_t>(i)], g).empty();
   return *continue_cache_.try_emplace(key.view(), any).first;
@@ -186,28 +178,30 @@ bool SequenceModel::may_continue(int phase, int sw_out, const std::array<int, kM
 
 bool SequenceModel::successor_may_continue(const GraspNode& from, int release, int regrasp, int candidate) {
   if (candidate < 0) return true;
-  std::array<int, kMaxContacts> f{}, c{};
-  int n = 0;
+  GraspNode b;
+  b.phase = from.phase + 1;
+  b.sw_out = candidate / cell_count();
   for (int i = 0; i < from.count; ++i)
     if (from.finger[static_cast<std::size_t>(i)] != release) {
-      f[static_cast<std::size_t>(n)] = from.finger[static_cast<std::size_t>(i)];
-      c[static_cast<std::size_t>(n++)] = from.cell[static_cast<std::size_t>(i)];
+      b.finger[static_cast<std::size_t>(b.count)] = from.finger[static_cast<std::size_t>(i)];
+      b.cell[static_cast<std::size_t>(b.count++)] = from.cell[static_cast<std::size_t>(i)];
     }
-  f[static_cast<std::size_t>(n)] = regrasp;
-  c[static_cast<std::size_t>(n++)] = candidate % cell_count();
-  return may_continue(from.phase + 1, candidate / cell_count(), f, c, n);
+  b.finger[static_cast<std::size_t>(b.count)] = regrasp;
+  b.cell[static_cast<std::size_t>(b.count++)] = candidate % cell_count();
+  return may_continue(b);
 }
 
 bool SequenceModel::initial_may_continue(const std::vector<int>& fingers, int candidate) {
   std::vector<int> f, cells;
-  int choice = 0;
-  if (candidate < 0 || !initial_placement(fingers, candidate, f, cells, choice)) return true;
-  std::array<int, kMaxContacts> fa{}, ca{};
+  GraspNode b;
+  b.phase = 0;
+  if (candidate < 0 || !initial_placement(fingers, candidate, f, cells, b.sw_out)) return true;
   for (std::size_t k = 0; k < f.size(); ++k) {
-    fa[k] = f[k];
-    ca[k] = cells[k];
+    b.finger[k] = f[k];
+    b.cell[k] = cells[k];
   }
-  return may_continue(0, choice, fa, ca, static_cast<int>(f.size()));
+  b.count = static_cast<int>(f.size());
+  return may_continue(b);
 }
 
 int SequenceModel::initial_candidate_count() const {
