@@ -235,41 +235,44 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
   return *info_cache_.try_emplace(key.view(), evaluate_info(node, samples(node), *checker_, checks_)).first;
 }
 
+const SequenceModel::NodeInfo& SequenceModel::placed_info(const GraspNode& node, const PhaseSamples& ps) {
+  KeyBytes key;
+  node_key(node, key);
+  if (const NodeInfo* known = info_cache_.find(key.view())) return *known;
+  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
+  return *info_cache_.try_emplace(key.view(), evaluate_info(node, ps, *checker_, checks_, lattice_)).first;
+}
+
 SequenceModel::NodeInfo SequenceModel::evaluate_info(const GraspNode& node, const PhaseSamples& ps,
-                                                     GraspChecker& checker, int& checks) const {
+                                                     GraspChecker& checker, int& checks, bool placed) const {
   NodeInfo ni;
   const std::vector<Contact> contacts = node.contacts();
   const Eigen::VectorXd& T = task_.phases[static_cast<std::size_t>(node.phase)].weights;
   ni.valid = true;
   ni.mu_min = std::numeric_limits<double>::infinity();
-  MeasureWorkspace mws;
   for (std::size_t i = 0; i < ps.poses.size() && ni.valid; ++i) {
     FeasibilityOptions opt = options_.feasibility;
     // Force closure does not depend on the pose (the wrenches turn with the object): checked once.
-    opt.check_force_closure = opt.check_force_closure && i == 0;
+    opt.check_force_closure = opt.check_force_closure && i == 0 && !placed;
+    opt.check_collisions = opt.check_collisions && !placed;
     opt.stop_at_first_failure = true;  // only the verdict and its cause are kept
     if (options_.dynamic_holding) opt.object_acceleration = ps.accels[i];
-    ++checks;
-    const GraspCheck chk = checker.check(ps.poses[i], contacts, Eigen::VectorXd(), opt);
-    if (!chk.ok()) {
-      ni.valid = false;
-      ni.why = "at " + std::to_string(ps.poses[i].phi * 180.0 / kPi) + " deg: " + chk.message();
-      break;
-    }
     const int idx = static_cast<int>(i);
-    if (idx < ps.i_start || idx > ps.i_end) continue;  // a handover window: holding only
-    Grasp g;
-    g.pose = ps.poses[i];
-    g.contacts = contacts;
-    const EvalStatus st = evaluate_measure(task_.scene, g, T, mws, false, options_.feasibility.measure);
-    if (!st.ok() || !std::isfinite(mws.mu_T)) {
+    // mu_T inside the phase (not in a handover window, which checks holding only), from the
+    // same evaluation as the check's.
+    const bool measured = idx >= ps.i_start && idx <= ps.i_end;
+    ++checks;
+    const GraspCheck chk = checker.check(ps.poses[i], contacts, measured ? T : Eigen::VectorXd(), opt);
+    if (!chk.ok() || (measured && !std::isfinite(chk.mu_T))) {
       ni.valid = false;
-      ni.why = st.message();
+      ni.why = "at " + std::to_string(ps.poses[i].phi * 180.0 / kPi) + " deg: " +
+               (chk.ok() ? std::string("mu_T is not finite") : chk.message());
       break;
     }
-    if (idx == ps.i_start) ni.mu_start = mws.mu_T;
-    if (idx == ps.i_end) ni.mu_end = mws.mu_T;
-    ni.mu_min = std::min(ni.mu_min, mws.mu_T);
+    if (!measured) continue;
+    if (idx == ps.i_start) ni.mu_start = chk.mu_T;
+    if (idx == ps.i_end) ni.mu_end = chk.mu_T;
+    ni.mu_min = std::min(ni.mu_min, chk.mu_T);
   }
   if (!ni.valid) ni.mu_min = 0.0;
   return ni;

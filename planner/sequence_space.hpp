@@ -408,7 +408,14 @@ class SequenceModel {
   // `checker` (the calling thread's): also the new grasp's checks; null: left to info().
   void compute_placement(Placement& p, GraspChecker* checker = nullptr) const;
   bool commit_placement(Placement& p, GraspNode& out);
-  NodeInfo evaluate_info(const GraspNode& node, const PhaseSamples& ps, GraspChecker& checker, int& checks) const;
+  // `placed`: node is what the cell placer (place_at_cell_centres) returned for a request over
+  // ps's poses, so its links' clearance and its force closure were checked there with the same
+  // options (at the switch against the releasing finger too) and are not checked again; the
+  // verdict, the first failure and the mu_T values are those of the full check.
+  NodeInfo evaluate_info(const GraspNode& node, const PhaseSamples& ps, GraspChecker& checker, int& checks,
+                         bool placed = false) const;
+  // info() for a grasp the cell placer just returned (evaluate_info's `placed`).
+  const NodeInfo& placed_info(const GraspNode& node, const PhaseSamples& ps);
   // The arguments of successor()'s placement; false when it has none.
   // (Refilled in place: successor() keeps one, successor_scratch_, so that the continuation
   // analysis's tens of millions of calls allocate nothing.)

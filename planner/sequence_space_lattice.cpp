@@ -486,7 +486,7 @@ void SequenceModel::compute_placement(Placement& p, GraspChecker* checker) const
   node_key(node, key);
   if (!info_cache_.contains(key.view()) && ahead_info_.find(key.str()) == ahead_info_.end()) {
     p.checks = 0;
-    p.info = evaluate_info(node, *p.samples, *checker, p.checks);
+    p.info = evaluate_info(node, *p.samples, *checker, p.checks, lattice_);
   }
 }
 
@@ -509,7 +509,7 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
         }
       }
     }
-    const NodeInfo& ni = info(p.node);
+    const NodeInfo& ni = placed_info(p.node, *p.samples);
     ok = ni.valid;
     if (!ok) reject(p.phase, ni.why, ni.why);
     if (shared_ && !p.shared_key.empty())

@@ -231,6 +231,34 @@ TEST(Prefilter, KeptContactsAreFilteredExactly) {
   EXPECT_GT(pruned, 0);
 }
 
+// A grasp the cell placer returns is not checked for its links' clearance and force closure
+// again (the placer checked them at every sample of its phase; SequenceModel::evaluate_info's
+// `placed`), and its mu_T comes from the check's own evaluation: every grasp the lattice model
+// lists (grasp sizes 2 and 3) has the verdict and the mu_T values that a model whose placer is
+// not known to be the cell placer (so that it checks everything) finds for it.
+TEST(CellPlacer, PlacedGraspsHaveTheFullChecksInfo) {
+  for (const Json& j : {small_json(), grasp3_json()}) {
+    const Task task = io::parse_task(j);
+    const SequenceOptions opt = small_options();
+    auto lattice = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+    auto full = std::make_shared<SequenceModel>(task, opt, [](const OptimizeRequest& r) { return place_at_cell_centres(r); });
+    lattice->analyse();
+    ASSERT_TRUE(lattice->analysed());
+    int compared = 0;
+    for (int p = 0; p < lattice->phase_count(); ++p)
+      for (const GraspNode& n : lattice->continuable_nodes(p)) {
+        const SequenceModel::NodeInfo a = lattice->info(n);
+        const SequenceModel::NodeInfo b = full->info(n);
+        EXPECT_EQ(a.valid, b.valid) << "phase " << p << ": " << b.why;
+        EXPECT_EQ(a.mu_start, b.mu_start) << "phase " << p;
+        EXPECT_EQ(a.mu_min, b.mu_min) << "phase " << p;
+        EXPECT_EQ(a.mu_end, b.mu_end) << "phase " << p;
+        ++compared;
+      }
+    EXPECT_GT(compared, 10);
+  }
+}
+
 // Once the placement budget is spent, the continuation analysis keeps its negative answers
 // (SequenceModel::continuable): no placement is computed any more, so they are the answers of
 // the placements made so far. A model whose placer replays exactly those placements (and fails
