@@ -491,6 +491,19 @@ class SequenceModel {
   // the phase, entry, regrasping finger and kept contacts.
   detail::ByteMap<bool> ahead_asked_;
   detail::ByteMap<bool> switch_cache_;
+  // switch_clear()'s parts at one pose (by its bits): a contacting finger's IK and the clearance
+  // of its links from the object (contact_at_pose), and two such fingers' links from each other
+  // (link_clearance, in the order given); the clearance of several fingers is the smallest.
+  struct ContactAtPose {
+    bool reachable = false;
+    FingerState state;
+    double object_clearance = 0.0;
+  };
+  const ContactAtPose& contact_at_pose(const Pose& pose, const Contact& c);
+  double link_clearance(const Pose& pose, const Contact& a, const ContactAtPose& sa, const Contact& b,
+                        const ContactAtPose& sb);
+  detail::ByteMap<ContactAtPose> contact_pose_cache_;
+  detail::ByteMap<double> link_pair_cache_;
   detail::ByteMap<bool> in_time_cache_;
   detail::ByteMap<bool> release_binds_cache_;
   std::map<std::array<int, 5>, bool> cell_cache_;

@@ -151,6 +151,47 @@ bool SequenceModel::is_transition(const GraspNode& a, const GraspNode& b) const 
   return kept == grasp_size() - 1;
 }
 
+const SequenceModel::ContactAtPose& SequenceModel::contact_at_pose(const Pose& pose, const Contact& c) {
+  KeyBytes key;
+  for (int d = 0; d < 3; ++d) append_bits(key, pose.position[d]);
+  append_bits(key, pose.phi);
+  append_int(key, c.finger);
+  for (int d = 0; d < 3; ++d) append_bits(key, c.p_OC[d]);
+  if (const ContactAtPose* known = contact_pose_cache_.find(key.view())) return *known;
+  ContactAtPose out;
+  out.state.finger = c.finger;
+  out.state.in_contact = true;
+  const Vec3 tip = pose.position + contact_offset(task_.scene, pose, c.p_OC);
+  out.reachable = inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(c.finger)], task_.scene.dimension,
+                                     tip, out.state.q) == IkStatus::Ok;
+  if (out.reachable) {
+    CollisionOptions alone;
+    alone.finger_finger = false;
+    alone.planar_shape = shape_.get();
+    out.object_clearance = clearance(task_.scene, pose, {out.state}, alone).clearance;
+  }
+  return *contact_pose_cache_.try_emplace(key.view(), out).first;
+}
+
+double SequenceModel::link_clearance(const Pose& pose, const Contact& a, const ContactAtPose& sa, const Contact& b,
+                                     const ContactAtPose& sb) {
+  // Keyed in the order given, and computed in it: the distance of two links less their radii
+  // is not symmetric to the last bit when the radii differ.
+  KeyBytes key;
+  for (int d = 0; d < 3; ++d) append_bits(key, pose.position[d]);
+  append_bits(key, pose.phi);
+  for (const Contact* c : {&a, &b}) {
+    append_int(key, c->finger);
+    for (int d = 0; d < 3; ++d) append_bits(key, c->p_OC[d]);
+  }
+  if (const double* known = link_pair_cache_.find(key.view())) return *known;
+  CollisionOptions pair_only;
+  pair_only.with_object = false;
+  pair_only.planar_shape = shape_.get();
+  const double value = clearance(task_.scene, pose, {sa.state, sb.state}, pair_only).clearance;
+  return *link_pair_cache_.try_emplace(key.view(), value).first;
+}
+
 bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
   if (a.phase < 0 || !options_.feasibility.check_collisions) return true;  // no switch / not asked
   KeyBytes key;
@@ -185,37 +226,30 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
     if (const bool* known = shared_->switches.find(shared_key.view()))
       return *switch_cache_.try_emplace(key.view(), *known).first;
   }
+  // Every finger of a and of b in contact must clear the object and each other: the smallest
+  // of each finger's clearance from the object and each pair's from each other (what clearance()
+  // of all of them computes, one part at a time: each part is computed once per pose for every
+  // regrasp that shares it).
   bool ok = true;
+  std::vector<const ContactAtPose*> at(all.size());
   for (std::size_t w = 0; w < window.size() && ok; ++w) {
     const Pose& pose = window[w];
-    std::vector<FingerState> states;
-    for (const Contact& c : all) {
-      FingerState st;
-      st.finger = c.finger;
-      st.in_contact = true;
-      const Vec3 tip = pose.position + contact_offset(task_.scene, pose, c.p_OC);
-      ok = ok && inverse_kinematics(task_.scene.fingers[static_cast<std::size_t>(c.finger)], task_.scene.dimension,
-                                    tip, st.q) == IkStatus::Ok;
-      states.push_back(st);
+    for (std::size_t i = 0; i < all.size() && ok; ++i) {
+      at[i] = &contact_at_pose(pose, all[i]);
+      ok = at[i]->reachable && at[i]->object_clearance >= options_.feasibility.min_clearance;
     }
-    if (!ok) break;
-    CollisionOptions opt;
-    opt.finger_finger = true;
-    opt.planar_shape = shape_.get();
-    ok = clearance(task_.scene, pose, states, opt).clearance >= options_.feasibility.min_clearance;
-    if (w != 1) continue;
+    for (std::size_t i = 0; i < all.size() && ok; ++i)
+      for (std::size_t j = i + 1; j < all.size() && ok; ++j)
+        ok = link_clearance(pose, all[i], *at[i], all[j], *at[j]) >= options_.feasibility.min_clearance;
+    if (!ok || w != 1) continue;
     // At the switch the released finger starts to retreat from there: every finger of b clears
     // it by obstacle_clearance (the rule the placement applies, FeasibilityOptions::obstacles).
-    CollisionOptions pair_only;
-    pair_only.with_object = false;
-    pair_only.planar_shape = opt.planar_shape;
-    for (std::size_t i = 0; ok && i < a.contacts().size(); ++i) {
-      const FingerState& released = states[i];
-      if (b.holds(released.finger)) continue;
-      for (std::size_t j = 0; ok && j < states.size(); ++j)
+    const std::size_t na = static_cast<std::size_t>(a.count);
+    for (std::size_t i = 0; ok && i < na; ++i) {
+      if (b.holds(all[i].finger)) continue;
+      for (std::size_t j = 0; ok && j < all.size(); ++j)
         if (j != i)
-          ok = clearance(task_.scene, pose, {states[j], released}, pair_only).clearance >=
-               options_.feasibility.obstacle_clearance;
+          ok = link_clearance(pose, all[j], *at[j], all[i], *at[i]) >= options_.feasibility.obstacle_clearance;
     }
   }
   if (shared_) shared_->switches.try_emplace(shared_key.view(), ok);

@@ -2,7 +2,10 @@
 // prefilter against the unfiltered lattice, movable switches against the fixed switch they
 // contain, handover half-widths for switch ranges, inserted regrasps, work budgets and the
 // wall-clock limit as an error.
+#include "core/collision.hpp"
+#include "core/dynamics.hpp"
 #include "core/io/plan_io.hpp"
+#include "core/kinematics.hpp"
 #include "core/io/scene_io.hpp"
 #include "core/shape.hpp"
 #include "core/verify.hpp"
@@ -256,6 +259,90 @@ TEST(CellPlacer, PlacedGraspsHaveTheFullChecksInfo) {
         ++compared;
       }
     EXPECT_GT(compared, 10);
+  }
+}
+
+// switch_clear() takes the clearance of the hand through a handover window as the smallest of
+// its parts (each finger from the object, each pair of fingers from each other), each part
+// computed once per pose: on regrasps from every listed grasp to contacts of grasps of the next
+// phase, its verdicts are those of clearance() of the whole hand at the window's three poses
+// (the released finger cleared by obstacle_clearance at the switch).
+TEST(SwitchClear, PartsGiveTheWholeHandsVerdict) {
+  for (const Json& j : {small_json(), grasp3_json()}) {
+    const Task task = io::parse_task(j);
+    const SequenceOptions opt = small_options();
+    auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+    model->analyse();
+    ASSERT_TRUE(model->analysed());
+    const Scene& scene = task.scene;
+    const auto whole_hand = [&](const GraspNode& a, const GraspNode& b) {
+      const PhaseSamples& in = model->samples(b);
+      const PhaseSamples& prev = model->samples(a);
+      const std::vector<Pose> window{in.poses.front(), in.poses[static_cast<std::size_t>(in.i_start)],
+                                     prev.poses.back()};
+      std::vector<Contact> all = a.contacts();
+      for (const Contact& c : b.contacts())
+        if (!a.holds(c.finger)) all.push_back(c);
+      for (std::size_t w = 0; w < window.size(); ++w) {
+        std::vector<FingerState> states;
+        for (const Contact& c : all) {
+          FingerState st;
+          st.finger = c.finger;
+          const Vec3 tip = window[w].position + contact_offset(scene, window[w], c.p_OC);
+          if (inverse_kinematics(scene.fingers[static_cast<std::size_t>(c.finger)], 2, tip, st.q) != IkStatus::Ok)
+            return false;
+          states.push_back(st);
+        }
+        if (!(clearance(scene, window[w], states).clearance >= opt.feasibility.min_clearance)) return false;
+        if (w != 1) continue;
+        CollisionOptions pair_only;
+        pair_only.with_object = false;
+        for (int i = 0; i < a.count; ++i) {
+          if (b.holds(all[static_cast<std::size_t>(i)].finger)) continue;
+          for (std::size_t k = 0; k < states.size(); ++k)
+            if (static_cast<int>(k) != i &&
+                !(clearance(scene, window[w], {states[k], states[static_cast<std::size_t>(i)]}, pair_only).clearance >=
+                  opt.feasibility.obstacle_clearance))
+              return false;
+        }
+      }
+      return true;
+    };
+    // The regrasping finger at the contacts of the next phase's listed grasps (any finger's),
+    // and at the kept contacts themselves (blocked); the first 12 listed grasps of each phase.
+    int clear = 0, blocked = 0;
+    for (int p = 0; p + 1 < model->phase_count(); ++p) {
+      const auto& here = model->continuable_nodes(p);
+      const auto& next = model->continuable_nodes(p + 1);
+      std::vector<Vec3> points;
+      for (std::size_t m = 0; m < next.size() && m < 12; ++m)
+        for (int i = 0; i < next[m].count; ++i) points.push_back(next[m].point[static_cast<std::size_t>(i)]);
+      for (std::size_t m = 0; m < here.size() && m < 12; ++m) {
+        const GraspNode& a = here[m];
+        std::vector<Vec3> to = points;
+        for (int i = 0; i < a.count; ++i) to.push_back(a.point[static_cast<std::size_t>(i)]);
+        for (int r = 0; r < a.count; ++r)
+          for (int g = 0; g < model->finger_count(); ++g) {
+            if (a.holds(g)) continue;
+            for (const Vec3& point : to) {
+              GraspNode b = a;
+              b.phase = p + 1;
+              b.sw_in = a.sw_out;
+              b.sw_out = 0;
+              b.released = -1;
+              b.finger[static_cast<std::size_t>(r)] = g;
+              b.point[static_cast<std::size_t>(r)] = point;
+              b.cell[static_cast<std::size_t>(r)] = -1;
+              b.sort();
+              const bool verdict = model->switch_clear(a, b);
+              EXPECT_EQ(verdict, whole_hand(a, b)) << "phase " << p << ", release " << r << ", regrasp " << g;
+              ++(verdict ? clear : blocked);
+            }
+          }
+      }
+    }
+    EXPECT_GT(clear, 10);
+    EXPECT_GT(blocked, 10);
   }
 }
 
