@@ -410,8 +410,8 @@ class SequenceModel {
   bool commit_placement(Placement& p, GraspNode& out);
   // `placed`: node is what the cell placer (place_at_cell_centres) returned for a request over
   // ps's poses, so its links' clearance and its force closure were checked there with the same
-  // options (at the switch against the releasing finger too) and are not checked again; the
-  // verdict, the first failure and the mu_T values are those of the full check.
+  // options and are not checked again; the verdict, the first failure and the mu_T values are
+  // those of the full check (CellPlacer.PlacedGraspsHaveTheFullChecksInfo).
   NodeInfo evaluate_info(const GraspNode& node, const PhaseSamples& ps, GraspChecker& checker, int& checks,
                          bool placed = false) const;
   // info() for a grasp the cell placer just returned (evaluate_info's `placed`).

@@ -239,14 +239,20 @@ TEST(Prefilter, KeptContactsAreFilteredExactly) {
 // `placed`), and its mu_T comes from the check's own evaluation: every grasp the lattice model
 // lists (grasp sizes 2 and 3) has the verdict and the mu_T values that a model whose placer is
 // not known to be the cell placer (so that it checks everything) finds for it.
+// The lattice model of `task` with small_options(), analysed.
+std::shared_ptr<SequenceModel> analysed_lattice_model(const Task& task) {
+  auto model = std::make_shared<SequenceModel>(task, small_options(), place_at_cell_centres);
+  model->analyse();
+  EXPECT_TRUE(model->analysed());
+  return model;
+}
+
 TEST(CellPlacer, PlacedGraspsHaveTheFullChecksInfo) {
   for (const Json& j : {small_json(), grasp3_json()}) {
     const Task task = io::parse_task(j);
-    const SequenceOptions opt = small_options();
-    auto lattice = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
-    auto full = std::make_shared<SequenceModel>(task, opt, [](const OptimizeRequest& r) { return place_at_cell_centres(r); });
-    lattice->analyse();
-    ASSERT_TRUE(lattice->analysed());
+    auto lattice = analysed_lattice_model(task);
+    auto full = std::make_shared<SequenceModel>(task, small_options(),
+                                                [](const OptimizeRequest& r) { return place_at_cell_centres(r); });
     int compared = 0;
     for (int p = 0; p < lattice->phase_count(); ++p)
       for (const GraspNode& n : lattice->continuable_nodes(p)) {
@@ -268,12 +274,10 @@ TEST(CellPlacer, PlacedGraspsHaveTheFullChecksInfo) {
 // phase, its verdicts are those of clearance() of the whole hand at the window's three poses
 // (the released finger cleared by obstacle_clearance at the switch).
 TEST(SwitchClear, PartsGiveTheWholeHandsVerdict) {
+  const SequenceOptions opt = small_options();
   for (const Json& j : {small_json(), grasp3_json()}) {
     const Task task = io::parse_task(j);
-    const SequenceOptions opt = small_options();
-    auto model = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
-    model->analyse();
-    ASSERT_TRUE(model->analysed());
+    auto model = analysed_lattice_model(task);
     const Scene& scene = task.scene;
     const auto whole_hand = [&](const GraspNode& a, const GraspNode& b) {
       const PhaseSamples& in = model->samples(b);
