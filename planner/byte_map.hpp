@@ -30,7 +30,9 @@ class ByteMap {
   ByteMap(ByteMap&&) noexcept = default;
   ByteMap& operator=(ByteMap&&) noexcept = default;
 
-  // The value stored under `key`, or null.
+  // The value stored under `key`, or null. A stored value stays where it is until it is erased
+  // or the map is cleared (the map is node-based): callers may hold the pointer, or a reference
+  // returned through it, across later insertions (SequenceModel::switch_clear does).
   V* find(std::string_view key) {
     auto it = map_.find(key);
     return it == map_.end() ? nullptr : &it->second;
