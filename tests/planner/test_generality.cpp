@@ -723,6 +723,27 @@ TEST(LookAhead, SameAnalysisWithFewerPlacements) {
   EXPECT_EQ(infeasible, 2);
 }
 
+// The look-ahead skips a grasp with no successor candidate only once a valid grasp of its phase
+// is known (SequenceModel::may_continue), so that the deepest phase the infeasibility message
+// names is the same: here f3 reaches nothing, so no grasp of phase 0 has a successor candidate,
+// and skipping every one of them would report phase 0 instead of phase 1.
+TEST(LookAhead, KeepsTheDeepestPhaseWhenNoGraspContinues) {
+  Json j = small_json();
+  j["hand"]["fingers"][2]["base"] = {10.0, 0.3};  // beyond reach of the baton
+  const Task task = io::parse_task(j);
+  SearchRun runs[2];
+  for (const bool look : {false, true}) {
+    SequenceOptions opt = small_options();
+    opt.look_ahead = look;
+    runs[look] = run_search(std::make_shared<SequenceModel>(task, opt, place_at_cell_centres), 5);
+  }
+  for (const SearchRun& r : runs) {
+    EXPECT_EQ(r.result.status, SequenceStatus::Infeasible);
+    EXPECT_NE(r.result.message.find("no valid grasp for phase 1"), std::string::npos) << r.result.message;
+  }
+  EXPECT_LT(runs[1].result.placements, runs[0].result.placements);
+}
+
 // Placements shared between models (SequenceModel::share, what plan_task's attempts on one
 // lattice do): a task with a regrasp inserted inside a phase, searched after the task without
 // it on the same store, finds exactly what it finds alone (result, listed grasps, rejection
