@@ -577,7 +577,10 @@ PlanTaskResult plan_task(const Task& task, const nlohmann::json& task_json, cons
         first.status = r.status;
         first.error = r.error;
       }
-      first.error += " (elbow assignment " + std::to_string(k + 1) + " of " + std::to_string(assignments.size()) + ")";
+      // The limit hit a task that plans its "auto" elbows one assignment at a time: say so, and
+      // how to have fewer of them.
+      first.error += " (elbow assignment " + std::to_string(k + 1) + " of " + std::to_string(assignments.size()) +
+                     "; each \"auto\" elbow doubles the assignments, and naming it, +1 or -1, halves them)";
       return first;
     }
   }

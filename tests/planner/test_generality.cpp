@@ -615,7 +615,8 @@ TEST(Budgets, WallClockLimitNamesTheElbowAssignment) {
   const PlanTaskResult r = plan_task(io::parse_task(j), j);
   ASSERT_FALSE(r.ok);
   EXPECT_NE(r.error.find("time_limit"), std::string::npos) << r.error;
-  EXPECT_NE(r.error.find("(elbow assignment 1 of 8)"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("(elbow assignment 1 of 8; "), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("naming it, +1 or -1, halves them)"), std::string::npos) << r.error;
 }
 
 // What a lattice search found: its result, the grasps its analysis listed per phase and the
