@@ -1,7 +1,8 @@
 // Planning the tasks users write: signed and range switch angles (the task reader), the lattice
 // prefilter against the unfiltered lattice, movable switches against the fixed switch they
 // contain, handover half-widths for switch ranges, inserted regrasps, work budgets and the
-// wall-clock limit as an error.
+// wall-clock limit as an error; the analysis's shortcuts (a placed grasp checked once, a
+// handover window's clearance from its parts, the look-ahead) against what they stand for.
 #include "core/collision.hpp"
 #include "core/dynamics.hpp"
 #include "core/io/plan_io.hpp"
@@ -234,11 +235,6 @@ TEST(Prefilter, KeptContactsAreFilteredExactly) {
   EXPECT_GT(pruned, 0);
 }
 
-// A grasp the cell placer returns is not checked for its links' clearance and force closure
-// again (the placer checked them at every sample of its phase; SequenceModel::evaluate_info's
-// `placed`), and its mu_T comes from the check's own evaluation: every grasp the lattice model
-// lists (grasp sizes 2 and 3) has the verdict and the mu_T values that a model whose placer is
-// not known to be the cell placer (so that it checks everything) finds for it.
 // The lattice model of `task` with small_options(), analysed.
 std::shared_ptr<SequenceModel> analysed_lattice_model(const Task& task) {
   auto model = std::make_shared<SequenceModel>(task, small_options(), place_at_cell_centres);
@@ -247,6 +243,11 @@ std::shared_ptr<SequenceModel> analysed_lattice_model(const Task& task) {
   return model;
 }
 
+// A grasp the cell placer returns is not checked for its links' clearance and force closure
+// again (the placer checked them at every sample of its phase; SequenceModel::evaluate_info's
+// `placed`), and its mu_T comes from the check's own evaluation: every grasp the lattice model
+// lists (grasp sizes 2 and 3) has the verdict and the mu_T values that a model whose placer is
+// not known to be the cell placer (so that it checks everything) finds for it.
 TEST(CellPlacer, PlacedGraspsHaveTheFullChecksInfo) {
   for (const Json& j : {small_json(), grasp3_json()}) {
     const Task task = io::parse_task(j);
