@@ -88,6 +88,10 @@ struct SequenceOptions {
   // the acceleration): 2 N is 4 % of the baton's weight, above the largest dynamic load of the
   // baton task (I phi'' <= 1 * 2.0 N m at duration 3 s over lever arms of ~0.5 m).
   double placement_holding_margin = 2.0;
+  // On the lattice, the cell placer skips the links' clearance of a grasp whose every contact and
+  // pair of contacts the prefilter has passed (SequenceModel::clearance_known); off, it checks it
+  // again, with the same answers (tests/planner/test_generality.cpp).
+  bool skip_known_clearance = true;
   // Within a cell mu_T can vary sharply (the singular values cross): with its default 9 samples
   // of a cell the optimiser ended 30 % below a 400-point grid of the same cell on the small test
   // task; from the best of 16 it matches the grid (tests/planner/test_sequence_search.cpp).
@@ -391,6 +395,7 @@ class SequenceModel {
     std::vector<int> fixed_cells, free, free_cells;
     const PhaseSamples* samples = nullptr;
     std::vector<Contact> releasing;
+    bool clearance_known = false;  // clearance_known(): the placer need not check clearance
     OptimizeRequest request;
     OptimizeResult result;
     GraspNode node;                 // when the placer succeeded
@@ -405,6 +410,12 @@ class SequenceModel {
                          const std::vector<int>& free_cells, const std::vector<Contact>& releasing, Placement& p,
                          GraspNode& out, bool& ok, bool ahead);
   void build_request(Placement& p) const;  // the placer's request (prepared p)
+  // True when every contact of the placement is at a cell centre whose prefilter verdicts, alone
+  // and in pairs, are known and positive for this phase's samples (the free cells' were just
+  // asked; the kept ones' are looked up): the grasp's links then clear the object and each other
+  // at every sample, and the placer skips that check (SequenceOptions::skip_known_clearance).
+  bool clearance_known(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
+                       const std::vector<int>& fixed_cells, const std::vector<int>& free_cells) const;
   // `checker` (the calling thread's): also the new grasp's checks; null: left to info().
   void compute_placement(Placement& p, GraspChecker* checker = nullptr) const;
   bool commit_placement(Placement& p, GraspNode& out);

@@ -404,6 +404,8 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   }
   p.key = key.str();
   if (shared_ && !late) p.shared_key = shared_key.str();
+  p.clearance_known = lattice_ && options_.skip_known_clearance && clearance_known(phase, sw_in, sw_out, fixed,
+                                                                                    fixed_cells, free_cells);
   p.phase = phase;
   p.sw_in = sw_in;
   p.sw_out = sw_out;
@@ -414,6 +416,35 @@ bool SequenceModel::prepare_placement(int phase, int sw_in, int sw_out, const st
   p.samples = &samples(phase, sw_in, sw_out);
   p.releasing = releasing;
   return false;
+}
+
+bool SequenceModel::clearance_known(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
+                                    const std::vector<int>& fixed_cells, const std::vector<int>& free_cells) const {
+  if (!options_.feasibility.check_collisions) return false;  // nothing to skip
+  for (const int c : free_cells)
+    if (c < 0) return false;  // a free contact anywhere on its face: not a cell centre
+  // The kept contacts: at their cells' centres, each known to pass cell_ok and each pair pair_ok
+  // in this phase (looked up only: nothing is computed or counted here). The free ones and their
+  // pairs with the kept ones passed the prefilter just before.
+  if (fixed_cells.size() != fixed.size()) return false;
+  const auto known = [](const auto& cache, const auto& key) {
+    const auto it = cache.find(key);
+    return it != cache.end() && it->second;
+  };
+  for (std::size_t k = 0; k < fixed.size(); ++k) {
+    const int ck = fixed_cells[k], fk = fixed[k].finger;
+    if (ck < 0 || !(fixed[k].p_OC == cell_point(ck))) return false;
+    if (!known(cell_cache_, std::array<int, 5>{phase, sw_in, sw_out, fk, ck})) return false;
+    for (std::size_t l = 0; l < k; ++l) {
+      int fa = fixed[l].finger, ca = fixed_cells[l], fb = fk, cb = ck;
+      if (fa > fb) {
+        std::swap(fa, fb);
+        std::swap(ca, cb);
+      }
+      if (!known(pair_cache_, std::array<int, 7>{phase, sw_in, sw_out, fa, ca, fb, cb})) return false;
+    }
+  }
+  return true;
 }
 
 void SequenceModel::build_request(Placement& p) const {
@@ -443,6 +474,10 @@ void SequenceModel::build_request(Placement& p) const {
   }
   req.feasibility = options_.feasibility;
   req.feasibility.holding_margin = std::max(req.feasibility.holding_margin, options_.placement_holding_margin);
+  // Every contact at a cell centre whose reach and clearance, alone and in pairs, the prefilter
+  // has checked at these samples: the links' clearance of the whole grasp is the smallest of
+  // those, so the placer's own check of it could only pass.
+  if (p.clearance_known) req.feasibility.check_collisions = false;
   // The releasing finger still touches the object at the switch: the new contact must clear it.
   for (const Contact& c : obstacles) {
     FingerState st;

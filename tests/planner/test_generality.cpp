@@ -21,6 +21,7 @@
 
 #include <sstream>
 
+#include <array>
 #include <chrono>
 #include <thread>
 
@@ -266,6 +267,39 @@ TEST(CellPlacer, PlacedGraspsHaveTheFullChecksInfo) {
         ++compared;
       }
     EXPECT_GT(compared, 10);
+  }
+}
+
+// On the lattice the cell placer skips the clearance of a grasp whose contacts and pairs of
+// contacts the prefilter has all passed (SequenceOptions::skip_known_clearance): with and without
+// the skip, the analysis lists the same grasps, makes the same placements and refuses the same
+// candidates for the same reasons, and the search ends at the same cost.
+TEST(CellPlacer, ClearanceThePrefilterPassedIsNotCheckedAgain) {
+  for (const Json& j : {small_json(), grasp3_json()}) {
+    const Task task = io::parse_task(j);
+    std::shared_ptr<SequenceModel> models[2];
+    SequenceResult results[2];
+    for (const bool skip : {false, true}) {
+      SequenceOptions opt = small_options();
+      opt.face_windows = 2;  // small enough to enumerate at grasp size 3
+      opt.skip_known_clearance = skip;
+      models[skip] = std::make_shared<SequenceModel>(task, opt, place_at_cell_centres);
+      results[skip] = enumerate_sequences(models[skip]);
+      models[skip]->analyse();
+      ASSERT_TRUE(models[skip]->analysed());
+    }
+    const SequenceModel &off = *models[0], &on = *models[1];
+    ASSERT_TRUE(results[1].ok()) << results[1].message;
+    EXPECT_EQ(results[1].cost, results[0].cost);
+    EXPECT_EQ(on.placements(), off.placements());
+    EXPECT_EQ(on.checks(), off.checks());
+    for (int p = 0; p < on.phase_count(); ++p) {
+      EXPECT_EQ(on.rejection_summary(p, 100), off.rejection_summary(p, 100)) << "phase " << p;
+      const auto& x = on.continuable_nodes(p);
+      const auto& y = off.continuable_nodes(p);
+      ASSERT_EQ(x.size(), y.size()) << "phase " << p;
+      for (std::size_t i = 0; i < x.size(); ++i) EXPECT_TRUE(x[i].same_as(y[i])) << "phase " << p;
+    }
   }
 }
 
@@ -691,6 +725,17 @@ TEST(Budgets, PlacementThreadsDoNotChangeTheResult) {
   }
 }
 
+// The search of `task` on the lattice (small_options(), seed 5) without and with the look-ahead.
+std::array<SearchRun, 2> runs_without_and_with_look_ahead(const Task& task) {
+  std::array<SearchRun, 2> runs;
+  for (const bool look : {false, true}) {
+    SequenceOptions opt = small_options();
+    opt.look_ahead = look;
+    runs[look] = run_search(std::make_shared<SequenceModel>(task, opt, place_at_cell_centres), 5);
+  }
+  return runs;
+}
+
 // The analysis's look-ahead (SequenceOptions::look_ahead) skips only grasps it would find no
 // successor candidate for: with and without it the analysis lists the same grasps and the search
 // ends with the same result, with fewer placements; an infeasible task is reported at the same
@@ -704,12 +749,7 @@ TEST(LookAhead, SameAnalysisWithFewerPlacements) {
     Json j = g3 ? grasp3_json() : small_json();
     j["object"]["friction"] = mu;
     const Task task = io::parse_task(j);
-    SearchRun runs[2];
-    for (const bool look : {false, true}) {
-      SequenceOptions opt = small_options();
-      opt.look_ahead = look;
-      runs[look] = run_search(std::make_shared<SequenceModel>(task, opt, place_at_cell_centres), 5);
-    }
+    const std::array<SearchRun, 2> runs = runs_without_and_with_look_ahead(task);
     const SearchRun &off = runs[0], &on = runs[1];
     const std::string which = (g3 ? "grasp 3, mu " : "grasp 2, mu ") + std::to_string(mu);
     EXPECT_EQ(on.result.status, off.result.status) << which;
@@ -732,13 +772,7 @@ TEST(LookAhead, SameAnalysisWithFewerPlacements) {
 TEST(LookAhead, KeepsTheDeepestPhaseWhenNoGraspContinues) {
   Json j = small_json();
   j["hand"]["fingers"][2]["base"] = {10.0, 0.3};  // beyond reach of the baton
-  const Task task = io::parse_task(j);
-  SearchRun runs[2];
-  for (const bool look : {false, true}) {
-    SequenceOptions opt = small_options();
-    opt.look_ahead = look;
-    runs[look] = run_search(std::make_shared<SequenceModel>(task, opt, place_at_cell_centres), 5);
-  }
+  const std::array<SearchRun, 2> runs = runs_without_and_with_look_ahead(io::parse_task(j));
   for (const SearchRun& r : runs) {
     EXPECT_EQ(r.result.status, SequenceStatus::Infeasible);
     EXPECT_NE(r.result.message.find("no valid grasp for phase 1"), std::string::npos) << r.result.message;
