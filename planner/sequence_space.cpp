@@ -221,7 +221,9 @@ void SequenceModel::pair_key(const GraspNode& a, const GraspNode& b, KeyBytes& k
   append_node(key, b);
 }
 
-const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
+const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) { return info(node, false); }
+
+const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node, bool placed) {
   KeyBytes key;
   node_key(node, key);
   if (const NodeInfo* known = info_cache_.find(key.view())) return *known;
@@ -232,15 +234,7 @@ const SequenceModel::NodeInfo& SequenceModel::info(const GraspNode& node) {
     return *info_cache_.try_emplace(key.view(), ni).first;
   }
   if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
-  return *info_cache_.try_emplace(key.view(), evaluate_info(node, samples(node), *checker_, checks_)).first;
-}
-
-const SequenceModel::NodeInfo& SequenceModel::placed_info(const GraspNode& node, const PhaseSamples& ps) {
-  KeyBytes key;
-  node_key(node, key);
-  if (const NodeInfo* known = info_cache_.find(key.view())) return *known;
-  if (!checker_) checker_ = std::make_unique<GraspChecker>(task_.scene);
-  return *info_cache_.try_emplace(key.view(), evaluate_info(node, ps, *checker_, checks_, lattice_)).first;
+  return *info_cache_.try_emplace(key.view(), evaluate_info(node, samples(node), *checker_, checks_, placed)).first;
 }
 
 SequenceModel::NodeInfo SequenceModel::evaluate_info(const GraspNode& node, const PhaseSamples& ps,

@@ -416,17 +416,23 @@ class SequenceModel {
   // at every sample, and the placer skips that check (SequenceOptions::skip_known_clearance).
   bool clearance_known(int phase, int sw_in, int sw_out, const std::vector<Contact>& fixed,
                        const std::vector<int>& fixed_cells, const std::vector<int>& free_cells) const;
+  // pair_ok()'s cache key: the two fingers (with their cells) in ascending finger order.
+  static std::array<int, 7> prefilter_pair_key(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb) {
+    return fa <= fb ? std::array<int, 7>{phase, sw_in, sw_out, fa, ca, fb, cb}
+                    : std::array<int, 7>{phase, sw_in, sw_out, fb, cb, fa, ca};
+  }
   // `checker` (the calling thread's): also the new grasp's checks; null: left to info().
   void compute_placement(Placement& p, GraspChecker* checker = nullptr) const;
   bool commit_placement(Placement& p, GraspNode& out);
   // `placed`: node is what the cell placer (place_at_cell_centres) returned for a request over
-  // ps's poses, so its links' clearance and its force closure were checked there with the same
-  // options and are not checked again; the verdict, the first failure and the mu_T values are
-  // those of the full check (CellPlacer.PlacedGraspsHaveTheFullChecksInfo).
+  // ps's poses, so its force closure was checked there and its links' clearance either there or,
+  // for every contact and pair, by the prefilter (clearance_known), with the same options; they
+  // are not checked again. The verdict, the first failure and the mu_T values are those of the
+  // full check (CellPlacer.PlacedGraspsHaveTheFullChecksInfo).
   NodeInfo evaluate_info(const GraspNode& node, const PhaseSamples& ps, GraspChecker& checker, int& checks,
                          bool placed = false) const;
-  // info() for a grasp the cell placer just returned (evaluate_info's `placed`).
-  const NodeInfo& placed_info(const GraspNode& node, const PhaseSamples& ps);
+  // info(), evaluated with evaluate_info's `placed` when not known yet.
+  const NodeInfo& info(const GraspNode& node, bool placed);
   // The arguments of successor()'s placement; false when it has none.
   // (Refilled in place: successor() keeps one, successor_scratch_, so that the continuation
   // analysis's tens of millions of calls allocate nothing.)

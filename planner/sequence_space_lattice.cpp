@@ -103,11 +103,8 @@ bool SequenceModel::cell_ok(int phase, int sw_in, int sw_out, int finger, int ce
 
 bool SequenceModel::pair_ok(int phase, int sw_in, int sw_out, int fa, int ca, int fb, int cb) {
   if (!options_.feasibility.check_collisions) return true;
-  if (fa > fb) {
-    std::swap(fa, fb);
-    std::swap(ca, cb);
-  }
-  const std::array<int, 7> key{phase, sw_in, sw_out, fa, ca, fb, cb};
+  const std::array<int, 7> key = prefilter_pair_key(phase, sw_in, sw_out, fa, ca, fb, cb);
+  fa = key[3], ca = key[4], fb = key[5], cb = key[6];
   auto it = pair_cache_.find(key);
   if (it != pair_cache_.end()) return it->second;
   const auto record = [&](bool ok) {
@@ -435,14 +432,9 @@ bool SequenceModel::clearance_known(int phase, int sw_in, int sw_out, const std:
     const int ck = fixed_cells[k], fk = fixed[k].finger;
     if (ck < 0 || !(fixed[k].p_OC == cell_point(ck))) return false;
     if (!known(cell_cache_, std::array<int, 5>{phase, sw_in, sw_out, fk, ck})) return false;
-    for (std::size_t l = 0; l < k; ++l) {
-      int fa = fixed[l].finger, ca = fixed_cells[l], fb = fk, cb = ck;
-      if (fa > fb) {
-        std::swap(fa, fb);
-        std::swap(ca, cb);
-      }
-      if (!known(pair_cache_, std::array<int, 7>{phase, sw_in, sw_out, fa, ca, fb, cb})) return false;
-    }
+    for (std::size_t l = 0; l < k; ++l)
+      if (!known(pair_cache_, prefilter_pair_key(phase, sw_in, sw_out, fixed[l].finger, fixed_cells[l], fk, ck)))
+        return false;
   }
   return true;
 }
@@ -544,7 +536,7 @@ bool SequenceModel::commit_placement(Placement& p, GraspNode& out) {
         }
       }
     }
-    const NodeInfo& ni = placed_info(p.node, *p.samples);
+    const NodeInfo& ni = info(p.node, lattice_);
     ok = ni.valid;
     if (!ok) reject(p.phase, ni.why, ni.why);
     if (shared_ && !p.shared_key.empty())

@@ -14,6 +14,7 @@
 #include "planner/transit.hpp"
 
 #include <algorithm>
+#include <array>
 
 namespace regrasp::planner {
 
@@ -231,7 +232,7 @@ bool SequenceModel::switch_clear(const GraspNode& a, const GraspNode& b) {
   // of all of them computes, one part at a time: each part is computed once per pose for every
   // regrasp that shares it).
   bool ok = true;
-  std::vector<const ContactAtPose*> at(all.size());
+  std::array<const ContactAtPose*, kMaxContacts + 1> at{};  // all: a's contacts and b's new one
   for (std::size_t w = 0; w < window.size() && ok; ++w) {
     const Pose& pose = window[w];
     for (std::size_t i = 0; i < all.size() && ok; ++i) {

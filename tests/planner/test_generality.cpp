@@ -273,7 +273,9 @@ TEST(CellPlacer, PlacedGraspsHaveTheFullChecksInfo) {
 // On the lattice the cell placer skips the clearance of a grasp whose contacts and pairs of
 // contacts the prefilter has all passed (SequenceOptions::skip_known_clearance): with and without
 // the skip, the analysis lists the same grasps, makes the same placements and refuses the same
-// candidates for the same reasons, and the search ends at the same cost.
+// candidates for the same reasons, and the search ends at the same cost. (It fails if the skip
+// turns off more than the clearance; a clearance the prefilter had not passed cannot reach the
+// placer in these tasks, so that the skip is taken shows only in the time.)
 TEST(CellPlacer, ClearanceThePrefilterPassedIsNotCheckedAgain) {
   for (const Json& j : {small_json(), grasp3_json()}) {
     const Task task = io::parse_task(j);
