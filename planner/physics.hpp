@@ -50,7 +50,8 @@
 // torques that grow with w. A grasp that squeezes hard is only stable under stiff servos
 // (compression between contacts on either side of the mass centre is a negative rotational
 // stiffness of about the squeeze times their distance from it, which MODEL.md's G leaves out):
-// the baton twirl is planned for, and passes at, w = 100 rad/s (w dt = 0.05, inside the explicit
+// the baton twirl is planned for, and passes at, w = 40 rad/s (its earlier geometry, test fixture
+// tests/data/tasks/baton_stiff_servos.json, needed 100: w dt = 0.05, inside the explicit
 // integrator's stability limit; halving dt changes its final angle error by 0.06 deg).
 //
 // The object controller (PhysicsOptions::controller, planner/physics_controller.hpp has the
@@ -85,18 +86,20 @@
 //             normals, the task's mu).
 // Why it holds what joint-pd cannot: joint-pd's fixed torques keep the squeeze's forces fixed in
 // U while the contacts turn, a negative rotational stiffness (core/stiffness.hpp) that only stiff
-// servos overcome. On the baton's last grasp (t > 2.2 s: both contacts on one end, 330-400 N)
-// core/stiffness's H (smallest eigenvalue, sampled every 0.2 s) goes from -7 to -58 N/m at 40
-// rad/s (+670 to +990 at 100): the grasp diverges statically under 40 rad/s joint servos (the
-// replay ends 119 mm, 13.2 deg off, the error doubling every ~0.15 s from t = 2.2 s), and no
-// way of applying joint PD repairs that: forces re-applied at the measured joint angles
-// (J(q)^T f instead of fixed torques) still leave +23 to -48 N/m, gains w^2 M_H(q) with the full
-// current inertia +10 to +40 N/m (the replay then ends 40 mm, 5.2 deg off). It needs another
-// plan: planned for 40 rad/s servos (planner.servo_frequency 40, with squeeze_margin 30 or 5 N)
-// the baton has no grasp for its last phase ("no valid grasp for phase 3", the planner hinting at
-// stiffer servos). The object controller turns the plan's internal force with the object and
+// servos overcome. On the baton's earlier geometry (tests/data/tasks/baton_stiff_servos.json,
+// planned for 100 rad/s) the last grasp (t > 2.2 s: both contacts on one end, 330-400 N) has
+// core/stiffness's H (smallest eigenvalue, sampled every 0.2 s) from -7 to -58 N/m at 40 rad/s
+// (+670 to +990 at 100): the grasp diverges statically under 40 rad/s joint servos (the replay
+// ends 119 mm, 13.2 deg off, the error doubling every ~0.15 s from t = 2.2 s), and no way of
+// applying joint PD repairs that: forces re-applied at the measured joint angles (J(q)^T f
+// instead of fixed torques) still leave +23 to -48 N/m, gains w^2 M_H(q) with the full current
+// inertia +10 to +40 N/m (the replay then ends 40 mm, 5.2 deg off). It needs another plan, and
+// that geometry has none for 40 rad/s servos. The shipped baton's geometry (tasks/baton_twirl.json)
+// was chosen for them: planned with planner.servo_frequency 40, it passes under 40 rad/s joint PD
+// (and 30, not 20). The object controller turns the plan's internal force with the object and
 // maps it through the measured J, so the squeeze exerts no wrench whatever the pose error, and
-// passes at 40 rad/s as at 100 (tests/planner/test_physics.cpp).
+// passes the shipped baton with its free fingers at 20 rad/s (tests/planner/test_physics.cpp), and
+// the earlier geometry at 40 rad/s, as at 100.
 //
 // Reported (PhysicsReport): object pose error against the plan (max over the run, final at the
 // last sample), per holding period the fingertip's slip (tangential displacement of the fingertip

@@ -27,6 +27,8 @@ int run(const std::string& args, std::string& err) {
 bool exists(const std::string& f) { return std::ifstream(f).good(); }
 
 const std::string kBatonTask = std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json";
+// The baton twirl's earlier geometry, whose last grasp only stiff servos hold.
+const std::string kStiffBatonTask = std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_stiff_servos.json";
 
 TEST(PlanCli, BatonTwirlPlansAndEveryRegraspRaisesMu) {
   ScratchDir dir;
@@ -116,11 +118,11 @@ TEST(PlanCli, UnreachableTaskFailsWithOneLineAndNoFile) {
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
-// The baton under servos too soft for its squeezed grasps (planner.servo_frequency 20 rad/s):
+// The baton's earlier geometry under servos too soft for its squeezed grasps (20 rad/s):
 // infeasible, and the one line says which causes rejected the candidates, instability among them.
 TEST(PlanCli, SoftServosMakeTheBatonInfeasibleAndSayWhy) {
   ScratchDir dir;
-  nlohmann::json task = nlohmann::json::parse(read_text(kBatonTask));
+  nlohmann::json task = nlohmann::json::parse(read_text(kStiffBatonTask));
   task["planner"]["servo_frequency"] = 20;
   const std::string file = dir.file("soft.json"), out = dir.file("soft.plan.json");
   std::ofstream(file) << task.dump(1);
@@ -163,7 +165,7 @@ TEST(PlanCli, BandIsWrittenAndPrintedPerPhase) {
   const std::string out = dir.file("baton.plan.json");
   const CommandResult r = run_regrasp("plan '" + kBatonTask + "' -o '" + out + "'");
   ASSERT_EQ(r.code, 0) << r.out << r.err;
-  EXPECT_NE(r.out.find("mu_T band: contacts +-0.006 m"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mu_T band: contacts +-0.005 m"), std::string::npos) << r.out;  // 0.5 % of the 1 m baton
   for (const char* p : {"  phase 0 (", "  phase 1 (", "  phase 2 (", "  phase 3 ("})
     EXPECT_NE(r.out.find(p), std::string::npos) << p << "\n" << r.out;
   const nlohmann::json plan = nlohmann::json::parse(read_text(out));

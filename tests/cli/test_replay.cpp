@@ -285,9 +285,14 @@ TEST(Replay, BatonPlanPassesAndTamperedCopiesFail) {
 
   const Json good = regrasp::io::read_file_strict(plan);
   const std::size_t mid = good["samples"].size() / 2;
+  // The first joint of a finger that holds at that sample (a free finger's angles have no contact
+  // to check).
+  const std::string holder = good["samples"][mid]["contact_forces"][0]["finger"];
+  std::size_t joint = 0;
+  while (good["joint_names"][joint].get<std::string>().rfind(holder + "/", 0) != 0) ++joint;
   const std::vector<Tamper> cases = {
-      {"shifted joint angle", [&](Json& d) { d["samples"][mid]["q"][0] = d["samples"][mid]["q"][0].get<double>() + 1e-3; },
-       "fingertip"},
+      {"shifted joint angle",
+       [&](Json& d) { d["samples"][mid]["q"][joint] = d["samples"][mid]["q"][joint].get<double>() + 1e-3; }, "fingertip"},
       {"force outside its cone",
        [&](Json& d) {
          auto& cf = d["samples"][mid]["contact_forces"][0];

@@ -19,7 +19,7 @@
 namespace regrasp {
 namespace {
 
-Task baton() { return io::read_task_file(test::source_path("tasks/baton_twirl.json")); }
+Task baton() { return io::read_task_file(test::source_path("tests/data/tasks/baton_stiff_servos.json")); }
 
 double finger_potential(const Finger& f, const FingerVec& q, const Vec3& g) {
   FingerKinematics fk;

@@ -37,7 +37,7 @@ using io::Json;
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 Json small_json() { return io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_small.json"); }
-Json baton_json() { return io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json"); }
+Json baton_json() { return io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_stiff_servos.json"); }
 
 std::string parse_error(const Json& j) {
   try {
@@ -1003,7 +1003,7 @@ TEST(FreeFingers, FourFingerBatonPlansAndVerifies) {
   Json j = baton_json();
   j.erase("description");
   // Default servos and squeeze; the baton's friction margin (its geometry holds no third-phase
-  // grasp at the default 0.25, tasks/baton_twirl.json).
+  // grasp at the default 0.25, tests/data/tasks/baton_stiff_servos.json).
   j["planner"] = Json{{"seed", 1}, {"friction_margin", 0.2}};
   Json f4 = j["hand"]["fingers"][0];
   f4["name"] = "f4";

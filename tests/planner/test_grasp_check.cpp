@@ -254,7 +254,7 @@ TEST(GraspCheck, StoppingAtTheFirstFailureReportsTheSameFailure) {
 // whose MuJoCo replay diverged under 20 rad/s servos) is unstable at 20 rad/s and stable at
 // 100 rad/s; the forces it is judged with are the plan's (smallest squeeze reaching the margin).
 TEST(GraspCheckServo, SqueezedEndGraspNeedsStiffServos) {
-  const regrasp::Task task = regrasp::io::read_task_file(regrasp::test::source_path("tasks/baton_twirl.json"));
+  const regrasp::Task task = regrasp::io::read_task_file(regrasp::test::source_path("tests/data/tasks/baton_stiff_servos.json"));
   const std::vector<regrasp::Contact> c = {{0, regrasp::Vec3(-0.3428, 0.15, 0)}, {1, regrasp::Vec3(-0.6, -0.0918, 0)}};
   const regrasp::Pose pose = regrasp::Pose::planar(0.0, 1.5, 2.5);
   regrasp::planner::FeasibilityOptions o;

@@ -71,7 +71,7 @@ TEST(HandoverWindows, BlendIsRestToRest) {
 // ---- the baton twirl ---------------------------------------------------------------------------
 
 Json baton_json(double handover_time) {
-  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
+  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_stiff_servos.json");
   Json doc = Json::parse(in);
   if (handover_time >= 0.0) doc["planner"]["handover_time"] = handover_time;
   return doc;
@@ -85,7 +85,7 @@ Plan plan_baton(double handover_time) {
   return r.plan;
 }
 
-const Plan& windowed() {  // the task as shipped: planner.handover_time defaults to 0.1 s
+const Plan& windowed() {  // the fixture as written: planner.handover_time defaults to 0.1 s
   static const Plan p = plan_baton(-1.0);
   return p;
 }

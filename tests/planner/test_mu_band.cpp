@@ -144,7 +144,7 @@ TEST(MuBand, BadOptionsNameTheOption) {
 // monotone in the offsets everywhere), the refined band (the default) much less.
 TEST(MuBand, BatonPlanBand) {
   (void)seed_ompl(1);
-  const std::string file = std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json";
+  const std::string file = std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_stiff_servos.json";
   const Task task = io::read_task_file(file);
   PlanTaskResult r = plan_task(task, io::read_file_strict(file));
   ASSERT_TRUE(r.ok) << r.error;

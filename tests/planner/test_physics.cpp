@@ -8,6 +8,7 @@
 #include "core/io/scene_io.hpp"
 #include "core/kinematics.hpp"
 #include "planner/physics.hpp"
+#include "planner/physics_trials.hpp"
 #include "planner/plan_task.hpp"
 #include "planner/sequence_planner.hpp"
 #include "planner/task_io.hpp"
@@ -249,16 +250,25 @@ TEST(Physics, SpatialPlansAreRefused) {
 
 namespace {
 
+Plan plan_file(const std::string& relative) {
+  (void)seed_ompl(1);
+  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/" + relative);
+  const Json doc = Json::parse(in);
+  const PlanTaskResult r = plan_task(io::parse_task(doc), doc);
+  if (!r.ok) throw std::runtime_error(relative + " does not plan: " + r.error);
+  return r.plan;
+}
+
+// The shipped baton, planned for 40 rad/s joint servos.
 const Plan& baton_plan() {
-  static const Plan plan = [] {
-    (void)seed_ompl(1);
-    std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
-    const Json doc = Json::parse(in);
-    const Task task = io::parse_task(doc);
-    const PlanTaskResult r = plan_task(task, doc);
-    if (!r.ok) throw std::runtime_error("the baton twirl does not plan: " + r.error);
-    return r.plan;
-  }();
+  static const Plan plan = plan_file("tasks/baton_twirl.json");
+  return plan;
+}
+
+// The baton's earlier geometry (tests/data/tasks/baton_stiff_servos.json): planned for 100 rad/s
+// servos, its last grasp squeezes one end of the baton, which softer joint servos cannot hold.
+const Plan& stiff_baton_plan() {
+  static const Plan plan = plan_file("tests/data/tasks/baton_stiff_servos.json");
   return plan;
 }
 
@@ -274,23 +284,16 @@ const PhysicsReport& baton_report() {
   return r;
 }
 
-// The baton with its embedded task's object mass scaled: the replay rebuilds the world from the
-// task, so the plan's torques and forces are those of the nominal baton.
-Plan baton_with_mass(double factor) {
-  Plan plan = baton_plan();
-  plan.task["object"]["mass"] = factor * plan.task["object"]["mass"].get<double>();
-  return plan;
-}
-
 }  // namespace
 
 // The plan passes under the servos it was planned for (planner.servo_frequency, the default
-// tracking frequency when the task names one), with every contact held.
+// tracking frequency when the task names one: 40 rad/s), with every contact held.
 TEST(PhysicsBaton, PlanPasses) {
   const PhysicsReport& r = baton_report();
   std::cout << format_physics_report(r);
   EXPECT_EQ(r.controller, "joint-pd");
   EXPECT_DOUBLE_EQ(r.tracking_frequency, io::parse_task(baton_plan().task).planner.servo_frequency);
+  EXPECT_DOUBLE_EQ(r.tracking_frequency, 40.0);
   EXPECT_TRUE(r.ok());
   EXPECT_TRUE(r.warnings.empty());
   for (const PhysicsContact& c : r.contacts) {
@@ -300,20 +303,22 @@ TEST(PhysicsBaton, PlanPasses) {
   }
 }
 
-// The same task with instantaneous regrasps (planner.handover_time 0): the replay's path for
-// plans without windows (contacts switched at the events, each side of an event keeping its own
-// sample's torque) passes too. Both plans' figures are printed side by side.
+// The baton's earlier geometry with instantaneous regrasps (planner.handover_time 0) under its
+// 100 rad/s joint servos: the replay's path for plans without windows (contacts switched at the
+// events, each side of an event keeping its own sample's torque) passes too. Both plans' figures
+// are printed side by side. (The shipped baton under its 40 rad/s servos needs its windows:
+// regrasped instantly it drops the baton.)
 TEST(PhysicsBaton, InstantaneousRegraspsPass) {
   (void)seed_ompl(1);
-  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
+  std::ifstream in(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_stiff_servos.json");
   Json doc = Json::parse(in);
   doc["planner"]["handover_time"] = 0.0;
   const PlanTaskResult plan = plan_task(io::parse_task(doc), doc);
   ASSERT_TRUE(plan.ok) << plan.error;
   for (const PlanEvent& e : plan.plan.events) EXPECT_FALSE(e.t_contact || e.t_release);
   const PhysicsReport r = simulate_plan(plan.plan, joint_pd());
-  const PhysicsReport& w = baton_report();
-  for (const PlanEvent& e : baton_plan().events) EXPECT_TRUE(e.t_contact && e.t_release);
+  const PhysicsReport w = simulate_plan(stiff_baton_plan(), joint_pd());
+  for (const PlanEvent& e : stiff_baton_plan().events) EXPECT_TRUE(e.t_contact && e.t_release);
   const auto max_slip = [](const PhysicsReport& x) {
     double m = 0.0;
     for (const PhysicsContact& c : x.contacts) m = std::max(m, c.max_slip);
@@ -388,10 +393,14 @@ TEST(PhysicsBaton, ObjectControllerWithinHalfTolerance) {
   EXPECT_FALSE(jp.at("gains").contains("object"));
 }
 
-// The same perturbed world for both controllers: a baton 30 % lighter than the one the plan's
-// torques were computed for. The object controller ends closer to the plan than joint PD does.
+// The same perturbed world for both controllers: the earlier geometry's baton 30 % lighter than
+// the one the plan's torques were computed for, joint PD at the plan's 100 rad/s. The object
+// controller ends closer to the plan than joint PD does. (On the shipped baton both end within a
+// few hundredths of a degree there; ObjectControllerBeatsJointPdOverPerturbedWorlds compares them
+// over the default Monte Carlo draws.)
 TEST(PhysicsBaton, ObjectControllerBeatsJointPdOnALighterBaton) {
-  const Plan plan = baton_with_mass(0.7);
+  Plan plan = stiff_baton_plan();
+  plan.task["object"]["mass"] = 0.7 * plan.task["object"]["mass"].get<double>();
   const PhysicsReport obj = simulate_plan(plan), pd = simulate_plan(plan, joint_pd());
   std::cout << "baton mass x0.7: object " << obj.final_position_error * 1e3 << " mm, "
             << obj.final_angle_error * 180 / M_PI << " deg; joint-pd " << pd.final_position_error * 1e3 << " mm, "
@@ -401,21 +410,47 @@ TEST(PhysicsBaton, ObjectControllerBeatsJointPdOnALighterBaton) {
   EXPECT_LT(obj.final_angle_error, 0.5 * pd.final_angle_error);
 }
 
-// Softer servos (40 rad/s, against which the last grasp's squeeze is not stable under joint PD):
-// joint PD fails, the object controller, whose loop does not rely on the servos' stiffness to
-// hold the squeeze, passes (its free fingers at the same 40 rad/s).
+// Softer servos (20 rad/s, half those the plan was checked against): joint PD fails, the object
+// controller, whose loop does not rely on the servos' stiffness to hold the squeeze, passes (its
+// free fingers at the same 20 rad/s).
 TEST(PhysicsBaton, ObjectControllerPassesWhereSofterServosFail) {
   PhysicsOptions o = joint_pd();
-  o.tracking_frequency = 40.0;
+  o.tracking_frequency = 20.0;
   const PhysicsReport pd = simulate_plan(baton_plan(), o);
   o.controller = PhysicsController::Object;
   const PhysicsReport obj = simulate_plan(baton_plan(), o);
-  std::cout << "40 rad/s: joint-pd " << pd.final_angle_error * 180 / M_PI << " deg, object "
+  std::cout << "20 rad/s: joint-pd " << pd.final_angle_error * 180 / M_PI << " deg, object "
             << obj.final_angle_error * 180 / M_PI << " deg\n";
   EXPECT_FALSE(pd.ok());
   EXPECT_GT(pd.final_angle_error, pd.angle_tolerance);
   EXPECT_TRUE(obj.ok()) << format_physics_report(obj);
-  EXPECT_DOUBLE_EQ(obj.tracking_frequency, 40.0);
+  EXPECT_DOUBLE_EQ(obj.tracking_frequency, 20.0);
+}
+
+// The earlier geometry under 40 rad/s joint servos: its last grasp's squeeze diverges (the reason
+// the shipped baton's geometry was chosen for 40 rad/s, planner/physics.hpp).
+TEST(PhysicsBaton, EarlierGeometryFailsUnderFortyRadPerSecondServos) {
+  PhysicsOptions o = joint_pd();
+  o.tracking_frequency = 40.0;
+  const PhysicsReport r = simulate_plan(stiff_baton_plan(), o);
+  std::cout << "earlier geometry, 40 rad/s joint-pd: " << r.final_position_error * 1e3 << " mm, "
+            << r.final_angle_error * 180 / M_PI << " deg\n";
+  EXPECT_FALSE(r.ok());
+  EXPECT_GT(r.final_angle_error, r.angle_tolerance);
+}
+
+// The same perturbed worlds for both controllers (the default Monte Carlo ranges, 20 draws of
+// seed 1), joint PD at the plan's 40 rad/s: the object controller passes in more of them.
+TEST(PhysicsBaton, ObjectControllerBeatsJointPdOverPerturbedWorlds) {
+  TrialsOptions to;
+  to.trials = 20;
+  to.seed = 1;
+  to.ranges = parse_perturbation_ranges("friction=0.2,mass=0.15,inertia=0.2,contact=0.005,start=0.002,torque_noise=0.02");
+  const TrialsReport obj = run_physics_trials(baton_plan(), {}, to);
+  const TrialsReport pd = run_physics_trials(baton_plan(), joint_pd(), to);
+  std::cout << "20 perturbed worlds: object " << obj.passed << " pass, joint-pd (40 rad/s) " << pd.passed << "\n";
+  EXPECT_EQ(obj.passed, 20);
+  EXPECT_LT(pd.passed, obj.passed);
 }
 
 // A fingertip calibration error (PhysicsPerturbation::contact_offset) of 0.5 % of the length on
@@ -446,18 +481,18 @@ TEST(PhysicsBaton, SlipIsMeasuredWhereTheFingertipTouches) {
 // stays short of it. Without seeking, at least one such fingertip touches too late and counts as a
 // contact loss; with the default guarded approach every one of them holds.
 TEST(PhysicsBaton, GuardedApproachReachesTheSurfaceUnderACalibrationError) {
-  const PhysicsReport nominal = simulate_plan(baton_plan());
+  const PhysicsReport nominal = simulate_plan(stiff_baton_plan());
   int late_without = 0, regrasps = 0;
   for (std::size_t p = 0; p < nominal.contacts.size(); ++p) {
-    if (nominal.contacts[p].t_start <= baton_plan().samples.front().t) continue;  // holds from the start
+    if (nominal.contacts[p].t_start <= stiff_baton_plan().samples.front().t) continue;  // holds from the start
     ++regrasps;
     for (const double v : {-0.005, 0.005}) {
       PhysicsOptions o;
       o.perturbation.contact_offset.assign(nominal.contacts.size(), 0.0);
       o.perturbation.contact_offset[p] = v;
-      const PhysicsReport with = simulate_plan(baton_plan(), o);
+      const PhysicsReport with = simulate_plan(stiff_baton_plan(), o);
       o.object_control.seek_speed = 0.0;
-      const PhysicsReport without = simulate_plan(baton_plan(), o);
+      const PhysicsReport without = simulate_plan(stiff_baton_plan(), o);
       std::cout << with.contacts[p].finger << " period " << p << ", offset " << v << " L: losses " << with.contacts[p].losses
                 << " with seeking, " << without.contacts[p].losses << " without\n";
       EXPECT_EQ(with.contacts[p].losses, 0) << with.contacts[p].finger << " period " << p << " offset " << v;

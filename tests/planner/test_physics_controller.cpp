@@ -419,7 +419,7 @@ TEST(PhysicsController, OneFingerIsNoGrasp) {
 // torques with the fingertips following the displaced object (inverse kinematics of the
 // body-fixed contacts, at rest), is -w_o^2 Lambda (x - x_ref): symmetric and positive definite.
 TEST(PhysicsControllerBaton, StiffnessIsLambdaTimesWSquaredWhereJointPdIsUnstable) {
-  const io::Json doc = io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json");
+  const io::Json doc = io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_stiff_servos.json");
   const Task task = io::parse_task(doc);
   const PlanTaskResult r = plan_task(task, doc);
   ASSERT_TRUE(r.ok) << r.error;

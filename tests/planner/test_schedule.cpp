@@ -24,7 +24,7 @@ namespace {
 
 constexpr double kH = 1e-5;  // s, central-difference step
 
-Task baton() { return io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json"); }
+Task baton() { return io::read_task_file(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_stiff_servos.json"); }
 
 TEST(Schedule, ProfileDerivativesMatchCentralDifferences) {
   const Task task = baton();
@@ -161,7 +161,7 @@ class BatonPlanFixture : public ::testing::Test {
     (void)seed_ompl(1);
     task_ = new Task(baton());
     const PlanTaskResult r =
-        plan_task(*task_, io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tasks/baton_twirl.json"));
+        plan_task(*task_, io::read_file_strict(std::string(REGRASP_SOURCE_DIR) + "/tests/data/tasks/baton_stiff_servos.json"));
     ASSERT_TRUE(r.ok) << r.error;
     model_ = r.model;  // keeps the scene the transits refer to
     phases_ = r.phases;

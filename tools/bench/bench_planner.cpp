@@ -42,6 +42,7 @@ BENCHMARK(BM_PlanBaton)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasurePr
 nlohmann::json generated_task(int fingers, int switches) {
   nlohmann::json t = baton_json();
   t.erase("description");
+  t["object"]["shape"]["size"] = {1.2, 0.3};  // the baton's earlier size, so that figures stay comparable
   nlohmann::json list = nlohmann::json::array();
   for (int i = 0; i < fingers; ++i) {
     // Bases on an arc of radius 1.1 about (0, 0.5), from 200 to 340 deg; elbows alternate so

@@ -2,7 +2,8 @@
 """Generates the bad-input catalogue: one input file per case plus CASE.expect holding the
 substring the one-line error must contain. Generated files: do not edit them; to regenerate run
     python3 tests/data/bad/make_catalogue.py
-Each case derives from a shipped, valid file (tasks/*.json) by one mutation, so a case tests
+Each case derives from a shipped, valid file (tasks/*.json; servos_too_soft from the test fixture
+tests/data/tasks/baton_stiff_servos.json) by one mutation, so a case tests
 exactly one cause. tests/cli/test_bad_input.cpp runs every case through the command named by its
 folder (grasp/: `regrasp measure`, task/: `regrasp plan`, plan/: `regrasp replay --report` and
 `regrasp export` in both formats). plan/ cases derive from plan_base.json, the fixture
@@ -16,6 +17,8 @@ root = os.path.abspath(os.path.join(here, "..", "..", ".."))
 grasp = json.load(open(os.path.join(root, "tasks", "peg_in_hole_grasp.json")))
 spatial = json.load(open(os.path.join(root, "tasks", "nda_box_grasp.json")))
 task = json.load(open(os.path.join(root, "tasks", "baton_twirl.json")))
+# The baton's earlier geometry, whose last grasp only stiff servos hold (servos_too_soft).
+stiff = json.load(open(os.path.join(root, "tests", "data", "tasks", "baton_stiff_servos.json")))
 fixture = json.load(open(os.path.join(root, "tests", "data", "plans", "peg_regrasp.plan.json")))
 
 def out_dir(kind):
@@ -115,7 +118,7 @@ write(T, "mass_margin_negative", mutate(task, lambda d: d["planner"].__setitem__
 write(T, "friction_margin_text", mutate(task, lambda d: d["planner"].__setitem__("friction_margin", "0.2")), "planner.friction_margin: expected a number")
 write(T, "sample_rate_huge", mutate(task, lambda d: d["planner"].__setitem__("sample_rate", 1e9)), "planner.sample_rate: the plan would hold")
 write(T, "duration_huge", mutate(task, lambda d: d["motion"].__setitem__("duration", 1e7)), "motion.duration: the plan would hold")
-write(T, "servos_too_soft", mutate(task, lambda d: d["planner"].__setitem__("servo_frequency", 20)), "unstable")
+write(T, "servos_too_soft", mutate(stiff, lambda d: d["planner"].__setitem__("servo_frequency", 20)), "unstable")
 
 # ---- plan files -----------------------------------------------------------------------------
 plan = copy.deepcopy(fixture)
