@@ -332,8 +332,8 @@ TEST(PhysicsBaton, InstantaneousRegraspsPass) {
   EXPECT_TRUE(r.warnings.empty());
 }
 
-// The same plan under the default 20 rad/s servos, against which its squeezed grasps are not
-// stable (core/stiffness.hpp): it fails. This is what planner.servo_frequency guards against.
+// The same plan under the default 20 rad/s servos, half those it was checked against
+// (planner.servo_frequency, core/stiffness.hpp): it fails, dropping the baton.
 TEST(PhysicsBaton, SofterServosFail) {
   PhysicsOptions o = joint_pd();
   o.tracking_frequency = 20.0;
