@@ -129,6 +129,13 @@ fcl::CollisionObjectd fcl_object(const SpatialCollider& collider, const Pose& po
   return fcl::CollisionObjectd(fcl_object_geometry(collider), X_UO);
 }
 
+// The link capsules of each state, computed by clearance() or given (CollisionOptions::links).
+struct LinkSets {
+  std::vector<const std::vector<LinkCapsule>*> sets;
+  const std::vector<LinkCapsule>& operator[](std::size_t i) const { return *sets[i]; }
+  std::size_t size() const { return sets.size(); }
+};
+
 }  // namespace
 
 std::vector<LinkCapsule> finger_links(const Finger& finger, const Eigen::Ref<const FingerVec>& q) {
@@ -148,12 +155,20 @@ std::vector<LinkCapsule> finger_links(const Finger& finger, const Eigen::Ref<con
 ClearanceResult clearance(const Scene& scene, const Pose& pose, const std::vector<FingerState>& fingers,
                           const CollisionOptions& options) {
   const int nf = static_cast<int>(scene.fingers.size());
-  std::vector<std::vector<LinkCapsule>> links;
+  if (!options.links.empty() && options.links.size() != fingers.size())
+    throw std::invalid_argument("clearance: " + std::to_string(options.links.size()) + " link sets for " +
+                                std::to_string(fingers.size()) + " finger states");
+  std::vector<std::vector<LinkCapsule>> computed;
   for (const FingerState& s : fingers) {
     if (s.finger < 0 || s.finger >= nf)
       throw std::invalid_argument("clearance: finger index " + std::to_string(s.finger) + " out of range");
-    links.push_back(finger_links(scene.fingers[s.finger], s.q));
+    if (options.links.empty()) computed.push_back(finger_links(scene.fingers[s.finger], s.q));
   }
+  LinkSets links;
+  if (options.links.empty())
+    for (const std::vector<LinkCapsule>& c : computed) links.sets.push_back(&c);
+  else
+    links.sets = options.links;
   ClearanceResult out;
   auto consider = [&](double c, int sa, int la, int sb, int lb) {
     if (c < out.clearance) out = ClearanceResult{c, sa, la, sb, lb};

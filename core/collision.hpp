@@ -40,6 +40,12 @@ namespace regrasp {
 inline constexpr double kDefaultTipExclusionFraction = 0.05;
 inline constexpr double kMinFclRadius = 1e-6;
 
+struct LinkCapsule {
+  Vec3 a = Vec3::Zero();             // start (joint origin) in U
+  Vec3 b = Vec3::Zero();             // end (next joint origin or fingertip) in U
+  double radius = 0.0;
+};
+
 struct CollisionOptions {
   double tip_exclusion = -1.0;       // metres; < 0: kDefaultTipExclusionFraction * distal length
   bool finger_finger = true;         // also check pairs of fingers
@@ -47,18 +53,16 @@ struct CollisionOptions {
   // The object's planar shape, built once by a caller that checks many poses (it must be
   // PlanarShape(scene.object.shape)); null: built per call. Ignored for spatial scenes.
   const PlanarShape* planar_shape = nullptr;
+  // The states' link capsules (finger_links of each state's q, in the states' order), for a
+  // caller that checks the same finger configurations many times (planner/transit_environment.cpp);
+  // empty: computed here. When given, one per state.
+  std::vector<const std::vector<LinkCapsule>*> links;
 };
 
 struct FingerState {
   int finger = -1;                   // index into Scene::fingers
   FingerVec q = FingerVec::Zero();
   bool in_contact = true;            // its tip touches the object (tip exclusion applies)
-};
-
-struct LinkCapsule {
-  Vec3 a = Vec3::Zero();             // start (joint origin) in U
-  Vec3 b = Vec3::Zero();             // end (next joint origin or fingertip) in U
-  double radius = 0.0;
 };
 
 // Link capsules of one finger at q (dofs() of them, proximal first).

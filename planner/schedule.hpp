@@ -104,6 +104,13 @@ struct JointState {
 [[nodiscard]] bool contact_joint_state(const Scene& scene, const RotationProfile& profile,
                                        const Contact& contact, double t, JointState& out);
 
+// The joint angles alone of contact_joint_state, for a caller that needs no velocities (the
+// transit planner's clearance of the holding fingers): the same q, false where it is false
+// (unreachable, or J singular) but for the velocities' own check (contact_joint_state also fails
+// when qd or qdd is not finite, which finite inputs and a well-conditioned J rule out).
+[[nodiscard]] bool contact_joint_angles(const Scene& scene, const RotationProfile& profile, const Contact& contact,
+                                        double t, FingerVec& q);
+
 // Same, for a fingertip that is at body-fixed point r(t) = p_OC + d(t) n_out with an offset
 // d(t), d'(t), d''(t) along the outward normal n_out (O frame): used by transit approach and
 // retreat, where the relative velocity d' n_out vanishes at the contact.

@@ -26,11 +26,15 @@ Vec3 perp(const Vec3& a) { return Vec3(-a.y(), a.x(), 0.0); }
 
 // Solves the finger's 2x2 (planar) system J x = b; false when J is singular (same relative
 // threshold as core/dynamics.hpp).
-bool solve_finger(const FingerMat& J, const Vec3& b, Vec3& x) {
-  const Eigen::Matrix2d Jp = J.topLeftCorner<2, 2>();
+bool well_conditioned(const Eigen::Matrix2d& Jp) {
   const Eigen::JacobiSVD<Eigen::Matrix2d> svd(Jp);
   const auto s = svd.singularValues();
-  if (!(s(0) > 0.0) || s(1) < kJacobianRankTolerance * s(0)) return false;
+  return !(!(s(0) > 0.0) || s(1) < kJacobianRankTolerance * s(0));
+}
+
+bool solve_finger(const FingerMat& J, const Vec3& b, Vec3& x) {
+  const Eigen::Matrix2d Jp = J.topLeftCorner<2, 2>();
+  if (!well_conditioned(Jp)) return false;
   x.setZero();
   x.head<2>() = Jp.fullPivLu().solve(b.head<2>());
   return x.allFinite();
@@ -113,6 +117,24 @@ bool contact_joint_state(const Scene& scene, const RotationProfile& profile, con
                          double t, JointState& out) {
   return offset_joint_state(scene, profile, contact.finger, contact.p_OC, Vec3::Zero(), 0.0, 0.0,
                             0.0, t, out);
+}
+
+bool contact_joint_angles(const Scene& scene, const RotationProfile& profile, const Contact& contact, double t,
+                          FingerVec& q) {
+  // offset_joint_state's tip with d = 0 and n_out = 0, term by term (p_OC + 0 n is p_OC + 0.0).
+  const Finger& f = scene.fingers[static_cast<std::size_t>(contact.finger)];
+  const Pose pose = profile.pose(t);
+  const Mat3& R = pose.R;
+  const Vec3 r = contact.p_OC + 0.0 * Vec3::Zero();
+  const Vec3 a = R * r;
+  const Vec3 tip = pose.position + a;
+  FingerVec angles = FingerVec::Zero();
+  if (inverse_kinematics(f, scene.dimension, tip, angles) != IkStatus::Ok) return false;
+  FingerKinematics fk;
+  forward_kinematics(f, angles, fk);
+  if (!well_conditioned(fk.J.topLeftCorner<2, 2>())) return false;
+  q = angles;
+  return true;
 }
 
 }  // namespace regrasp::planner

@@ -24,7 +24,9 @@ Environment::Environment(const TransitRequest& req)
       min_clearance(req.min_clearance),
       handover_time(req.handover_time),
       others(req.others),
-      parked(req.parked) {}
+      parked(req.parked) {
+  if (scene && scene->dimension == 2) shape = std::make_shared<const PlanarShape>(scene->object.shape);
+}
 
 double Environment::clearance_at(const FingerVec& q, double t) const {
   const Finger& f = scene->fingers[finger];
@@ -53,11 +55,9 @@ double Environment::clearance_at(const FingerVec& q, double t) const {
   std::vector<FingerState> states;
   for (const Contact& c : holding) {
     if (c.finger == finger) continue;
-    JointState js;
-    if (!contact_joint_state(*scene, *profile, c, t, js)) return -1.0;
     FingerState s;
+    if (!contact_joint_angles(*scene, *profile, c, t, s.q)) return -1.0;
     s.finger = c.finger;
-    s.q = js.q;
     s.in_contact = true;
     states.push_back(s);
   }
@@ -79,20 +79,29 @@ double Environment::clearance_at(const FingerVec& q, double t) const {
   // Free: near the object its tip is excluded by the collision rule (core/collision.hpp), as in
   // the verifier.
   me.in_contact = false;
-  states.push_back(me);
   // Only pairs that involve the free finger matter here: the grasp's own clearance was
-  // checked by the grasp check. Compute the free finger against the object and each other.
+  // checked by the grasp check. Compute the free finger against the object and each other. Each
+  // finger's links are computed once and the shape is the environment's: the same checks as
+  // clearance() of each state list below, without repeating its forward kinematics.
+  const Pose pose = profile->pose(t);
+  const std::vector<LinkCapsule> my_links = finger_links(f, me.q);
   double best = std::numeric_limits<double>::infinity();
   {
-    const ClearanceResult r = clearance(*scene, profile->pose(t), {me}, CollisionOptions{});
+    CollisionOptions alone;
+    alone.planar_shape = shape.get();
+    alone.links = {&my_links};
+    const ClearanceResult r = clearance(*scene, pose, {me}, alone);
     best = std::min(best, r.clearance);
   }
-  for (std::size_t i = 0; i + 1 < states.size(); ++i) {
-    FingerState other = states[i];
+  for (const FingerState& other : states) {
+    const Finger& of = scene->fingers[static_cast<std::size_t>(other.finger)];
+    const std::vector<LinkCapsule> their_links = finger_links(of, other.q);
     CollisionOptions opt;
     opt.finger_finger = true;
+    opt.planar_shape = shape.get();
+    opt.links = {&their_links, &my_links};
     // Pair check: object distances of `other` are not ours; subtract nothing, take the pair.
-    const ClearanceResult r = clearance(*scene, profile->pose(t), {other, me}, opt);
+    const ClearanceResult r = clearance(*scene, pose, {other, me}, opt);
     if (r.state_b >= 0 || r.state_a == 1) best = std::min(best, r.clearance);
   }
   return best;

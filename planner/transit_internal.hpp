@@ -6,6 +6,7 @@
 
 #include "planner/transit.hpp"
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -74,6 +75,8 @@ struct Environment {
   // The other free fingers: transits planned before this one, and parked fingers (never used).
   const std::vector<FreeMotion>* others = nullptr;
   const std::vector<FingerState>* parked = nullptr;
+  // The object's planar shape, built once (null for a spatial scene).
+  std::shared_ptr<const PlanarShape> shape;
 
   double clearance_at(const FingerVec& q, double t) const;
 };

@@ -85,6 +85,46 @@ TEST(CollisionPlanar, PrebuiltShapeGivesTheSameClearance) {
   EXPECT_EQ(compared, 25);
 }
 
+// Link capsules given by the caller (CollisionOptions::links) give the same result as those
+// clearance() computes, to the last bit, at random joint angles and poses, fingers in and out of
+// contact, with and without the pair checks; a wrong number of link sets is refused.
+TEST(CollisionPlanar, GivenLinksGiveTheSameClearance) {
+  const Scene s = peg_scene(0.02);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> angle(-3.0, 3.0), shift(-0.3, 0.3);
+  int compared = 0, pairs_nearest = 0;
+  for (int k = 0; k < 400; ++k) {
+    std::vector<FingerState> st(2);
+    for (int i = 0; i < 2; ++i) {
+      st[i].finger = i;
+      st[i].q = FingerVec(angle(rng), angle(rng), 0.0);
+      st[i].in_contact = k % 3 == i;
+    }
+    const Pose pose = Pose::planar(shift(rng), 1.0 + shift(rng), angle(rng));
+    const std::vector<LinkCapsule> l0 = finger_links(s.fingers[0], st[0].q), l1 = finger_links(s.fingers[1], st[1].q);
+    for (const bool pairs : {true, false}) {
+      CollisionOptions plain, given;
+      plain.finger_finger = given.finger_finger = pairs;
+      given.links = {&l0, &l1};
+      const ClearanceResult a = clearance(s, pose, st, plain), b = clearance(s, pose, st, given);
+      EXPECT_EQ(a.clearance, b.clearance) << k;
+      EXPECT_EQ(a.state_a, b.state_a) << k;
+      EXPECT_EQ(a.link_a, b.link_a) << k;
+      EXPECT_EQ(a.state_b, b.state_b) << k;
+      EXPECT_EQ(a.link_b, b.link_b) << k;
+      pairs_nearest += a.state_b >= 0 ? 1 : 0;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 800);
+  EXPECT_GT(pairs_nearest, 0);  // some draws are decided by a pair of links, not the object
+  CollisionOptions short_list;
+  const std::vector<LinkCapsule> l0 = finger_links(s.fingers[0], FingerVec::Zero());
+  short_list.links = {&l0};
+  const std::vector<FingerState> two = {reach(s, 0, Vec2(-0.5, 1.5)), reach(s, 1, Vec2(0.5, 1.3))};
+  EXPECT_THROW((void)clearance(s, Pose::planar(0.0, 1.0, 0.0), two, short_list), std::invalid_argument);
+}
+
 TEST(CollisionPlanar, DistalLinkThroughObjectIsCaught) {
   // The left finger reaching the right face passes through the object.
   const Scene s = peg_scene();

@@ -184,6 +184,39 @@ Task* BatonPlanFixture::task_ = nullptr;
 std::vector<GraspPhase> BatonPlanFixture::phases_;
 TransitPlan BatonPlanFixture::transits_;
 
+// The holding fingers' joint angles alone (contact_joint_angles, the transit planner's
+// clearance) are contact_joint_state's to the last bit, with the same verdict, at every 5 ms of
+// the motion for every contact of the plan and for points no finger reaches.
+TEST_F(BatonPlanFixture, ContactJointAnglesAreTheJointStatesAngles) {
+  const Scene& scene = model_->task().scene;
+  const RotationProfile profile(task_->motion);
+  std::vector<Contact> contacts;
+  for (const GraspPhase& g : phases_) contacts.insert(contacts.end(), g.contacts.begin(), g.contacts.end());
+  for (int f = 0; f < static_cast<int>(scene.fingers.size()); ++f) {
+    Contact far;
+    far.finger = f;
+    far.p_OC = Vec3(4.0, 0.0, 0.0);  // beyond every finger's reach
+    contacts.push_back(far);
+  }
+  int reached = 0, refused = 0;
+  for (const Contact& c : contacts)
+    for (double t = 0.0; t <= task_->motion.duration; t += 0.005) {
+      JointState js;
+      FingerVec q = FingerVec::Constant(7.0);
+      const bool full = contact_joint_state(scene, profile, c, t, js);
+      const bool alone = contact_joint_angles(scene, profile, c, t, q);
+      ASSERT_EQ(full, alone) << "finger " << c.finger << " at t = " << t;
+      if (!full) {
+        ++refused;
+        continue;
+      }
+      ++reached;
+      for (int j = 0; j < 3; ++j) EXPECT_EQ(q[j], js.q[j]) << "finger " << c.finger << " at t = " << t;
+    }
+  EXPECT_GT(reached, 1000);
+  EXPECT_GT(refused, 500);
+}
+
 TEST_F(BatonPlanFixture, TransitDerivativesMatchCentralDifferences) {
   ASSERT_FALSE(transits_.motions.empty());
   for (const FreeMotion& m : transits_.motions) {
