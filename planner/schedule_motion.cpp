@@ -24,14 +24,15 @@ double quintic_dd(double u) { return 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u); }
 // z x a for a planar vector a.
 Vec3 perp(const Vec3& a) { return Vec3(-a.y(), a.x(), 0.0); }
 
-// Solves the finger's 2x2 (planar) system J x = b; false when J is singular (same relative
-// threshold as core/dynamics.hpp).
+// Whether the finger's 2x2 (planar) Jacobian is regular (same relative threshold as
+// core/dynamics.hpp); written as the negated rejection test, which keeps the verdict for every input.
 bool well_conditioned(const Eigen::Matrix2d& Jp) {
   const Eigen::JacobiSVD<Eigen::Matrix2d> svd(Jp);
   const auto s = svd.singularValues();
   return !(!(s(0) > 0.0) || s(1) < kJacobianRankTolerance * s(0));
 }
 
+// Solves the finger's 2x2 system J x = b; false when J is singular or x is not finite.
 bool solve_finger(const FingerMat& J, const Vec3& b, Vec3& x) {
   const Eigen::Matrix2d Jp = J.topLeftCorner<2, 2>();
   if (!well_conditioned(Jp)) return false;
