@@ -55,7 +55,10 @@ bool GraspNode::holds(int f) const {
 void GraspNode::sort() {
   std::array<int, kMaxContacts> order{};
   for (int i = 0; i < count; ++i) order[i] = i;
-  std::sort(order.begin(), order.begin() + count, [&](int a, int b) { return finger[a] < finger[b]; });
+  // Insertion sort by finger (a grasp's fingers are distinct, so the order is the one any sort
+  // gives; std::sort here trips GCC 12's -Warray-bounds on the 6-element array).
+  for (int i = 1; i < count; ++i)
+    for (int j = i; j > 0 && finger[order[j]] < finger[order[j - 1]]; --j) std::swap(order[j], order[j - 1]);
   GraspNode s = *this;
   for (int i = 0; i < count; ++i) {
     s.finger[i] = finger[order[i]];
