@@ -71,10 +71,10 @@
 // stiffness times the gap.
 // Measured with the Monte Carlo trials (planner/physics_trials.hpp, default SPEC: friction 0.2,
 // mass 0.15, inertia 0.2, contact 0.005, start 0.002, torque noise 0.02) on the baton's earlier
-// geometry (tests/data/tasks/baton_stiff_servos.json, 200 trials; the shipped baton passes 200
-// with either turned off) and the nine suite plans that plan (100 each): with both, the baton passes 200 and
-// every suite plan at least 96; without the guarded approach 186, and six suite plans fall below
-// 90 % (the lowest 22 %: fingertips that touch late); without the load shares (share_floor 0)
+// geometry (tests/data/tasks/baton_stiff_servos.json, 200 trials; the shipped baton passes 200 with
+// either turned off) and the nine suite plans that plan (100 each): with both, the baton passes 200
+// and every suite plan at least 96; without the guarded approach 186, and six suite plans fall
+// below 90 % (the lowest 22 %: fingertips that touch late); without the load shares (share_floor 0)
 // 200, and pentagon_handover_ccw_150_arc4 falls to 67 % (its releasing fingertips chatter under
 // their equal share of the correction). seek_speed 0.02 / 0.05 / 0.1 m/s: the lowest suite rate
 // 88 % (box_movable_switch_ccw_180) / 96 % / 94 % (pentagon_handover), the baton 200 at each.
@@ -109,14 +109,15 @@
 //
 // Gains (defaults, ObjectControlOptions): w_o = 50 rad/s, zeta = 1, k_f = 0.25, max_squeeze 3;
 // fingers out of the grasp on joint-pd at 100 rad/s. w_o must keep w_o^2 Lambda well above the
-// squeeze's stiffness that the grasp still sees (on the baton's earlier geometry the largest |sum a_i . f_i| is
-// ~130 N m / rad against Lambda_phi ~ 1.5-3.5 kg m^2, i.e. w_o above ~9 rad/s) and well below the
-// contacts' own bandwidth (1 / timeconst = 250 rad/s). Measured on the seven plans that plan
-// then (the baton's earlier geometry and tasks/suite/: box_cw_signed_180, box_heavy_ccw_120,
-// box_movable_switch_ccw_180, irregular_polygon_ccw_120_asym4, pentagon_handover_ccw_150_arc4,
-// square_grasp3_cw_signed_120_ring4), each replayed as planned and in three worlds that differ
-// from the plan's (the embedded task's object mass x 0.7 and x 1.1, friction x 0.85; the plan's
-// torques and forces are the nominal ones), the number of plans passing the check out of 7:
+// squeeze's stiffness that the grasp still sees (on the baton's earlier geometry the largest
+// |sum a_i . f_i| is ~130 N m / rad against Lambda_phi ~ 1.5-3.5 kg m^2, i.e. w_o above ~9 rad/s)
+// and well below the contacts' own bandwidth (1 / timeconst = 250 rad/s). Measured on the seven
+// plans that planned then (the baton's earlier geometry and tasks/suite/: box_cw_signed_180,
+// box_heavy_ccw_120, box_movable_switch_ccw_180, irregular_polygon_ccw_120_asym4,
+// pentagon_handover_ccw_150_arc4, square_grasp3_cw_signed_120_ring4), each replayed as planned and
+// in three worlds that differ from the plan's (the embedded task's object mass x 0.7 and x 1.1,
+// friction x 0.85; the plan's torques and forces are the nominal ones), the number of plans passing
+// the check out of 7:
 //                           nominal  mass x0.7  mass x1.1  mu x0.85
 //   w_o = 10 rad/s             7         1          5          4
 //         20                   7         5          6          4
@@ -145,8 +146,8 @@
 // rad/s (the joint-pd default) square_grasp3's regrasping fingertip lags its fast approach (0.8
 // m/s) by 5.5 mm normal and 7 mm tangential at t_contact and counts as a 7.2 mm slip; at 40 or
 // 100 rad/s the slip is under 0.8 mm. 100 rad/s (w dt = 0.05) is what the baton's earlier
-// geometry's servos were planned for. Their reference is the quintic Hermite of the samples' q, qd, qdd with the
-// finger's inverse dynamics as feedforward (computed torque; ObjectControlOptions::
+// geometry's servos were planned for. Their reference is the quintic Hermite of the samples' q,
+// qd, qdd with the finger's inverse dynamics as feedforward (computed torque; ObjectControlOptions::
 // free_computed_torque): on random task 16 of tools/random_tasks (a disc, tests/data/tasks/
 // disc_quick_approach.json), whose regrasping finger has a 30 ms approach, joint-pd's cubic
 // reference with linear torques misses the approach's acceleration between the 100 Hz samples,

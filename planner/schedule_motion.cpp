@@ -25,11 +25,11 @@ double quintic_dd(double u) { return 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u); }
 Vec3 perp(const Vec3& a) { return Vec3(-a.y(), a.x(), 0.0); }
 
 // Whether the finger's 2x2 (planar) Jacobian is regular (same relative threshold as
-// core/dynamics.hpp); written as the negated rejection test, which keeps the verdict for every input.
+// core/dynamics.hpp). !(s1 < tol s0) rather than s1 >= tol s0: a NaN s1 passes, as it always did.
 bool well_conditioned(const Eigen::Matrix2d& Jp) {
   const Eigen::JacobiSVD<Eigen::Matrix2d> svd(Jp);
   const auto s = svd.singularValues();
-  return !(!(s(0) > 0.0) || s(1) < kJacobianRankTolerance * s(0));
+  return s(0) > 0.0 && !(s(1) < kJacobianRankTolerance * s(0));
 }
 
 // Solves the finger's 2x2 system J x = b; false when J is singular or x is not finite.
